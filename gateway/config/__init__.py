@@ -1,0 +1,28 @@
+"""Machine and axis configuration: typed, validated objects loaded once from TOML."""
+
+from gateway.config.loader import ConfigError, load_config, load_preset, parse_config
+from gateway.config.schema import (
+    AxisConfig,
+    BusConfig,
+    CueConfig,
+    DriveConfig,
+    EncoderConfig,
+    GravityConfig,
+    LimitsConfig,
+    LoadConfig,
+    MachineConfig,
+    PidConfig,
+    PiSpeedConfig,
+    PlantConfig,
+    ShaftConfig,
+    SineComponent,
+    TorqueStep,
+    WatchdogConfig,
+)
+
+__all__ = [
+    "ConfigError", "load_config", "load_preset", "parse_config", "AxisConfig", "BusConfig",
+    "CueConfig", "DriveConfig", "EncoderConfig", "GravityConfig", "LimitsConfig", "LoadConfig",
+    "MachineConfig", "PidConfig", "PiSpeedConfig", "PlantConfig", "ShaftConfig", "SineComponent",
+    "TorqueStep", "WatchdogConfig",
+]

@@ -1,0 +1,211 @@
+"""Load a machine configuration from TOML into the typed objects of schema.py.
+
+Every error names the file, the key and what was expected. `[axis_defaults]` is merged under
+every `[axis.NAME]` table (the axis' own values win), so identical axes are written once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
+
+from gateway.config.schema import AxisConfig, MachineConfig
+from gateway.resources import preset_path
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used. Names the file, the key and what was expected."""
+
+    def __init__(self, source: str, key: str, message: str):
+        self.source, self.key, self.message = source, key, message
+        super().__init__(f"{source}: {key}: {message}" if key else f"{source}: {message}")
+
+
+def _deep_merge(base: dict, top: dict) -> dict:
+    out = dict(base)
+    for k, v in top.items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return "an array"
+    return f"{value!r}"
+
+
+class _Builder:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, message: str):
+        raise ConfigError(self.source, key, message)
+
+    def build(self, cls: type, table: Any, key: str):
+        if not isinstance(table, dict):
+            self.fail(key, f"expected a table, got {_describe(table)}")
+        hints = get_type_hints(cls)
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(table) - set(fields))
+        if unknown:
+            where = f"{key}.{unknown[0]}" if key else unknown[0]
+            self.fail(where, f"unknown key (known here: {', '.join(sorted(fields))})")
+        kwargs = {}
+        for name, f in fields.items():
+            sub = f"{key}.{name}" if key else name
+            if name in table:
+                kwargs[name] = self.value(hints[name], table[name], sub, f.metadata)
+            elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                unit = f.metadata.get("unit")
+                what = f.metadata.get("doc", "a value")
+                self.fail(sub, f"missing; expected {what}" + (f" in {unit}" if unit else ""))
+        return cls(**kwargs)
+
+    def value(self, hint: Any, value: Any, key: str, meta: typing.Mapping):
+        origin = get_origin(hint)
+        args = get_args(hint)
+        if origin in (Union, types.UnionType):
+            options = [a for a in args if a is not type(None)]
+            if all(dataclasses.is_dataclass(a) for a in options):
+                return self.tagged(options, value, key)
+            return self.value(options[0], value, key, meta)  # Optional[X]: absence is the None
+        if origin is Literal:
+            if value not in args:
+                self.fail(key, f"expected one of {', '.join(map(repr, args))}, got {_describe(value)}")
+            return value
+        if origin is tuple:
+            if not isinstance(value, list):
+                self.fail(key, f"expected an array, got {_describe(value)}")
+            return tuple(self.value(args[0], v, f"{key}[{i}]", meta) for i, v in enumerate(value))
+        if origin is dict:
+            if not isinstance(value, dict):
+                self.fail(key, f"expected a table, got {_describe(value)}")
+            return {k: self.value(args[1], v, f"{key}.{k}", meta) for k, v in value.items()}
+        if dataclasses.is_dataclass(hint):
+            return self.build(hint, value, key)
+        return self.scalar(hint, value, key, meta)
+
+    def tagged(self, options: list[type], value: Any, key: str):
+        by_tag = {get_type_hints(o)["type"].__args__[0]: o for o in options}
+        if not isinstance(value, dict):
+            self.fail(key, f"expected a table, got {_describe(value)}")
+        tag = value.get("type")
+        if tag not in by_tag:
+            self.fail(f"{key}.type", f"expected one of {', '.join(map(repr, by_tag))}, got {_describe(tag)}")
+        return self.build(by_tag[tag], value, key)
+
+    def scalar(self, hint: Any, value: Any, key: str, meta: typing.Mapping):
+        unit = meta.get("unit") or ""
+        in_unit = f" in {unit}" if unit and unit != "1" else ""
+        if hint is bool:
+            if not isinstance(value, bool):
+                self.fail(key, f"expected true or false, got {_describe(value)}")
+            return value
+        if hint is str:
+            if not isinstance(value, str):
+                self.fail(key, f"expected a string, got {_describe(value)}")
+            return value
+        if hint is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                self.fail(key, f"expected a whole number{in_unit}, got {_describe(value)}")
+        elif hint is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                self.fail(key, f"expected a number{in_unit}, got {_describe(value)}")
+            value = float(value)
+            if not math.isfinite(value):
+                self.fail(key, f"expected a finite number{in_unit}, got {value!r}")
+        else:  # pragma: no cover - a schema type the loader does not know
+            self.fail(key, f"unsupported schema type {hint!r}")
+        ge, gt, le = meta.get("ge"), meta.get("gt"), meta.get("le")
+        if ge is not None and value < ge:
+            self.fail(key, f"expected a value >= {ge:g}{in_unit}, got {value!r}")
+        if gt is not None and value <= gt:
+            self.fail(key, f"expected a value > {gt:g}{in_unit}, got {value!r}")
+        if le is not None and value > le:
+            self.fail(key, f"expected a value <= {le:g}{in_unit}, got {value!r}")
+        return value
+
+
+_TORQUE_WIRE_RANGE = 3.2767  # TargetTorque spans +-3276.7 per mille of rated torque
+_VELOCITY_WIRE_RANGE = 327.67  # MotorVelocity spans +-327.67 rad/s at the motor shaft
+
+
+def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
+    if not cfg.axes:
+        b.fail("axis", "expected at least one [axis.NAME] table")
+    nodes: dict[int, str] = {}
+    for name, ax in cfg.axes.items():
+        k = f"axis.{name}"
+        if ax.node in nodes:
+            b.fail(f"{k}.node", f"node {ax.node} is already used by axis {nodes[ax.node]!r}")
+        nodes[ax.node] = name
+        wire_max = _TORQUE_WIRE_RANGE * ax.drive.rated_torque
+        if ax.drive.peak_torque > wire_max:
+            b.fail(f"{k}.drive.peak_torque", f"expected at most {wire_max:g} N·m (3.2767 x rated_torque, "
+                   f"the range of TargetTorque), got {ax.drive.peak_torque!r}")
+        if ax.limits.max_torque > ax.drive.peak_torque:
+            b.fail(f"{k}.limits.max_torque", f"expected at most the drive's peak_torque "
+                   f"{ax.drive.peak_torque:g} N·m, got {ax.limits.max_torque!r}")
+        if ax.watchdog.feedback_timeout < 2.0 / cfg.cycle_hz:
+            b.fail(f"{k}.watchdog.feedback_timeout", f"expected at least two cycles "
+                   f"({2.0 / cfg.cycle_hz:g} s at {cfg.cycle_hz:g} Hz), got {ax.watchdog.feedback_timeout!r}")
+        if ax.drive.command_timeout < 2.0 / cfg.cycle_hz:
+            b.fail(f"{k}.drive.command_timeout", f"expected at least two cycles "
+                   f"({2.0 / cfg.cycle_hz:g} s at {cfg.cycle_hz:g} Hz), got {ax.drive.command_timeout!r}")
+        wants = "speed" if ax.controller.type == "pi_speed" else "position"
+        if ax.cue.kind != wants:
+            b.fail(f"{k}.cue.kind", f"controller {ax.controller.type!r} needs a {wants!r} cue, got {ax.cue.kind!r}")
+        for i, step in enumerate(ax.load.steps):
+            if step.end is not None and step.end < step.start:
+                b.fail(f"{k}.load.steps[{i}].end", f"expected a time after start {step.start:g} s, got {step.end!r}")
+    if cfg.physics_hz < cfg.cycle_hz:
+        b.fail("physics_hz", f"expected at least cycle_hz ({cfg.cycle_hz:g} Hz), got {cfg.physics_hz!r}")
+
+
+def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
+    """Build and validate a MachineConfig from an already parsed TOML document."""
+    b = _Builder(source)
+    data = dict(data)
+    defaults = data.pop("axis_defaults", {})
+    axes = data.pop("axis", None)
+    if not isinstance(defaults, dict):
+        b.fail("axis_defaults", f"expected a table, got {_describe(defaults)}")
+    if axes is None:
+        b.fail("axis", "missing; expected at least one [axis.NAME] table")
+    if not isinstance(axes, dict):
+        b.fail("axis", f"expected a table of [axis.NAME] tables, got {_describe(axes)}")
+    merged = {}
+    for name, table in axes.items():
+        if not isinstance(table, dict):
+            b.fail(f"axis.{name}", f"expected a table, got {_describe(table)}")
+        merged[name] = b.build(AxisConfig, _deep_merge(defaults, table), f"axis.{name}")
+    cfg = b.build(MachineConfig, data, "")
+    cfg = dataclasses.replace(cfg, axes=merged)
+    _check_machine(cfg, b)
+    return cfg
+
+
+def load_config(path: str | Path) -> MachineConfig:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(str(path), "", "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(str(path), "", f"cannot read it: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), "", f"not valid TOML: {exc}") from None
+    return parse_config(data, str(path))
+
+
+def load_preset(name: str) -> MachineConfig:
+    return load_config(preset_path(name))

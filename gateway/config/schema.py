@@ -1,0 +1,174 @@
+"""The configuration schema. Every quantity is SI and referred to the gearbox output.
+
+Each field carries its unit, bounds and a one-line meaning in its metadata; the loader uses them
+for validation and error messages, `lashgate config check` prints them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, Optional, Union
+
+
+def q(unit: str, doc: str, *, default=None, ge: float | None = None, gt: float | None = None,
+      le: float | None = None, required: bool = False):
+    """A configured quantity: unit, meaning and bounds (ge: >=, gt: >, le: <=)."""
+    meta = {"unit": unit, "doc": doc, "ge": ge, "gt": gt, "le": le}
+    if required:
+        return field(metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def section(cls, doc: str = ""):
+    return field(default_factory=cls, metadata={"doc": doc})
+
+
+@dataclass(frozen=True, kw_only=True)
+class BusConfig:
+    interface: str = q("", "python-can interface: virtual, socketcan, udp_multicast, ...", default="virtual")
+    channel: str = q("", "python-can channel, e.g. can0", default="lashgate")
+    bitrate: int = q("bit/s", "nominal bit rate of the bus", default=1_000_000, ge=10_000, le=1_000_000)
+    load_limit: float = q("1", "largest worst-case bus load the gateway accepts", default=0.7, gt=0.0, le=1.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ShaftConfig:
+    model: Literal["dead_zone", "physical", "elasto_backlash"] = q(
+        "", "shaft model (ALGORITHMS.md §1)", default="physical")
+    stiffness: float = q("N·m/rad", "gear and shaft torsional stiffness ks", required=True, gt=0.0)
+    damping: float = q("N·m·s/rad", "inner shaft damping cs", default=0.0, ge=0.0)
+    backlash: float = q("rad", "total play 2α (0.25° = 4.3633e-3 rad)", default=0.0, ge=0.0, le=0.5)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantConfig:
+    motor_inertia: float = q("kg·m²", "motor and gear input inertia Jm, referred to the output", required=True, gt=0.0)
+    load_inertia: float = q("kg·m²", "load inertia Jl", required=True, gt=0.0)
+    motor_viscous: float = q("N·m·s/rad", "motor viscous friction cm", default=0.0, ge=0.0)
+    load_viscous: float = q("N·m·s/rad", "load viscous friction cl", default=0.0, ge=0.0)
+    motor_coulomb: float = q("N·m", "motor Coulomb friction", default=0.0, ge=0.0)
+    load_coulomb: float = q("N·m", "load Coulomb friction", default=0.0, ge=0.0)
+    shaft: ShaftConfig = field(metadata={"doc": "the shaft between the masses"})
+
+
+@dataclass(frozen=True, kw_only=True)
+class DriveConfig:
+    gear_ratio: float = q("1", "motor revolutions per output revolution", default=1.0, gt=0.0)
+    rated_torque: float = q("N·m", "rated output torque; the wire torque is in per mille of it", required=True, gt=0.0)
+    peak_torque: float = q("N·m", "largest output torque the drive delivers", required=True, gt=0.0)
+    delay: float = q("s", "torque loop dead time td", default=0.0, ge=0.0, le=0.1)
+    lag: float = q("s", "torque loop time constant te", default=0.0, ge=0.0, le=0.1)
+    command_timeout: float = q("s", "drive watchdog: zero torque and fault without commands for this long",
+                               default=0.05, gt=0.0, le=10.0)
+    velocity_filter: float = q("s", "time constant of the drive's velocity estimate", default=0.001, ge=0.0, le=1.0)
+    heartbeat_period: float = q("s", "NMT heartbeat period", default=0.1, gt=0.0, le=60.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EncoderConfig:
+    motor_counts_per_rev: int = q("counts", "motor encoder counts per motor revolution", default=4096, ge=4)
+    load_counts_per_rev: int = q("counts", "load encoder counts per output revolution (0: none)", default=0, ge=0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TorqueStep:
+    torque: float = q("N·m", "load disturbance torque Td (positive opposes positive motion)", required=True)
+    start: float = q("s", "when it is applied", default=0.0, ge=0.0)
+    end: Optional[float] = q("s", "when it is removed (absent: never)", default=None, ge=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GravityConfig:
+    """Rod-crank cabin weight minus spring balance (seed 000):
+    Tg(θ) = W·cos(θ0 + θ) − b·(W·cos θ0 − k·θ), W weight_torque, θ0 crank_offset, b balance, k spring_rate."""
+
+    weight_torque: float = q("N·m", "cabin weight on the crank, m·g·r", default=0.0, ge=0.0)
+    crank_offset: float = q("rad", "crank angle from horizontal at mid-stroke", default=0.0, ge=-1.6, le=1.6)
+    balance: float = q("1", "spring balance: 1 full, 0.7 the paper's 30 % under-balance", default=1.0, ge=0.0, le=2.0)
+    spring_rate: float = q("N·m/rad", "slope of the spring torque with crank angle", default=0.0, ge=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoadConfig:
+    gravity: GravityConfig = section(GravityConfig, "weight and spring balance")
+    steps: tuple[TorqueStep, ...] = field(default=(), metadata={"doc": "load torque steps"})
+
+
+@dataclass(frozen=True, kw_only=True)
+class SineComponent:
+    amplitude: float = q("rad", "amplitude (rad/s for a speed cue)", required=True)
+    frequency: float = q("Hz", "frequency", required=True, gt=0.0, le=50.0)
+    phase: float = q("rad", "phase", default=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CueConfig:
+    """The built-in motion cue: offset plus a sum of sines, faded in smoothly."""
+
+    kind: Literal["position", "speed"] = q("", "what the cue commands", default="position")
+    offset: float = q("rad", "constant part (rad/s for a speed cue)", default=0.0)
+    fade_in: float = q("s", "raised-cosine fade-in of the sines", default=1.0, ge=0.0)
+    sines: tuple[SineComponent, ...] = field(default=(), metadata={"doc": "sine components"})
+
+
+@dataclass(frozen=True, kw_only=True)
+class PidConfig:
+    """PID on motor position (referred to the output) with velocity and acceleration feed-forward."""
+
+    type: Literal["pid"] = "pid"
+    kp: float = q("N·m/rad", "proportional gain", required=True, ge=0.0)
+    ki: float = q("N·m/(rad·s)", "integral gain", default=0.0, ge=0.0)
+    kd: float = q("N·m·s/rad", "derivative gain on the speed error", default=0.0, ge=0.0)
+    velocity_ff: float = q("N·m·s/rad", "velocity feed-forward (viscous friction)", default=0.0, ge=0.0)
+    acceleration_ff: float = q("kg·m²", "acceleration feed-forward (total inertia)", default=0.0, ge=0.0)
+    integral_limit: float = q("N·m", "largest integral contribution", default=1e9, ge=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PiSpeedConfig:
+    """PI on motor speed, kp·(Ti·s + 1)/(Ti·s), as seed 001's speed loops."""
+
+    type: Literal["pi_speed"] = "pi_speed"
+    kp: float = q("N·m·s/rad", "proportional gain", required=True, ge=0.0)
+    ti: float = q("s", "integral time", required=True, gt=0.0)
+    integral_limit: float = q("N·m", "largest integral contribution", default=1e9, ge=0.0)
+
+
+ControllerConfig = Union[PidConfig, PiSpeedConfig]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LimitsConfig:
+    max_torque: float = q("N·m", "largest commanded output torque", required=True, gt=0.0)
+    max_slew: float = q("N·m/s", "largest rate of change of the commanded torque", required=True, gt=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WatchdogConfig:
+    feedback_timeout: float = q("s", "fault and zero torque after this long without feedback",
+                                default=0.02, gt=0.0, le=10.0)
+    enable_timeout: float = q("s", "fault if the drive has not enabled after this long", default=0.5, gt=0.0, le=60.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AxisConfig:
+    node: int = q("", "CAN node id of the drive", required=True, ge=1, le=6)
+    plant: PlantConfig = field(metadata={"doc": "the mechanics (used by the emulator)"})
+    drive: DriveConfig = field(metadata={"doc": "the drive and its torque loop"})
+    encoder: EncoderConfig = section(EncoderConfig, "encoders")
+    load: LoadConfig = section(LoadConfig, "load torques (used by the emulator)")
+    controller: ControllerConfig = field(metadata={"doc": "the control law"})
+    limits: LimitsConfig = field(metadata={"doc": "torque limits"})
+    watchdog: WatchdogConfig = section(WatchdogConfig, "gateway-side watchdogs")
+    cue: CueConfig = section(CueConfig, "the built-in motion cue")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MachineConfig:
+    name: str = q("", "machine name", required=True)
+    description: str = q("", "what this machine is", default="")
+    cycle_hz: float = q("Hz", "control cycle (SYNC) rate", default=500.0, gt=0.0, le=4000.0)
+    physics_hz: float = q("Hz", "emulator integration rate", default=20000.0, gt=0.0, le=1e6)
+    heartbeat_period: float = q("s", "gateway heartbeat period", default=0.1, gt=0.0, le=60.0)
+    bus: BusConfig = section(BusConfig, "the CAN bus")
+    axes: dict[str, AxisConfig] = field(default_factory=dict, metadata={"doc": "the axes, [axis.NAME]"})

@@ -1,0 +1,23 @@
+"""The lashgate CAN protocol: typed messages in SI units and the codec built from the DBC."""
+
+from gateway.protocol.codec import Codec, CodecError, NodeScaling
+from gateway.protocol.messages import (
+    DriveFeedback,
+    DriveState,
+    Emergency,
+    ErrorCode,
+    GatewayHeartbeat,
+    GatewayState,
+    Heartbeat,
+    LoadFeedback,
+    Message,
+    NmtState,
+    Sync,
+    TorqueCommand,
+)
+
+__all__ = [
+    "Codec", "CodecError", "NodeScaling", "DriveFeedback", "DriveState", "Emergency", "ErrorCode",
+    "GatewayHeartbeat", "GatewayState", "Heartbeat", "LoadFeedback", "Message", "NmtState", "Sync",
+    "TorqueCommand",
+]

@@ -1,0 +1,226 @@
+"""Codec: CAN frames to typed messages in SI units and back, built from dbc/lashgate.dbc.
+
+This is the only module that knows frame IDs, bit layouts and wire scalings. cantools reads the
+DBC and packs the bits; this module adds the per-node physical scaling (encoder counts per
+revolution, gear ratio, rated torque) that the DBC cannot hold, and refers every quantity to the
+gearbox output.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping
+
+import can
+import cantools
+
+from gateway.protocol.messages import (
+    DriveFeedback,
+    DriveState,
+    Emergency,
+    GatewayHeartbeat,
+    GatewayState,
+    Heartbeat,
+    LoadFeedback,
+    Message,
+    NmtState,
+    Sync,
+    TorqueCommand,
+)
+from gateway.resources import dbc_path
+
+_TWO_PI = 2.0 * math.pi
+_INT32_SPAN = 1 << 32
+
+
+class CodecError(ValueError):
+    """A frame that does not fit the protocol, or a message that cannot be put on the wire."""
+
+
+@dataclass(frozen=True)
+class NodeScaling:
+    """Physical scaling of one drive node. Torques and positions refer to the gearbox output."""
+
+    motor_counts_per_rev: int  # encoder counts per motor revolution
+    gear_ratio: float  # motor revolutions per output revolution
+    rated_torque: float  # N·m at the output; TargetTorque is in per mille of it
+    load_counts_per_rev: int = 0  # load encoder counts per output revolution (0: none)
+
+    @property
+    def motor_rad_per_count(self) -> float:
+        return _TWO_PI / (self.motor_counts_per_rev * self.gear_ratio)
+
+    @property
+    def load_rad_per_count(self) -> float:
+        return _TWO_PI / self.load_counts_per_rev if self.load_counts_per_rev else 0.0
+
+
+def _wrap_int32(counts: int) -> int:
+    return (counts + (1 << 31)) % _INT32_SPAN - (1 << 31)
+
+
+class Codec:
+    """Encode and decode lashgate frames for the configured nodes."""
+
+    def __init__(self, scalings: Mapping[int, NodeScaling], dbc: str | Path | None = None):
+        self.db = cantools.database.load_file(str(dbc or dbc_path()))
+        self.scalings = dict(scalings)
+        self._by_id: dict[int, tuple[str, int, object]] = {}
+        self._by_kind: dict[tuple[str, int], object] = {}
+        for m in self.db.messages:
+            kind, _, suffix = m.name.rpartition("_")
+            if suffix.isdigit():
+                node = int(suffix)
+            else:
+                kind, node = m.name, 0
+            self._by_id[m.frame_id] = (kind, node, m)
+            self._by_kind[(kind, node)] = m
+        self._decoders: dict[str, Callable[[int, dict], Message]] = {
+            "SYNC": self._dec_sync,
+            "GATEWAY_HEARTBEAT": self._dec_gateway_heartbeat,
+            "FEEDBACK": self._dec_feedback,
+            "LOAD_FEEDBACK": self._dec_load_feedback,
+            "COMMAND": self._dec_command,
+            "EMCY": self._dec_emcy,
+            "HEARTBEAT": self._dec_heartbeat,
+        }
+
+    # ------------------------------------------------------------------ spans
+    def position_span(self, node: int) -> float:
+        """Output angle (rad) after which the 32-bit motor position wraps."""
+        return _INT32_SPAN * self._scaling(node).motor_rad_per_count
+
+    def load_position_span(self, node: int) -> float:
+        return _INT32_SPAN * self._scaling(node).load_rad_per_count
+
+    def _scaling(self, node: int) -> NodeScaling:
+        try:
+            return self.scalings[node]
+        except KeyError:
+            raise CodecError(f"node {node} is not configured") from None
+
+    # ----------------------------------------------------------------- decode
+    def decode(self, frame: can.Message) -> Message | None:
+        """The typed message of a frame; None for an ID outside the protocol or an unconfigured node.
+
+        Raises CodecError for a frame with the protocol's ID but the wrong length or flags.
+        """
+        entry = self._by_id.get(frame.arbitration_id)
+        if entry is None or frame.is_extended_id:
+            return None
+        kind, node, m = entry
+        if node and node not in self.scalings:
+            return None
+        if frame.is_error_frame or frame.is_remote_frame:
+            raise CodecError(f"{m.name}: error or remote frame")
+        if len(frame.data) != m.length:
+            raise CodecError(f"{m.name}: DLC {len(frame.data)}, expected {m.length}")
+        values = m.decode(bytes(frame.data), decode_choices=False, scaling=True)
+        return self._decoders[kind](node, values)
+
+    def _dec_sync(self, node: int, v: dict) -> Sync:
+        return Sync(int(v["SyncCounter"]))
+
+    def _dec_gateway_heartbeat(self, node: int, v: dict) -> GatewayHeartbeat:
+        try:
+            return GatewayHeartbeat(NmtState(int(v["NmtState"])), GatewayState(int(v["GatewayState"])))
+        except ValueError as exc:
+            raise CodecError(f"GATEWAY_HEARTBEAT: {exc}") from None
+
+    def _dec_feedback(self, node: int, v: dict) -> DriveFeedback:
+        s = self.scalings[node]
+        raw_state = int(v["DriveState"])
+        if raw_state not in (0, 1, 2):
+            raise CodecError(f"FEEDBACK_{node}: reserved DriveState {raw_state}")
+        return DriveFeedback(
+            node=node,
+            position=int(v["MotorPosition"]) * s.motor_rad_per_count,
+            velocity=float(v["MotorVelocity"]) / s.gear_ratio,
+            state=DriveState(raw_state),
+            torque_saturated=bool(v["TorqueSaturated"]),
+            watchdog_tripped=bool(v["WatchdogTripped"]),
+            alive=int(v["AliveCounter"]),
+        )
+
+    def _dec_load_feedback(self, node: int, v: dict) -> LoadFeedback:
+        s = self.scalings[node]
+        if not s.load_counts_per_rev:
+            raise CodecError(f"LOAD_FEEDBACK_{node}: node {node} has no load encoder configured")
+        return LoadFeedback(node, int(v["LoadPosition"]) * s.load_rad_per_count, int(v["AliveCounter"]))
+
+    def _dec_command(self, node: int, v: dict) -> TorqueCommand:
+        s = self.scalings[node]
+        return TorqueCommand(
+            node=node,
+            torque=float(v["TargetTorque"]) * 1e-3 * s.rated_torque,
+            enable=bool(v["Enable"]),
+            fault_reset=bool(v["FaultReset"]),
+            alive=int(v["AliveCounter"]),
+        )
+
+    def _dec_emcy(self, node: int, v: dict) -> Emergency:
+        return Emergency(node, int(v["ErrorCode"]), int(v["ErrorRegister"]))
+
+    def _dec_heartbeat(self, node: int, v: dict) -> Heartbeat:
+        try:
+            return Heartbeat(node, NmtState(int(v["NmtState"])))
+        except ValueError as exc:
+            raise CodecError(f"HEARTBEAT_{node}: {exc}") from None
+
+    # ----------------------------------------------------------------- encode
+    def encode(self, msg: Message, timestamp: float = 0.0) -> can.Message:
+        """The frame of a typed message. Raises CodecError if a value does not fit its signal."""
+        if isinstance(msg, Sync):
+            kind, node, values = "SYNC", 0, {"SyncCounter": msg.counter}
+        elif isinstance(msg, GatewayHeartbeat):
+            kind, node = "GATEWAY_HEARTBEAT", 0
+            values = {"NmtState": int(msg.nmt_state), "GatewayState": int(msg.state)}
+        elif isinstance(msg, DriveFeedback):
+            s = self._scaling(msg.node)
+            kind, node = "FEEDBACK", msg.node
+            values = {
+                "MotorPosition": _wrap_int32(round(msg.position / s.motor_rad_per_count)),
+                "MotorVelocity": round(msg.velocity * s.gear_ratio * 100.0) / 100.0,
+                "DriveState": int(msg.state),
+                "TorqueSaturated": int(msg.torque_saturated),
+                "WatchdogTripped": int(msg.watchdog_tripped),
+                "AliveCounter": msg.alive,
+            }
+        elif isinstance(msg, LoadFeedback):
+            s = self._scaling(msg.node)
+            if not s.load_counts_per_rev:
+                raise CodecError(f"node {msg.node} has no load encoder configured")
+            kind, node = "LOAD_FEEDBACK", msg.node
+            values = {
+                "LoadPosition": _wrap_int32(round(msg.position / s.load_rad_per_count)),
+                "AliveCounter": msg.alive,
+            }
+        elif isinstance(msg, TorqueCommand):
+            s = self._scaling(msg.node)
+            kind, node = "COMMAND", msg.node
+            values = {
+                "TargetTorque": round(msg.torque / s.rated_torque * 1e4) / 10.0,
+                "Enable": int(msg.enable),
+                "FaultReset": int(msg.fault_reset),
+                "AliveCounter": msg.alive,
+            }
+        elif isinstance(msg, Emergency):
+            self._scaling(msg.node)
+            kind, node = "EMCY", msg.node
+            values = {"ErrorCode": msg.error_code, "ErrorRegister": msg.error_register}
+        elif isinstance(msg, Heartbeat):
+            self._scaling(msg.node)
+            kind, node, values = "HEARTBEAT", msg.node, {"NmtState": int(msg.state)}
+        else:
+            raise CodecError(f"not a lashgate message: {msg!r}")
+        m = self._by_kind.get((kind, node))
+        if m is None:
+            raise CodecError(f"no {kind} message for node {node} in the DBC")
+        try:
+            data = m.encode(values, scaling=True, strict=True)
+        except (cantools.database.EncodeError, ValueError, KeyError) as exc:
+            raise CodecError(f"{m.name}: {exc}") from None
+        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False,
+                           timestamp=timestamp, dlc=m.length)

@@ -1,0 +1,93 @@
+"""Typed protocol messages. SI units, referred to the gearbox output; no bit layouts here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Union
+
+
+class DriveState(IntEnum):
+    DISABLED = 0
+    ENABLED = 1
+    FAULT = 2
+
+
+class NmtState(IntEnum):
+    BOOT_UP = 0
+    STOPPED = 4
+    OPERATIONAL = 5
+    PRE_OPERATIONAL = 127
+
+
+class GatewayState(IntEnum):
+    STARTING = 0
+    RUNNING = 1
+    FAULT = 2
+    STOPPING = 3
+
+
+class ErrorCode(IntEnum):
+    """CiA 301 emergency error codes the drives use."""
+
+    NO_ERROR = 0x0000
+    OVER_CURRENT = 0x2310
+    DEVICE_HARDWARE = 0x5000
+    INTERNAL_SOFTWARE = 0x6100
+    ENCODER_FAULT = 0x7305
+    COMMAND_TIMEOUT = 0x8130
+    FOLLOWING_ERROR = 0x8611
+
+
+@dataclass(frozen=True, slots=True)
+class Sync:
+    counter: int
+
+
+@dataclass(frozen=True, slots=True)
+class DriveFeedback:
+    node: int
+    position: float  # rad, motor encoder referred to the gearbox output (wraps, see Codec.position_span)
+    velocity: float  # rad/s, motor speed referred to the gearbox output
+    state: DriveState
+    torque_saturated: bool
+    watchdog_tripped: bool
+    alive: int
+
+
+@dataclass(frozen=True, slots=True)
+class LoadFeedback:
+    node: int
+    position: float  # rad, load encoder at the gearbox output (wraps, see Codec.load_position_span)
+    alive: int
+
+
+@dataclass(frozen=True, slots=True)
+class TorqueCommand:
+    node: int
+    torque: float  # N·m at the gearbox output
+    enable: bool
+    fault_reset: bool
+    alive: int
+
+
+@dataclass(frozen=True, slots=True)
+class Emergency:
+    node: int
+    error_code: int  # an ErrorCode value, or an unknown code passed through
+    error_register: int
+
+
+@dataclass(frozen=True, slots=True)
+class Heartbeat:
+    node: int
+    state: NmtState
+
+
+@dataclass(frozen=True, slots=True)
+class GatewayHeartbeat:
+    nmt_state: NmtState
+    state: GatewayState
+
+
+Message = Union[Sync, DriveFeedback, LoadFeedback, TorqueCommand, Emergency, Heartbeat, GatewayHeartbeat]
