@@ -1,0 +1,72 @@
+"""EmulatorCore: every drive on one bus, behind the protocol. Sans-I/O.
+
+on_frame(frame, t) and on_tick(t) return the frames the drives put on the bus: FEEDBACK (and
+LOAD_FEEDBACK) in answer to SYNC, EMCY on faults, heartbeats. Physics is integrated on a fixed
+grid of 1/physics_hz up to the time of each call, so it always runs finer than the bus cycle.
+"""
+
+from __future__ import annotations
+
+import can
+
+from gateway.config import MachineConfig
+from gateway.protocol import Codec, CodecError, Heartbeat, NmtState, Sync, TorqueCommand
+from emulator.drive import DriveModel
+from gateway.protocol.scaling import codec_for
+
+
+class EmulatorCore:
+    def __init__(self, cfg: MachineConfig, codec: Codec | None = None):
+        self.cfg = cfg
+        self.codec = codec or codec_for(cfg)
+        self.drives = {ax.node: DriveModel(name, ax) for name, ax in cfg.axes.items()}
+        self.by_name = {d.name: d for d in self.drives.values()}
+        self.h = 1.0 / cfg.physics_hz
+        self._steps = 0  # physics steps taken; time = steps * h
+        self._next_heartbeat = {n: 0.0 for n in self.drives}
+        self.frames_in = self.frames_out = self.bad_frames = 0
+
+    @property
+    def t(self) -> float:
+        return self._steps * self.h
+
+    def advance_to(self, t: float) -> None:
+        target = int(t / self.h + 1e-9)
+        h, drives = self.h, tuple(self.drives.values())
+        while self._steps < target:
+            self._steps += 1
+            now = self._steps * h
+            for d in drives:
+                d.step(now, h)
+
+    def on_frame(self, frame: can.Message, t: float) -> list[can.Message]:
+        self.advance_to(t)
+        self.frames_in += 1
+        try:
+            msg = self.codec.decode(frame)
+        except CodecError:
+            self.bad_frames += 1
+            return []
+        out: list = []
+        if isinstance(msg, Sync):
+            for d in self.drives.values():
+                out.extend(d.feedback(t))
+        elif isinstance(msg, TorqueCommand):
+            out.extend(self.drives[msg.node].on_command(msg, t))
+        return self._encode(out, t)
+
+    def on_tick(self, t: float) -> list[can.Message]:
+        self.advance_to(t)
+        out: list = []
+        for node, d in self.drives.items():
+            out.extend(d.check_watchdog(t))
+            if t >= self._next_heartbeat[node]:
+                state = NmtState.OPERATIONAL
+                out.append(Heartbeat(node, state))
+                self._next_heartbeat[node] = t + d.cfg.drive.heartbeat_period
+        return self._encode(out, t)
+
+    def _encode(self, msgs: list, t: float) -> list[can.Message]:
+        frames = [self.codec.encode(m, t) for m in msgs]
+        self.frames_out += len(frames)
+        return frames

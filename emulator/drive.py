@@ -1,0 +1,121 @@
+"""One emulated drive: power-stage state machine, command watchdog, torque loop, plant, encoders.
+
+Sans-I/O: it is given commands and times and returns what the drive would report. The states
+mirror the FEEDBACK frame's DriveState: DISABLED (power stage off, zero torque), ENABLED
+(following the torque reference), FAULT (latched, zero torque, cleared only by FaultReset).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from gateway.config import AxisConfig
+from gateway.protocol import DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand
+from emulator.actuator import TorqueActuator
+from emulator.encoder import Encoder
+from emulator.plant import TwoMassPlant
+
+_VELOCITY_WIRE_MAX = 327.67  # rad/s at the motor shaft, the range of MotorVelocity
+
+
+@dataclass
+class DriveCounters:
+    commands: int = 0
+    command_alive_gaps: int = 0
+    feedback_sent: int = 0
+    watchdog_trips: int = 0
+
+
+class DriveModel:
+    def __init__(self, name: str, cfg: AxisConfig):
+        self.name, self.cfg, self.node = name, cfg, cfg.node
+        d = cfg.drive
+        self.plant = TwoMassPlant(cfg.plant, cfg.load)
+        self.actuator = TorqueActuator(d.delay, d.lag, d.peak_torque)
+        rad_per_count = 2.0 * math.pi / (cfg.encoder.motor_counts_per_rev * d.gear_ratio)
+        self.motor_encoder = Encoder(rad_per_count, d.velocity_filter)
+        self.load_encoder = (Encoder(2.0 * math.pi / cfg.encoder.load_counts_per_rev)
+                             if cfg.encoder.load_counts_per_rev else None)
+        self.velocity_limit = _VELOCITY_WIRE_MAX / d.gear_ratio
+        self.state = DriveState.DISABLED
+        self.fault_code = ErrorCode.NO_ERROR
+        self.watchdog_tripped = False
+        self.last_command_t: float | None = None
+        self._last_cmd_alive: int | None = None
+        self._alive = 0
+        self._load_alive = 0
+        self.counters = DriveCounters()
+
+    # --------------------------------------------------------------- control
+    def start_enabled(self, torque: float, t: float) -> None:
+        """Begin a run already enabled, holding this torque (a run that starts in steady state)."""
+        self.state = DriveState.ENABLED
+        self.actuator.hold(torque)
+        self.last_command_t = t
+
+    def on_command(self, cmd: TorqueCommand, t: float) -> list[Emergency]:
+        """Apply a command frame. Returns the EMCY messages it causes."""
+        c = self.counters
+        c.commands += 1
+        if self._last_cmd_alive is not None and cmd.alive != (self._last_cmd_alive + 1) % 256:
+            c.command_alive_gaps += 1
+        self._last_cmd_alive = cmd.alive
+        self.last_command_t = t
+        out: list[Emergency] = []
+        if self.state == DriveState.FAULT:
+            if cmd.fault_reset:
+                self.state = DriveState.DISABLED
+                self.fault_code = ErrorCode.NO_ERROR
+                self.watchdog_tripped = False
+                out.append(Emergency(self.node, ErrorCode.NO_ERROR, 0))
+            return out
+        if cmd.enable:
+            self.state = DriveState.ENABLED
+            if not math.isfinite(cmd.torque):
+                return self._fault(ErrorCode.INTERNAL_SOFTWARE)
+            self.actuator.command(t, cmd.torque)
+        elif self.state == DriveState.ENABLED:
+            self.state = DriveState.DISABLED
+            self.actuator.cut()
+        return out
+
+    def check_watchdog(self, t: float) -> list[Emergency]:
+        if (self.state == DriveState.ENABLED and self.last_command_t is not None
+                and t - self.last_command_t > self.cfg.drive.command_timeout + 1e-9):
+            self.watchdog_tripped = True
+            self.counters.watchdog_trips += 1
+            return self._fault(ErrorCode.COMMAND_TIMEOUT)
+        return []
+
+    def _fault(self, code: ErrorCode) -> list[Emergency]:
+        self.state = DriveState.FAULT
+        self.fault_code = code
+        self.actuator.cut()
+        return [Emergency(self.node, int(code), 0x01)]
+
+    # --------------------------------------------------------------- physics
+    def step(self, t: float, h: float) -> None:
+        """One physics sub-step ending at time t."""
+        tm = self.actuator.advance(t, h) if self.state == DriveState.ENABLED else 0.0
+        self.plant.step(h, tm)
+
+    # -------------------------------------------------------------- feedback
+    def feedback(self, t: float) -> list:
+        p = self.plant
+        pos, vel = self.motor_encoder.sample(p.theta_m, t)
+        vel = max(-self.velocity_limit, min(self.velocity_limit, vel))
+        out: list = [DriveFeedback(self.node, pos, vel, self.state, self.actuator.saturated,
+                                   self.watchdog_tripped, self._alive)]
+        self._alive = (self._alive + 1) % 256
+        if self.load_encoder is not None:
+            out.append(LoadFeedback(self.node, self.load_encoder.quantise(p.theta_l), self._load_alive))
+            self._load_alive = (self._load_alive + 1) % 256
+        self.counters.feedback_sent += 1
+        return out
+
+    def settle(self, position: float, speed: float, t: float) -> float:
+        """Put the mechanics in steady state; return the holding motor torque."""
+        torque = self.plant.settle(position, speed, t)
+        self.motor_encoder.preset(self.plant.theta_m, speed, t)
+        return torque

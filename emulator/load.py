@@ -1,0 +1,34 @@
+"""Load torques: disturbance steps and the rod-crank weight minus its spring balance (seed 000)."""
+
+from __future__ import annotations
+
+import math
+
+from gateway.config import LoadConfig
+
+
+class LoadTorque:
+    """Td(t) + Tg(θl): torque opposing positive load motion, in N·m."""
+
+    def __init__(self, cfg: LoadConfig):
+        g = cfg.gravity
+        self.w, self.offset, self.balance, self.k = g.weight_torque, g.crank_offset, g.balance, g.spring_rate
+        self._w_cos0 = g.weight_torque * math.cos(g.crank_offset)
+        self.steps = [(s.start, math.inf if s.end is None else s.end, s.torque) for s in cfg.steps]
+
+    def gravity(self, theta: float) -> float:
+        if not self.w:
+            return 0.0
+        return self.w * math.cos(self.offset + theta) - self.balance * (self._w_cos0 - self.k * theta)
+
+    def disturbance(self, t: float) -> float:
+        total = 0.0
+        for start, end, torque in self.steps:
+            if start <= t < end:
+                total += torque
+        return total
+
+    def __call__(self, t: float, theta: float) -> float:
+        if self.steps:
+            return self.disturbance(t) + self.gravity(theta)
+        return self.gravity(theta) if self.w else 0.0

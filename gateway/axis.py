@@ -1,0 +1,224 @@
+"""One axis of the gateway: its state machine, watchdogs, controller and limits. Sans-I/O.
+
+States: DISABLED (commands with Enable=0) → ENABLING (Enable=1, zero torque, until the drive
+reports Enabled) → ENABLED (controller output through the limiter) → FAULT (Enable=0, zero
+torque, latched until an explicit reset). Every path to FAULT ends in zero torque:
+feedback silence longer than watchdog.feedback_timeout, a drive that reports Fault or sends an
+EMCY, a drive that leaves Enabled on its own, a drive that does not enable in time, and a
+controller output that is not a finite number.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+from gateway.config import AxisConfig
+from gateway.control import AxisFeedback, Controller, Reference, TorqueLimiter
+from gateway.protocol import DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand
+
+
+class AxisState(str, Enum):
+    DISABLED = "disabled"
+    ENABLING = "enabling"
+    ENABLED = "enabled"
+    FAULT = "fault"
+
+
+class Unwrapper:
+    """Continuous angle from one that wraps with the given span (0: never wraps)."""
+
+    def __init__(self, span: float):
+        self.span = span
+        self._last: float | None = None
+        self._offset = 0.0
+
+    def __call__(self, angle: float) -> float:
+        if self._last is not None and self.span:
+            d = angle - self._last
+            if d > self.span / 2:
+                self._offset -= self.span
+            elif d < -self.span / 2:
+                self._offset += self.span
+        self._last = angle
+        return angle + self._offset
+
+
+@dataclass
+class AxisStats:
+    feedback: int = 0
+    load_feedback: int = 0
+    commands: int = 0
+    feedback_alive_gaps: int = 0
+    missed_cycles: int = 0
+    emergencies: int = 0
+    faults: int = 0
+    peak_torque: float = 0.0
+    error_sq_sum: float = 0.0
+    error_peak: float = 0.0
+    error_samples: int = 0
+    fault_reasons: list[str] = field(default_factory=list)
+
+    @property
+    def rms_error(self) -> float:
+        return math.sqrt(self.error_sq_sum / self.error_samples) if self.error_samples else 0.0
+
+
+class Axis:
+    def __init__(self, name: str, cfg: AxisConfig, controller: Controller,
+                 position_span: float = 0.0, load_position_span: float = 0.0):
+        self.name, self.cfg, self.node = name, cfg, cfg.node
+        self.controller = controller
+        self.limiter = TorqueLimiter(cfg.limits)
+        self.speed_loop = cfg.controller.type == "pi_speed"
+        self._unwrap_motor = Unwrapper(position_span)
+        self._unwrap_load = Unwrapper(load_position_span)
+        self.state = AxisState.DISABLED
+        self.fault_reason: str | None = None
+        self.drive_state: DriveState | None = None
+        self.motor_position = self.motor_velocity = 0.0
+        self.load_position: float | None = None
+        self.last_feedback_t: float | None = None
+        self.reference = Reference()
+        self.torque = 0.0
+        self.stats = AxisStats()
+        self._since: float | None = None  # when the current watchdog period started
+        self._enable_t = 0.0
+        self._reset_pending = False
+        self._alive = 0
+        self._fb_alive: int | None = None
+        self._last_control_cycle: float | None = None
+        self.has_load_encoder = cfg.encoder.load_counts_per_rev > 0
+        self.fresh = False  # FEEDBACK received since the last SYNC
+        self.load_fresh = False  # LOAD_FEEDBACK received since the last SYNC
+        self.commanded = False  # COMMAND sent since the last SYNC
+
+    # ------------------------------------------------------------ requests
+    def request_enable(self, t: float) -> None:
+        if self.state == AxisState.DISABLED:
+            self.state, self._enable_t, self._since = AxisState.ENABLING, t, t
+
+    def request_disable(self) -> None:
+        if self.state in (AxisState.ENABLING, AxisState.ENABLED):
+            self.state = AxisState.DISABLED
+            self.torque = 0.0
+
+    def request_reset(self) -> None:
+        if self.state == AxisState.FAULT:
+            self._reset_pending = True
+
+    def start_enabled(self, torque: float, t: float) -> None:
+        """Begin a run already enabled at this torque (a run that starts in steady state)."""
+        self.state, self._since, self.drive_state = AxisState.ENABLED, t, DriveState.ENABLED
+        self.controller.reset(torque)
+        self.limiter.reset(torque)
+        self.torque = torque
+
+    def fault(self, reason: str) -> None:
+        if self.state != AxisState.FAULT:
+            self.state, self.fault_reason = AxisState.FAULT, reason
+            self.stats.faults += 1
+            self.stats.fault_reasons.append(reason)
+        self.torque = 0.0
+        self.limiter.reset(0.0)
+
+    # ------------------------------------------------------------- inputs
+    @property
+    def active(self) -> bool:
+        return self.state in (AxisState.ENABLING, AxisState.ENABLED)
+
+    def on_feedback(self, fb: DriveFeedback, t: float) -> None:
+        s = self.stats
+        s.feedback += 1
+        if self._fb_alive is not None and fb.alive != (self._fb_alive + 1) % 256:
+            s.feedback_alive_gaps += 1
+        self._fb_alive = fb.alive
+        self.motor_position = self._unwrap_motor(fb.position)
+        self.motor_velocity = fb.velocity
+        self.drive_state = fb.state
+        self.last_feedback_t = t
+        self.fresh = True
+        if self.active:
+            if fb.state == DriveState.FAULT:
+                self.fault("drive reports Fault" + (" (its command watchdog tripped)" if fb.watchdog_tripped else ""))
+            elif self.state == AxisState.ENABLED and fb.state != DriveState.ENABLED:
+                self.fault(f"drive left Enabled on its own (now {fb.state.name})")
+
+    def on_load_feedback(self, lf: LoadFeedback, t: float) -> None:
+        self.stats.load_feedback += 1
+        self.load_position = self._unwrap_load(lf.position)
+        self.load_fresh = True
+
+    @property
+    def ready(self) -> bool:
+        """This cycle's feedback is complete and no command has been sent for it yet."""
+        return self.fresh and not self.commanded and (self.load_fresh or not self.has_load_encoder)
+
+    def new_cycle(self) -> None:
+        self.fresh = self.load_fresh = self.commanded = False
+
+    def on_emergency(self, em: Emergency, t: float) -> None:
+        self.stats.emergencies += 1
+        if em.error_code != ErrorCode.NO_ERROR and self.active:
+            try:
+                name = ErrorCode(em.error_code).name
+            except ValueError:
+                name = "unknown"
+            self.fault(f"drive EMCY 0x{em.error_code:04X} ({name})")
+
+    def check(self, t: float) -> None:
+        """Watchdogs; call once per cycle."""
+        if not self.active:
+            return
+        wd = self.cfg.watchdog
+        last = self.last_feedback_t if self.last_feedback_t is not None and self.last_feedback_t >= self._since else self._since
+        if t - last > wd.feedback_timeout + 1e-9:
+            self.fault(f"feedback silent for {t - last:.3f} s (limit {wd.feedback_timeout:g} s)")
+        elif self.state == AxisState.ENABLING and t - self._enable_t > wd.enable_timeout + 1e-9:
+            self.fault(f"drive did not enable within {wd.enable_timeout:g} s")
+
+    # ------------------------------------------------------------ output
+    def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
+        """The command for this cycle (call after this cycle's feedback, or when it is missing)."""
+        dt = nominal_dt if self._last_control_cycle is None else max(cycle_t - self._last_control_cycle, 0.0)
+        self._last_control_cycle = cycle_t
+        self.reference = reference
+        self.commanded = True
+        if self.state == AxisState.ENABLING and self.drive_state == DriveState.ENABLED:
+            self.state = AxisState.ENABLED
+            self.controller.reset(0.0)
+            self.limiter.reset(0.0)
+        enable = fault_reset = False
+        torque = 0.0
+        if self.state == AxisState.ENABLED:
+            fb = AxisFeedback(self.motor_position, self.motor_velocity, self.load_position, self.torque)
+            try:
+                torque = self.limiter.apply(self.controller.step(reference, fb, dt), dt)
+                enable = True
+            except (ValueError, ArithmeticError) as exc:
+                self.fault(f"controller failed: {exc}")
+                torque = 0.0
+            self._score(reference)
+        elif self.state == AxisState.ENABLING:
+            enable = True
+        elif self.state == AxisState.FAULT and self._reset_pending:
+            fault_reset, self._reset_pending = True, False
+            self.state, self.fault_reason = AxisState.DISABLED, None
+        self.torque = torque
+        self.stats.peak_torque = max(self.stats.peak_torque, abs(torque))
+        self.stats.commands += 1
+        cmd = TorqueCommand(self.node, torque, enable, fault_reset, self._alive)
+        self._alive = (self._alive + 1) % 256
+        return cmd
+
+    def _score(self, ref: Reference) -> None:
+        if self.speed_loop:
+            e = ref.velocity - self.motor_velocity
+        else:
+            measured = self.load_position if self.load_position is not None else self.motor_position
+            e = ref.position - measured
+        s = self.stats
+        s.error_sq_sum += e * e
+        s.error_samples += 1
+        s.error_peak = max(s.error_peak, abs(e))

@@ -1,0 +1,34 @@
+"""What a controller is given and what it returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+
+@dataclass(frozen=True, slots=True)
+class Reference:
+    """Where the axis should be: position (rad), velocity (rad/s), acceleration (rad/s²) at the
+    gearbox output. A speed loop reads only velocity and acceleration."""
+
+    position: float = 0.0
+    velocity: float = 0.0
+    acceleration: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class AxisFeedback:
+    """What the gateway knows of an axis this cycle, referred to the gearbox output."""
+
+    motor_position: float  # rad, unwrapped
+    motor_velocity: float  # rad/s
+    load_position: float | None  # rad, unwrapped; None without a load encoder
+    last_torque: float  # N·m, the command sent last cycle (after limits)
+
+
+class Controller(Protocol):
+    def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
+        """The torque (N·m at the output) for this cycle, before limits."""
+
+    def reset(self, torque: float = 0.0) -> None:
+        """Clear the state; start bumplessly at this torque."""

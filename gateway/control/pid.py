@@ -1,0 +1,30 @@
+"""PID on motor position with velocity and acceleration feed-forward."""
+
+from __future__ import annotations
+
+from gateway.config import PidConfig
+from gateway.control.base import AxisFeedback, Reference
+
+
+class PidPosition:
+    """u = kp·e + ki·∫e + kd·ė + velocity_ff·ω_ref + acceleration_ff·a_ref, e = θ_ref − θm.
+
+    ė is the speed error ω_ref − ωm from the drive's velocity (no differentiation of a noisy
+    position). The integral is clamped at integral_limit (N·m) against wind-up.
+    """
+
+    def __init__(self, cfg: PidConfig):
+        self.cfg = cfg
+        self.integral = 0.0  # N·m, the integral term's contribution
+
+    def reset(self, torque: float = 0.0) -> None:
+        lim = self.cfg.integral_limit
+        self.integral = max(-lim, min(lim, torque))
+
+    def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
+        c = self.cfg
+        e = reference.position - feedback.motor_position
+        lim = c.integral_limit
+        self.integral = max(-lim, min(lim, self.integral + c.ki * e * dt))
+        return (c.kp * e + self.integral + c.kd * (reference.velocity - feedback.motor_velocity)
+                + c.velocity_ff * reference.velocity + c.acceleration_ff * reference.acceleration)

@@ -1,0 +1,91 @@
+"""Lock-step runner: cores exchange encoded frames under a simulated clock.
+
+Every frame a core returns is delivered to every other core (a CAN bus is a broadcast medium)
+after `latency` seconds, plus a uniform jitter, unless the seeded loss draw drops it. Ticks and
+deliveries are events in one queue ordered by time and then by insertion, so two runs with the
+same inputs are identical.
+"""
+
+from __future__ import annotations
+
+import heapq
+import random
+from dataclasses import dataclass
+from typing import Callable
+
+import can
+
+from gateway.runners.node import Core
+
+
+@dataclass(frozen=True)
+class LinkModel:
+    latency: float = 50e-6  # s, from send to delivery (a 100-bit frame at 1 Mbit/s is 0.1 ms)
+    jitter: float = 0.0  # s, uniform extra delay
+    loss: float = 0.0  # probability that a frame is lost
+    seed: int = 0
+
+
+@dataclass
+class _Node:
+    core: Core
+    period: float
+    phase: float
+    ticks: int = 0
+
+
+class LockStep:
+    def __init__(self, link: LinkModel = LinkModel()):
+        self.link = link
+        self._rng = random.Random(link.seed)
+        self._nodes: list[_Node] = []
+        self._queue: list[tuple[float, int, int, object]] = []
+        self._seq = 0
+        self.t = 0.0
+        self.frames_delivered = self.frames_lost = 0
+        self.trace: Callable[[float, int, can.Message], None] | None = None  # (t, sender, frame)
+
+    def add(self, core: Core, period: float, phase: float = 0.0) -> int:
+        """Add a core ticked every `period` s from `phase`; returns its index."""
+        self._nodes.append(_Node(core, period, phase))
+        idx = len(self._nodes) - 1
+        self._push(phase, idx, None)
+        return idx
+
+    def _push(self, t: float, idx: int, frame: object) -> None:
+        heapq.heappush(self._queue, (t, self._seq, idx, frame))
+        self._seq += 1
+
+    def _broadcast(self, sender: int, frames: list[can.Message], t: float) -> None:
+        link = self.link
+        for f in frames:
+            if self.trace is not None:
+                self.trace(t, sender, f)
+            for idx in range(len(self._nodes)):
+                if idx == sender:
+                    continue
+                if link.loss and self._rng.random() < link.loss:
+                    self.frames_lost += 1
+                    continue
+                delay = link.latency + (self._rng.uniform(0.0, link.jitter) if link.jitter else 0.0)
+                self._push(t + delay, idx, f)
+
+    def run_until(self, t_end: float, on_tick: Callable[[int, float], None] | None = None) -> None:
+        """Process events up to t_end. on_tick(node index, t) is called before each tick."""
+        q = self._queue
+        while q and q[0][0] <= t_end + 1e-12:
+            t, _, idx, frame = heapq.heappop(q)
+            self.t = t
+            node = self._nodes[idx]
+            if frame is None:
+                if on_tick is not None:
+                    on_tick(idx, t)
+                out = node.core.on_tick(t)
+                node.ticks += 1
+                self._push(node.phase + node.ticks * node.period, idx, None)
+            else:
+                self.frames_delivered += 1
+                out = node.core.on_frame(frame, t)
+            if out:
+                self._broadcast(idx, out, t)
+        self.t = t_end

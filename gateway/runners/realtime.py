@@ -1,0 +1,107 @@
+"""Real-time runner: one core on a python-can Bus, paced by a monotonic clock.
+
+The loop waits on bus.recv until the next deadline, feeds every frame to the core and sends what
+it returns; at each deadline it calls on_tick. It measures its own lateness (how long after its
+deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer full) instead of
+dying on them. Core time starts at 0 when run() starts.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from array import array
+from dataclasses import dataclass, field
+from typing import Callable
+
+import can
+
+from gateway.runners.node import Core
+
+
+@dataclass
+class RunnerStats:
+    ticks: int = 0
+    late_ticks: int = 0  # ticks that ran more than late_threshold after their deadline
+    skipped_ticks: int = 0  # deadlines passed over entirely because the loop fell a period behind
+    frames_sent: int = 0
+    frames_received: int = 0
+    send_errors: int = 0
+    last_send_error: str = ""
+    lateness: array = field(default_factory=lambda: array("d"))  # s, one per tick (bounded)
+
+    MAX_SAMPLES = 2_000_000
+
+    def lateness_percentile(self, p: float) -> float:
+        if not self.lateness:
+            return 0.0
+        s = sorted(self.lateness)
+        return s[min(len(s) - 1, int(p / 100.0 * len(s)))]
+
+
+class RealTimeRunner:
+    def __init__(self, core: Core, bus: can.BusABC, period: float, *,
+                 clock: Callable[[], float] = time.monotonic, log: can.Listener | None = None,
+                 late_threshold: float | None = None):
+        self.core, self.bus, self.period = core, bus, period
+        self.clock, self.log = clock, log
+        self.late_threshold = 0.2 * period if late_threshold is None else late_threshold
+        self.stats = RunnerStats()
+        self.t = 0.0
+        self._t0 = 0.0
+
+    def now(self) -> float:
+        return self.clock() - self._t0
+
+    def _send(self, frames: list[can.Message], t: float) -> None:
+        for f in frames:
+            try:
+                self.bus.send(f)
+            except can.CanError as exc:
+                self.stats.send_errors += 1
+                self.stats.last_send_error = str(exc)
+                continue
+            self.stats.frames_sent += 1
+            if self.log is not None:
+                f.timestamp, f.is_rx = t, False
+                self.log(f)
+
+    def run(self, duration: float | None = None, stop: threading.Event | None = None,
+            on_tick: Callable[[float], None] | None = None) -> RunnerStats:
+        """Run until `duration` seconds of core time have passed or `stop` is set."""
+        st = self.stats
+        self._t0 = self.clock()
+        next_tick = 0.0
+        while True:
+            now = self.now()
+            if duration is not None and now >= duration:
+                break
+            if stop is not None and stop.is_set():
+                break
+            if now >= next_tick:
+                late = now - next_tick
+                if len(st.lateness) < st.MAX_SAMPLES:
+                    st.lateness.append(late)
+                if late > self.late_threshold:
+                    st.late_ticks += 1
+                if on_tick is not None:
+                    on_tick(now)
+                self.t = now
+                self._send(self.core.on_tick(now), now)
+                st.ticks += 1
+                next_tick += self.period
+                if now - next_tick > self.period:  # fell more than a period behind: skip ahead
+                    missed = int((now - next_tick) / self.period)
+                    st.skipped_ticks += missed
+                    next_tick += missed * self.period
+                continue
+            frame = self.bus.recv(timeout=max(0.0, next_tick - now))
+            if frame is None:
+                continue
+            t = self.now()
+            st.frames_received += 1
+            if self.log is not None:
+                frame.timestamp, frame.is_rx = t, True
+                self.log(frame)
+            self._send(self.core.on_frame(frame, t), t)
+        return st
