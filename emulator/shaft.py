@@ -123,8 +123,28 @@ class ElastoBacklashShaft:
     potential = DeadZoneShaft.potential
 
 
+class SpringDamperShaft:
+    """No play: Ts = ks·θd + cs·θ̇d, pushing and pulling. Every model with zero play is this one."""
+
+    def __init__(self, stiffness: float, damping: float, alpha: float = 0.0):
+        self.ks, self.cs, self.alpha = stiffness, damping, 0.0
+        self.in_contact = True
+        self.gap_position = 0.0
+
+    def reset(self, theta_d: float) -> None:
+        pass
+
+    def torque(self, theta_d: float, omega_d: float, h: float) -> float:
+        return self.ks * theta_d + self.cs * omega_d
+
+    def potential(self, theta_d: float) -> float:
+        return 0.5 * self.ks * theta_d * theta_d
+
+
 SHAFT_MODELS = {"dead_zone": DeadZoneShaft, "physical": PhysicalShaft, "elasto_backlash": ElastoBacklashShaft}
 
 
 def make_shaft(cfg: ShaftConfig):
+    if cfg.backlash == 0.0:
+        return SpringDamperShaft(cfg.stiffness, cfg.damping)
     return SHAFT_MODELS[cfg.model](cfg.stiffness, cfg.damping, cfg.backlash / 2.0)

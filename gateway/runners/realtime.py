@@ -48,7 +48,8 @@ class RealTimeRunner:
         self.late_threshold = 0.2 * period if late_threshold is None else late_threshold
         self.stats = RunnerStats()
         self.t = 0.0
-        self._t0 = 0.0
+        self._t0: float | None = None
+        self._next_tick = 0.0
 
     def now(self) -> float:
         return self.clock() - self._t0
@@ -66,15 +67,19 @@ class RealTimeRunner:
                 f.timestamp, f.is_rx = t, False
                 self.log(f)
 
-    def run(self, duration: float | None = None, stop: threading.Event | None = None,
+    def run(self, until: float | None = None, stop: threading.Event | None = None,
             on_tick: Callable[[float], None] | None = None) -> RunnerStats:
-        """Run until `duration` seconds of core time have passed or `stop` is set."""
+        """Run until core time `until` (None: forever) or until `stop` is set.
+
+        The first call starts the core's clock at 0; a later call resumes on the same clock.
+        """
         st = self.stats
-        self._t0 = self.clock()
-        next_tick = 0.0
+        if self._t0 is None:
+            self._t0 = self.clock()
+        next_tick = self._next_tick
         while True:
             now = self.now()
-            if duration is not None and now >= duration:
+            if until is not None and now >= until:
                 break
             if stop is not None and stop.is_set():
                 break
@@ -104,4 +109,5 @@ class RealTimeRunner:
                 frame.timestamp, frame.is_rx = t, True
                 self.log(frame)
             self._send(self.core.on_frame(frame, t), t)
+        self._next_tick = next_tick
         return st

@@ -1,0 +1,1 @@
+"""The lock-step bench: scenarios from the papers, scored on the backlash plant and a zero-play twin."""

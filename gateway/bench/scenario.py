@@ -1,0 +1,36 @@
+"""Scenarios: named lock-step experiments. Each returns the bench JSON document.
+
+    {"scenario": NAME, "description": ..., "runs": [{"controller": ..., "plant": "backlash"|"twin",
+      ..., "metrics": {...}}], ...}
+
+A scenario registers itself with @scenario; `lashgate bench --list` lists the registry.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Callable
+
+SCENARIOS: dict[str, "Scenario"] = {}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    summary: str
+    run: Callable[[Callable[[str], None]], dict]  # progress(text) -> result document
+    plot: Callable[[dict, str], None] | None = None  # (result with traces, png path)
+
+
+def scenario(name: str, summary: str, plot: Callable | None = None):
+    def register(fn):
+        SCENARIOS[name] = Scenario(name, summary, fn, plot)
+        return fn
+    return register
+
+
+def to_json(result: dict) -> str:
+    """The public document: everything but the traces kept for plots, in a stable order."""
+    public = {k: v for k, v in result.items() if not k.startswith("_")}
+    return json.dumps(public, indent=2, allow_nan=False, default=float)

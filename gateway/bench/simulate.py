@@ -1,0 +1,78 @@
+"""One lock-step run of a machine: gateway core and emulator core exchanging encoded frames.
+
+The run starts in steady state at the cue's initial reference (plant settled, drives and axes
+enabled, holding torque preloaded), as the papers' simulations do, and records what only a
+simulation can see: the true angles and speeds, the gap, the shaft torque, the load acceleration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gateway.bench.variants import with_shaft
+from gateway.config import MachineConfig
+from gateway.core import GatewayCore
+from gateway.motion import MotionCue
+from gateway.runners.lockstep import LinkModel, LockStep
+from emulator.core import EmulatorCore
+
+CHANNELS = ("t", "ref_position", "ref_velocity", "theta_m", "omega_m", "theta_l", "omega_l", "twist",
+            "gap_position", "in_contact", "shaft_torque", "motor_torque", "command", "load_accel")
+
+
+@dataclass
+class AxisTrace:
+    data: dict[str, np.ndarray]
+    contacts: list[tuple[float, float]]  # (t, closing speed) from the plant
+    speed_loop: bool
+    alpha: float
+    faults: list[str] = field(default_factory=list)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.data[key]
+
+
+def zero_play(cfg: MachineConfig) -> MachineConfig:
+    """The twin: the same machine with no play on any axis."""
+    return with_shaft(cfg, backlash=0.0)
+
+
+def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel()) -> dict[str, AxisTrace]:
+    cue = MotionCue(cfg)
+    gateway = GatewayCore(cfg, cue)
+    emulator = EmulatorCore(cfg)
+    for name, axis in gateway.axes.items():
+        ref = cue.reference(name, 0.0)
+        drive = emulator.by_name[name]
+        speed = ref.velocity
+        torque = drive.settle(ref.position, speed, 0.0)
+        drive.start_enabled(torque, 0.0)
+        axis.start_enabled(torque, 0.0)
+    period = 1.0 / cfg.cycle_hz
+    runner = LockStep(link)
+    gw_idx = runner.add(gateway, period)
+    runner.add(emulator, period, phase=period / 2)
+    rows: dict[str, list[tuple]] = {n: [] for n in gateway.axes}
+
+    def record(idx: int, t: float) -> None:
+        if idx != gw_idx:
+            return
+        emulator.advance_to(t)
+        for name, a in gateway.axes.items():
+            d = emulator.by_name[name]
+            p = d.plant
+            ref = a.reference
+            rows[name].append((t, ref.position, ref.velocity, p.theta_m, p.omega_m, p.theta_l, p.omega_l,
+                               p.twist, p.shaft.gap_position, float(p.shaft.in_contact), p.shaft_torque,
+                               d.actuator.torque if d.state.name == "ENABLED" else 0.0, a.torque, p.load_accel))
+
+    runner.run_until(duration, record)
+    traces = {}
+    for name, a in gateway.axes.items():
+        arr = np.array(rows[name], dtype=float).reshape(-1, len(CHANNELS))
+        data = {ch: arr[:, i] for i, ch in enumerate(CHANNELS)}
+        p = emulator.by_name[name].plant
+        traces[name] = AxisTrace(data, list(p.contacts), a.speed_loop, p.alpha, list(a.stats.fault_reasons))
+    return traces

@@ -1,0 +1,19 @@
+"""Small, named changes to a machine configuration that scenarios combine."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from gateway.config import AxisConfig, MachineConfig
+
+
+def map_axes(cfg: MachineConfig, fn) -> MachineConfig:
+    """The machine with fn(axis config) applied to every axis."""
+    return dataclasses.replace(cfg, axes={n: fn(a) for n, a in cfg.axes.items()})
+
+
+def with_shaft(cfg: MachineConfig, **changes) -> MachineConfig:
+    def change(a: AxisConfig) -> AxisConfig:
+        shaft = dataclasses.replace(a.plant.shaft, **changes)
+        return dataclasses.replace(a, plant=dataclasses.replace(a.plant, shaft=shaft))
+    return map_axes(cfg, change)

@@ -1,0 +1,32 @@
+"""The lashgate command line."""
+
+from __future__ import annotations
+
+import click
+
+from gateway import __version__
+from gateway.cli.bench import bench
+from gateway.cli.config_cmd import config
+from gateway.cli.emulate import emulate
+from gateway.cli.run import run
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="lashgate")
+def main() -> None:
+    """lashgate: CAN-bus drive gateway with backlash compensation for motion-base simulators.
+
+    \b
+    Quick start:
+      lashgate run                      the default 3-axis machine against the built-in emulator
+      lashgate bench --list             lock-step scenarios from the papers
+      lashgate config check FILE        validate a machine configuration
+
+    Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error.
+    """
+
+
+main.add_command(run)
+main.add_command(emulate)
+main.add_command(bench)
+main.add_command(config)

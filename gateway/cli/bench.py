@@ -1,0 +1,65 @@
+"""lashgate bench: lock-step scenarios, scored on the backlash plant and a zero-play twin."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from gateway.cli.common import EXIT_OK, EXIT_USAGE, fail_runtime, table
+
+
+@click.command()
+@click.argument("scenario_name", metavar="SCENARIO", required=False)
+@click.option("--list", "list_only", is_flag=True, help="List the scenarios and exit.")
+@click.option("--json", "as_json", is_flag=True, help="Print the full result as JSON.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True),
+              help="Draw the scenario's figures to this PNG (needs the 'plot' extra: matplotlib).")
+def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: str | None) -> None:
+    """Run SCENARIO in lock-step simulated time (deterministic: the same run gives the same JSON).
+
+    Every run is scored on the backlash plant and on a zero-play twin with the same controller
+    and input. Metrics are SI: rms_error, peak_error, rms_error_ratio (to the twin), osc_p2p and
+    osc_hz (final 1 s), time_in_gap (s), closing_speed_max (rad/s), shock_peak (rad/s², load
+    acceleration beyond the twin's), torque_rms (N·m).
+    """
+    from gateway.bench.scenario import SCENARIOS, to_json
+    import gateway.bench.scenarios  # noqa: F401  (registers the scenarios)
+
+    if list_only or not scenario_name:
+        if not list_only:
+            click.echo("lashgate bench: name a SCENARIO (or --list)\n", err=True)
+        click.echo(table(["scenario", "what it reproduces"], [[s.name, s.summary] for s in SCENARIOS.values()]))
+        sys.exit(EXIT_OK if list_only else EXIT_USAGE)
+    sc = SCENARIOS.get(scenario_name)
+    if sc is None:
+        click.echo(f"lashgate: unknown scenario {scenario_name!r}; known: {', '.join(SCENARIOS)}", err=True)
+        sys.exit(EXIT_USAGE)
+    if plot_path:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            click.echo("lashgate: --plot needs matplotlib: pip install 'lashgate[plot]'", err=True)
+            sys.exit(EXIT_USAGE)
+    result = sc.run(lambda text: click.echo(f"{sc.name}: {text}", err=True))
+    if as_json:
+        click.echo(to_json(result))
+    else:
+        rows = []
+        for r in result["runs"]:
+            m = r["metrics"]
+            variant = ", ".join(f"{k}={v}" for k, v in r.items() if k not in ("controller", "plant", "metrics"))
+            rows.append([r["controller"], r["plant"], variant, f"{m['rms_error']:.4g}",
+                         f"{m.get('rms_error_ratio', 1.0):.3g}", f"{m['osc_p2p']:.3g}", f"{m['time_in_gap']:.3f}",
+                         f"{m['closing_speed_max']:.3g}", f"{m.get('shock_peak', 0.0):.3g}", f"{m['torque_rms']:.4g}"])
+        click.echo(table(["controller", "plant", "variant", "rms_error", "ratio", "osc_p2p", "time_in_gap s",
+                          "closing rad/s", "shock rad/s²", "torque_rms N·m"], rows))
+        extra = {k: v for k, v in result.items() if k not in ("scenario", "description", "runs") and not k.startswith("_")}
+        for k, v in extra.items():
+            click.echo(f"{k}: {v}")
+    if plot_path:
+        if sc.plot is None:
+            fail_runtime(f"scenario {sc.name} has no plot")
+        sc.plot(result, plot_path)
+        click.echo(f"plot written to {plot_path}", err=True)
+    sys.exit(EXIT_OK)

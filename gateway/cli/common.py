@@ -1,0 +1,62 @@
+"""What every subcommand shares: resolving --config, turning errors into exit codes, tables."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from gateway.config import ConfigError, MachineConfig, load_config, load_preset
+from gateway.resources import preset_names, preset_path
+
+DEFAULT_MACHINE = "motion-base-3dof"
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+
+def resolve_config(value: str | None) -> MachineConfig:
+    """A config file path, or the name of a shipped preset; the default machine when None."""
+    try:
+        if value is None:
+            return load_preset(DEFAULT_MACHINE)
+        path = Path(value)
+        if path.exists() or path.suffix == ".toml" and not preset_path(path.name).exists():
+            return load_config(path)
+        if preset_path(value).exists():
+            return load_preset(value)
+        raise ConfigError(value, "", "no such file, and not a preset (presets: " + ", ".join(preset_names()) + ")")
+    except ConfigError as exc:
+        fail_usage(str(exc))
+
+
+def fail_usage(message: str):
+    click.echo(f"lashgate: config error: {message}", err=True)
+    sys.exit(EXIT_USAGE)
+
+
+def fail_runtime(message: str):
+    click.echo(f"lashgate: error: {message}", err=True)
+    sys.exit(EXIT_FAILURE)
+
+
+config_option = click.option(
+    "--config", "-c", "config", metavar="FILE|PRESET", default=None,
+    help=f"Machine configuration: a TOML file or a preset name. Default: the embedded {DEFAULT_MACHINE}.")
+
+
+def table(headers: list[str], rows: list[list[str]]) -> str:
+    """A plain text table, numbers right-aligned."""
+    widths = [max(len(str(x)) for x in col) for col in zip(headers, *rows)]
+
+    def fmt(cells: list[str]) -> str:
+        out = []
+        for i, (c, w) in enumerate(zip(cells, widths)):
+            c = str(c)
+            numeric = c[:1].isdigit() or c[:1] in "-+." and c[1:2].isdigit()
+            out.append(c.rjust(w) if numeric and i else c.ljust(w))
+        return "  ".join(out).rstrip()
+
+    lines = [fmt(headers), "  ".join("-" * w for w in widths)]
+    lines += [fmt(r) for r in rows]
+    return "\n".join(lines)

@@ -1,0 +1,67 @@
+"""lashgate config: check a configuration and say what it describes."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import click
+
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, resolve_config, table
+from gateway.protocol.busload import bus_load
+
+
+@click.group()
+def config() -> None:
+    """Machine configurations."""
+
+
+@config.command("check")
+@click.argument("file", metavar="FILE|PRESET")
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
+def check(file: str, as_json: bool) -> None:
+    """Validate FILE and print what it describes: axes, play, resonances and the bus load.
+
+    Exits 2 with the file, key and expectation on an invalid config, 1 if the worst-case bus
+    load exceeds the configured bus.load_limit.
+    """
+    cfg = resolve_config(file)
+    load = bus_load(cfg)
+    axes = {}
+    for name, ax in cfg.axes.items():
+        p = ax.plant
+        jeq = p.motor_inertia * p.load_inertia / (p.motor_inertia + p.load_inertia)
+        axes[name] = {
+            "node": ax.node,
+            "shaft_model": p.shaft.model,
+            "play_rad": p.shaft.backlash,
+            "play_deg": math.degrees(p.shaft.backlash),
+            "locked_resonance_hz": math.sqrt(p.shaft.stiffness / jeq) / (2 * math.pi),
+            "controller": ax.controller.type,
+            "load_encoder": ax.encoder.load_counts_per_rev > 0,
+            "max_torque": ax.limits.max_torque,
+        }
+    report = {
+        "file": file, "machine": cfg.name, "cycle_hz": cfg.cycle_hz, "axes": axes,
+        "bus_load_worst": load.worst, "bus_load_typical": load.typical, "bus_load_limit": cfg.bus.load_limit,
+        "max_cycle_hz_within_limit": load.max_rate(cfg.bus.load_limit),
+    }
+    over = load.worst > cfg.bus.load_limit
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    else:
+        click.echo(f"{file}: ok: {cfg.name}: {cfg.description}")
+        rows = [[n, str(a["node"]), a["shaft_model"], f"{a['play_deg']:.3f}°", f"{a['locked_resonance_hz']:.1f} Hz",
+                 a["controller"], "yes" if a["load_encoder"] else "no", f"{a['max_torque']:g}"]
+                for n, a in axes.items()]
+        click.echo(table(["axis", "node", "shaft", "play", "resonance", "controller", "load encoder",
+                          "max torque N·m"], rows))
+        click.echo(f"bus at {cfg.cycle_hz:g} Hz: worst case {load.worst * 100:.1f} %, typical "
+                   f"{load.typical * 100:.1f} % of {cfg.bus.bitrate / 1e6:g} Mbit/s (limit {cfg.bus.load_limit * 100:.0f} %, "
+                   f"fits up to {load.max_rate(cfg.bus.load_limit):.0f} Hz)")
+    if over:
+        click.echo(f"{file}: bus load {load.worst * 100:.1f} % exceeds bus.load_limit "
+                   f"{cfg.bus.load_limit * 100:.0f} %: lower cycle_hz to {load.max_rate(cfg.bus.load_limit):.0f} Hz "
+                   "or fewer, or split the axes over two buses", err=True)
+    sys.exit(EXIT_FAILURE if over else EXIT_OK)

@@ -1,0 +1,155 @@
+"""lashgate run: the main job."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from gateway.axis import AxisState
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, fail_runtime, resolve_config, table
+from gateway.core import GatewayCore
+from gateway.protocol.busload import bus_load
+from gateway.runners.bus import BusOpenError
+from gateway.runners.session import SessionResult, run_session
+
+
+def _error_text(axis, value: float) -> str:
+    return f"{value:.3f} rad/s" if axis.speed_loop else f"{value * 1e3:.3f} mrad"
+
+
+class _Progress:
+    """A live status line: rewritten in place on a terminal, a line every few seconds otherwise."""
+
+    def __init__(self, duration: float | None):
+        self.duration = duration
+        self.tty = sys.stderr.isatty()
+        self.every = 0.25 if self.tty else 2.0
+        self.next = 0.0
+
+    def __call__(self, t: float, gw: GatewayCore) -> None:
+        if t < self.next:
+            return
+        self.next = t + self.every
+        total = f"/{self.duration:g}" if self.duration else ""
+        parts = [f"t={t:5.1f}{total} s"]
+        for a in gw.axes.values():
+            e = a.reference.velocity - a.motor_velocity if a.speed_loop else a.reference.position - (
+                a.load_position if a.load_position is not None else a.motor_position)
+            parts.append(f"{a.name} {a.state.value} err {_error_text(a, abs(e))} T {a.torque:7.1f} N·m")
+        line = " | ".join(parts)
+        if self.tty:
+            click.echo("\r" + line[:200].ljust(200), nl=False, err=True)
+        else:
+            click.echo(line, err=True)
+
+    def done(self) -> None:
+        if self.tty:
+            click.echo("", err=True)
+
+
+def _summary(result: SessionResult, cfg) -> dict:
+    gw, st = result.gateway, result.stats
+    axes = {}
+    for name, a in gw.axes.items():
+        s = a.stats
+        axes[name] = {
+            "node": a.node,
+            "state": a.state.value,
+            "fault": a.fault_reason,
+            "controlled_variable": "motor_speed" if a.speed_loop else (
+                "load_position" if a.has_load_encoder else "motor_position"),
+            "rms_error": s.rms_error,
+            "peak_error": s.error_peak,
+            "peak_torque": s.peak_torque,
+            "commands_sent": s.commands,
+            "feedback_received": s.feedback,
+            "load_feedback_received": s.load_feedback,
+            "missed_cycles": s.missed_cycles,
+            "feedback_alive_gaps": s.feedback_alive_gaps,
+            "faults": s.fault_reasons,
+        }
+    return {
+        "machine": cfg.name,
+        "cycle_hz": cfg.cycle_hz,
+        "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel,
+                "load_worst": bus_load(cfg).worst, "frames_sent": st.frames_sent,
+                "frames_received": st.frames_received, "send_errors": st.send_errors,
+                "bad_frames": gw.bad_frames},
+        "cycles": st.ticks,
+        "late_cycles": st.late_ticks + st.skipped_ticks,
+        "lateness_p50_s": st.lateness_percentile(50),
+        "lateness_p99_s": st.lateness_percentile(99),
+        "lateness_max_s": max(st.lateness, default=0.0),
+        "emulator": result.emulator is not None,
+        "interrupted": result.interrupted,
+        "axes": axes,
+    }
+
+
+def _print_table(summary: dict, gw: GatewayCore) -> None:
+    rows = []
+    for name, a in summary["axes"].items():
+        ax = gw.axes[name]
+        rows.append([name, str(a["node"]), a["state"], _error_text(ax, a["rms_error"]),
+                     _error_text(ax, a["peak_error"]), f"{a['peak_torque']:.1f}", str(a["commands_sent"]),
+                     str(a["feedback_received"]), str(a["missed_cycles"])])
+    click.echo(table(["axis", "node", "state", "rms error", "peak error", "peak torque N·m",
+                      "frames sent", "frames received", "missed cycles"], rows))
+    b = summary["bus"]
+    click.echo(f"\n{summary['cycles']} cycles at {summary['cycle_hz']:g} Hz, {summary['late_cycles']} late "
+               f"(lateness p50 {summary['lateness_p50_s'] * 1e6:.0f} µs, p99 {summary['lateness_p99_s'] * 1e6:.0f} µs, "
+               f"max {summary['lateness_max_s'] * 1e6:.0f} µs); bus {b['interface']}:{b['channel']} "
+               f"{b['frames_sent']} frames sent, {b['frames_received']} received, {b['send_errors']} send errors, "
+               f"worst-case load {b['load_worst'] * 100:.0f} %")
+    for name, a in summary["axes"].items():
+        if a["fault"]:
+            click.echo(f"axis {name}: FAULT: {a['fault']}")
+
+
+@click.command()
+@config_option
+@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=10.0, show_default=True,
+              help="Seconds to run; 0 runs until Ctrl-C.")
+@click.option("--log", "log_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
+              help="Record every frame to this file (.log candump, .asc, .blf, .csv: by its extension).")
+@click.option("--emulator/--no-emulator", default=None,
+              help="Run the built-in emulator in this process. Default: on for the virtual bus, off otherwise.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")
+def run(config: str | None, duration: float, log_path: Path | None, emulator: bool | None, as_json: bool) -> None:
+    """Run the gateway in real time: enable every axis, follow the built-in motion cue, and
+    print a per-axis summary (tracking error, peak torque, frames, late cycles).
+
+    With no options it runs the default 3-axis motion base against the built-in emulator on an
+    in-process virtual bus, for 10 s. With --config naming a SocketCAN bus it drives that bus.
+    Exits 1 if an axis ended in fault.
+    """
+    cfg = resolve_config(config)
+    with_emulator = cfg.bus.interface == "virtual" if emulator is None else emulator
+    progress = _Progress(duration or None)
+    click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on "
+               f"{cfg.bus.interface}:{cfg.bus.channel}" + (" with the built-in emulator" if with_emulator else ""),
+               err=True)
+    started = time.monotonic()
+    try:
+        result = run_session(cfg, duration or None, with_emulator=with_emulator, log_path=log_path,
+                             progress=None if as_json else progress)
+    except BusOpenError as exc:
+        fail_runtime(str(exc))
+    except OSError as exc:
+        fail_runtime(f"cannot write the log {log_path}: {exc}")
+    if not as_json:
+        progress.done()
+    summary = _summary(result, cfg)
+    summary["wall_s"] = time.monotonic() - started
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        _print_table(summary, result.gateway)
+        if log_path:
+            click.echo(f"frames recorded to {log_path}")
+    faulted = any(a.state == AxisState.FAULT for a in result.gateway.axes.values())
+    sys.exit(EXIT_FAILURE if faulted else EXIT_OK)

@@ -1,0 +1,25 @@
+"""Open the configured python-can bus, with an error that says what to do."""
+
+from __future__ import annotations
+
+import can
+
+from gateway.config import BusConfig
+
+
+class BusOpenError(RuntimeError):
+    pass
+
+
+def open_bus(cfg: BusConfig, **kwargs) -> can.BusABC:
+    options = dict(interface=cfg.interface, channel=cfg.channel, **kwargs)
+    if cfg.interface not in ("virtual", "socketcan", "udp_multicast"):
+        options["bitrate"] = cfg.bitrate
+    try:
+        return can.Bus(**options)
+    except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
+        hint = ""
+        if cfg.interface == "socketcan":
+            hint = (f" (is {cfg.channel} up? e.g. 'ip link set {cfg.channel} type can bitrate "
+                    f"{cfg.bitrate} restart-ms 100 && ip link set {cfg.channel} up')")
+        raise BusOpenError(f"cannot open {cfg.interface} bus {cfg.channel!r}: {exc}{hint}") from exc

@@ -1,0 +1,78 @@
+"""A real-time session: the gateway on the configured bus, with the built-in emulator when asked.
+
+The emulator runs in its own thread on its own Bus instance (for the virtual interface, both
+ends live in this process). The session enables every axis at the start and, at the end,
+disables them and keeps cycling a few periods so the drives receive Enable=0 before it stops.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import can
+
+from gateway.config import MachineConfig
+from gateway.core import GatewayCore
+from gateway.motion import MotionCue
+from gateway.runners.bus import open_bus
+from gateway.runners.realtime import RealTimeRunner, RunnerStats
+from emulator.core import EmulatorCore
+
+STOP_CYCLES = 5  # cycles of Enable=0 sent after the run, so the drives end disabled
+
+
+@dataclass
+class SessionResult:
+    gateway: GatewayCore
+    stats: RunnerStats
+    emulator: EmulatorCore | None
+    emulator_stats: RunnerStats | None
+    interrupted: bool = False
+
+
+def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bool,
+                log_path: Path | None = None, progress: Callable[[float, GatewayCore], None] | None = None,
+                stop: threading.Event | None = None) -> SessionResult:
+    stop = stop or threading.Event()
+    gateway = GatewayCore(cfg, MotionCue(cfg))
+    period = 1.0 / cfg.cycle_hz
+    emulator = emu_runner = emu_thread = None
+    emu_stop = threading.Event()
+    log = can.Logger(str(log_path)) if log_path else None
+    gw_bus = open_bus(cfg.bus)
+    emu_bus = None
+    try:
+        if with_emulator:
+            emu_bus = open_bus(cfg.bus)
+            emulator = EmulatorCore(cfg)
+            emu_runner = RealTimeRunner(emulator, emu_bus, period)
+            emu_thread = threading.Thread(target=emu_runner.run, kwargs={"stop": emu_stop},
+                                          name="lashgate-emulator", daemon=True)
+            emu_thread.start()
+        runner = RealTimeRunner(gateway, gw_bus, period, log=log)
+        gateway.enable(0.0)
+        interrupted = False
+
+        def on_tick(t: float) -> None:
+            if progress is not None:
+                progress(t, gateway)
+
+        try:
+            runner.run(duration, stop, on_tick)
+        except KeyboardInterrupt:
+            interrupted = True
+        gateway.disable()
+        runner.run(runner.now() + STOP_CYCLES * period)
+        return SessionResult(gateway, runner.stats, emulator, emu_runner.stats if emu_runner else None, interrupted)
+    finally:
+        emu_stop.set()
+        if emu_thread is not None:
+            emu_thread.join(timeout=2.0)
+        if log is not None:
+            log.stop()
+        gw_bus.shutdown()
+        if emu_bus is not None:
+            emu_bus.shutdown()
