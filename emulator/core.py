@@ -10,9 +10,9 @@ from __future__ import annotations
 import can
 
 from gateway.config import MachineConfig
-from gateway.protocol import Codec, CodecError, Heartbeat, NmtState, Sync, TorqueCommand
-from emulator.drive import DriveModel
+from gateway.protocol import Codec, CodecError, ErrorCode, Heartbeat, NmtState, Sync, TorqueCommand
 from gateway.protocol.scaling import codec_for
+from emulator.drive import DriveModel
 
 
 class EmulatorCore:
@@ -65,6 +65,11 @@ class EmulatorCore:
                 out.append(Heartbeat(node, state))
                 self._next_heartbeat[node] = t + d.cfg.drive.heartbeat_period
         return self._encode(out, t)
+
+    def inject_fault(self, axis: str, code: ErrorCode, t: float) -> list[can.Message]:
+        """Latch a fault in one drive now; returns the EMCY frame it sends."""
+        self.advance_to(t)
+        return self._encode(self.by_name[axis].inject_fault(code), t)
 
     def _encode(self, msgs: list, t: float) -> list[can.Message]:
         frames = [self.codec.encode(m, t) for m in msgs]

@@ -42,6 +42,7 @@ class DriveModel:
         self.fault_code = ErrorCode.NO_ERROR
         self.watchdog_tripped = False
         self.last_command_t: float | None = None
+        self.safe_torque_off = False  # STO input active: the power stage cannot be enabled
         self._last_cmd_alive: int | None = None
         self._alive = 0
         self._load_alive = 0
@@ -71,6 +72,10 @@ class DriveModel:
                 out.append(Emergency(self.node, ErrorCode.NO_ERROR, 0))
             return out
         if cmd.enable:
+            if self.safe_torque_off:
+                self.state = DriveState.DISABLED
+                self.actuator.cut()
+                return out
             self.state = DriveState.ENABLED
             if not math.isfinite(cmd.torque):
                 return self._fault(ErrorCode.INTERNAL_SOFTWARE)
@@ -87,6 +92,10 @@ class DriveModel:
             self.counters.watchdog_trips += 1
             return self._fault(ErrorCode.COMMAND_TIMEOUT)
         return []
+
+    def inject_fault(self, code: ErrorCode) -> list[Emergency]:
+        """Latch a drive fault (e.g. an encoder or over-current fault) as the hardware would."""
+        return self._fault(code)
 
     def _fault(self, code: ErrorCode) -> list[Emergency]:
         self.state = DriveState.FAULT

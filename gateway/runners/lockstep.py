@@ -56,7 +56,8 @@ class LockStep:
         heapq.heappush(self._queue, (t, self._seq, idx, frame))
         self._seq += 1
 
-    def _broadcast(self, sender: int, frames: list[can.Message], t: float) -> None:
+    def send(self, sender: int, frames: list[can.Message], t: float) -> None:
+        """Put frames on the simulated bus as if core `sender` had returned them at time t."""
         link = self.link
         for f in frames:
             if self.trace is not None:
@@ -87,5 +88,5 @@ class LockStep:
                 self.frames_delivered += 1
                 out = node.core.on_frame(frame, t)
             if out:
-                self._broadcast(idx, out, t)
+                self.send(idx, out, t)
         self.t = t_end

@@ -42,8 +42,9 @@ class RunnerStats:
 class RealTimeRunner:
     def __init__(self, core: Core, bus: can.BusABC, period: float, *,
                  clock: Callable[[], float] = time.monotonic, log: can.Listener | None = None,
-                 late_threshold: float | None = None):
+                 late_threshold: float | None = None, channel: str | None = None):
         self.core, self.bus, self.period = core, bus, period
+        self.channel = channel  # the channel name written to the log
         self.clock, self.log = clock, log
         self.late_threshold = 0.2 * period if late_threshold is None else late_threshold
         self.stats = RunnerStats()
@@ -64,7 +65,7 @@ class RealTimeRunner:
                 continue
             self.stats.frames_sent += 1
             if self.log is not None:
-                f.timestamp, f.is_rx = t, False
+                f.timestamp, f.is_rx, f.channel = t, False, self.channel
                 self.log(f)
 
     def run(self, until: float | None = None, stop: threading.Event | None = None,
@@ -106,7 +107,7 @@ class RealTimeRunner:
             t = self.now()
             st.frames_received += 1
             if self.log is not None:
-                frame.timestamp, frame.is_rx = t, True
+                frame.timestamp, frame.is_rx, frame.channel = t, True, self.channel
                 self.log(frame)
             self._send(self.core.on_frame(frame, t), t)
         self._next_tick = next_tick

@@ -52,7 +52,7 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
             emu_thread = threading.Thread(target=emu_runner.run, kwargs={"stop": emu_stop},
                                           name="lashgate-emulator", daemon=True)
             emu_thread.start()
-        runner = RealTimeRunner(gateway, gw_bus, period, log=log)
+        runner = RealTimeRunner(gateway, gw_bus, period, log=log, channel=cfg.bus.channel)
         gateway.enable(0.0)
         interrupted = False
 

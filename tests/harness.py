@@ -1,0 +1,48 @@
+"""Lock-step machines for tests: the real gateway and emulator cores, and a way to silence one."""
+
+from __future__ import annotations
+
+
+class Silenced:
+    """A core whose output stops at `after` (a process killed, a cable pulled): it still
+    receives, but nothing it returns reaches the bus any more."""
+
+    def __init__(self, core, after: float):
+        self.core, self.after = core, after
+
+    def on_frame(self, frame, t):
+        out = self.core.on_frame(frame, t)
+        return [] if t >= self.after else out
+
+    def on_tick(self, t):
+        out = self.core.on_tick(t)
+        return [] if t >= self.after else out
+
+
+class Machine:
+    """Gateway and emulator cores of one config in lock-step, with a frame trace."""
+
+    def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None):
+        from emulator.core import EmulatorCore
+        from gateway.core import GatewayCore
+        from gateway.motion import MotionCue
+        from gateway.runners.lockstep import LockStep
+
+        self.cfg = cfg
+        self.gateway = GatewayCore(cfg, MotionCue(cfg))
+        self.emulator = EmulatorCore(cfg)
+        self.runner = LockStep()
+        period = 1.0 / cfg.cycle_hz
+        gw = self.gateway if gateway_silent_after is None else Silenced(self.gateway, gateway_silent_after)
+        em = self.emulator if emulator_silent_after is None else Silenced(self.emulator, emulator_silent_after)
+        self.runner.add(gw, period)
+        self.runner.add(em, period, phase=period / 2)
+        self.frames = []  # (t, sender index, frame)
+        self.runner.trace = lambda t, sender, f: self.frames.append((t, sender, f))
+
+    def run(self, until):
+        self.runner.run_until(until)
+
+    def decoded(self, since=0.0, sender=None):
+        codec = self.gateway.codec
+        return [(t, codec.decode(f)) for t, s, f in self.frames if t >= since and (sender is None or s == sender)]

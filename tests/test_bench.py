@@ -1,0 +1,69 @@
+"""The lock-step bench: determinism, the twin, and the tue-models claim (seed 001 Fig. 3.1/3.2)."""
+
+from __future__ import annotations
+
+import json
+
+from click.testing import CliRunner
+
+from gateway.bench.metrics import oscillation, score
+from gateway.bench.simulate import simulate, zero_play
+from gateway.cli import main
+from gateway.config import load_preset
+
+import numpy as np
+
+
+def test_two_identical_lock_step_runs_are_identical():
+    cfg = load_preset("motion-base-3dof")
+    a = simulate(cfg, 1.0)
+    b = simulate(cfg, 1.0)
+    for name in a:
+        for ch in a[name].data:
+            assert np.array_equal(a[name][ch], b[name][ch]), (name, ch)
+        assert json.dumps(score(a[name], None)) == json.dumps(score(b[name], None))
+
+
+def test_the_twin_has_no_gap_and_the_backlash_plant_does():
+    cfg = load_preset("motion-base-3dof")
+    bl = simulate(cfg, 3.0)["front"]
+    tw = simulate(zero_play(cfg), 3.0)["front"]
+    m = score(bl, tw, start=0.5)
+    assert score(tw, tw)["time_in_gap"] == 0.0
+    assert m["time_in_gap"] > 0.1 and m["contacts"] > 0
+    assert m["rms_error_ratio"] > 2.0  # PID alone cannot see the play on the load side
+    assert m["shock_peak"] > 0.0
+
+
+def test_oscillation_measures_a_known_sine():
+    t = np.arange(0.0, 1.0, 1e-3)
+    p2p, hz = oscillation(0.3 * np.sin(2 * np.pi * 7.0 * t) + 10.0, t)
+    assert abs(p2p - 0.6) < 1e-3 and abs(hz - 7.0) < 0.5
+
+
+def test_tue_models_agree_at_low_damping_and_disagree_at_high_damping_and_repeat_exactly():
+    runner = CliRunner()
+    first = runner.invoke(main, ["bench", "tue-models", "--json"])
+    assert first.exit_code == 0, first.output
+    second = runner.invoke(main, ["bench", "tue-models", "--json"])
+    assert first.stdout == second.stdout  # deterministic to the last digit
+    doc = json.loads(first.stdout)
+    assert doc["scenario"] == "tue-models"
+    assert {r["plant"] for r in doc["runs"]} == {"backlash", "twin"}
+    for r in doc["runs"]:
+        for key in ("rms_error", "peak_error", "rms_error_ratio", "osc_p2p", "osc_hz", "time_in_gap",
+                    "closing_speed_max", "shock_peak", "torque_rms"):
+            assert key in r["metrics"], key
+    low, high = doc["model_comparison"]
+    assert low["damping"] == "low" and high["damping"] == "high"
+    assert low["relative_to_speed_excursion"] < 0.01
+    assert high["relative_to_speed_excursion"] > 0.05
+    assert doc["disagreement_ratio_high_to_low"] > 50
+
+
+def test_bench_lists_scenarios_and_refuses_unknown_ones():
+    runner = CliRunner()
+    listed = runner.invoke(main, ["bench", "--list"])
+    assert listed.exit_code == 0 and "tue-models" in listed.output
+    unknown = runner.invoke(main, ["bench", "no-such"])
+    assert unknown.exit_code == 2

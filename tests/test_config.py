@@ -1,0 +1,97 @@
+"""Configuration: the presets load, and every kind of error names file, key and expectation."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from gateway.cli import main
+from gateway.config import ConfigError, load_config, load_preset
+from gateway.resources import preset_names
+
+ROOT = Path(__file__).resolve().parents[1]
+PRESET = (ROOT / "config" / "motion-base-3dof.toml").read_text()
+
+
+def write(tmp_path, text, name="machine.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_every_preset_loads():
+    assert set(preset_names()) >= {"motion-base-3dof", "tue-dct-2006", "ensica-bench"}
+    for name in preset_names():
+        cfg = load_preset(name)
+        assert cfg.axes
+
+
+def test_default_machine_is_three_spring_balanced_axes_with_quarter_degree_play():
+    cfg = load_preset("motion-base-3dof")
+    assert len(cfg.axes) == 3
+    for ax in cfg.axes.values():
+        assert ax.plant.shaft.backlash == pytest.approx(0.25 * 3.141592653589793 / 180, rel=1e-4)
+        assert ax.drive.gear_ratio == 204.0 and ax.load.gravity.balance == 1.0
+
+
+def test_tue_preset_holds_seed_001_parameters_exactly():
+    ax = load_preset("tue-dct-2006").axes["motor"]
+    p = ax.plant
+    assert (p.motor_inertia, p.load_inertia, p.motor_viscous, p.load_viscous) == (0.4, 5.6, 0.1, 1.0)
+    assert (p.shaft.stiffness, p.shaft.damping, p.shaft.backlash) == (3300.0, 1.0, 0.1)
+    assert (ax.drive.delay, ax.drive.lag) == (0.004, 0.006)
+
+
+@pytest.mark.parametrize("edit, key, expected", [
+    (lambda s: s.replace("stiffness = 40000.0", "stiffness = -3.0"), "axis.front.plant.shaft.stiffness", "> 0"),
+    (lambda s: s.replace("stiffness = 40000.0", 'stiffness = "stiff"'), "axis.front.plant.shaft.stiffness", "a number in N·m/rad"),
+    (lambda s: s.replace('model = "physical"', 'model = "rubber"'), "axis.front.plant.shaft.model", "one of 'dead_zone'"),
+    (lambda s: s.replace("kp = 22640.0", "kp = 22640.0\nkpp = 1.0"), "axis.front.controller.kpp", "unknown key"),
+    (lambda s: s.replace('type = "pid"', 'type = "lqr"'), "axis.front.controller.type", "one of 'pid', 'pi_speed'"),
+    (lambda s: s.replace("node = 2", "node = 1"), "axis.rear_left.node", "already used"),
+    (lambda s: s.replace("node = 3", "node = 9"), "axis.rear_right.node", "<= 6"),
+    (lambda s: s.replace("max_torque = 1200.0", "max_torque = 2000.0"), "axis.front.limits.max_torque", "peak_torque"),
+    (lambda s: s.replace("peak_torque = 1285.0", "peak_torque = 2000.0"), "axis.front.drive.peak_torque", "3.2767 x rated"),
+    (lambda s: s.replace("feedback_timeout = 0.02", "feedback_timeout = 0.001"), "axis.front.watchdog.feedback_timeout", "two cycles"),
+    (lambda s: s.replace("rated_torque = 514.0\n", ""), "axis.front.drive.rated_torque", "missing"),
+    (lambda s: s.replace("cycle_hz = 500.0", "cycle_hz = nan"), "cycle_hz", "finite"),
+    (lambda s: s.replace("motor_counts_per_rev = 4096", "motor_counts_per_rev = 4096.5"), "axis.front.encoder.motor_counts_per_rev", "whole number"),
+])
+def test_config_errors_name_the_file_the_key_and_what_was_expected(tmp_path, edit, key, expected):
+    path = write(tmp_path, edit(PRESET))
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert err.value.key == key
+    assert str(path) in str(err.value) and expected in str(err.value)
+
+
+def test_broken_toml_and_missing_files_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_config(write(tmp_path, "name = [unterminated"))
+    with pytest.raises(ConfigError, match="no such file"):
+        load_config(tmp_path / "absent.toml")
+    with pytest.raises(ConfigError, match="at least one"):
+        load_config(write(tmp_path, 'name = "empty"\n[axis]\n'))
+
+
+def test_config_check_cli_exit_codes(tmp_path):
+    runner = CliRunner()
+    ok = runner.invoke(main, ["config", "check", str(ROOT / "config" / "motion-base-3dof.toml")])
+    assert ok.exit_code == 0, ok.output
+    assert "worst case 53.8 %" in ok.output
+    bad = runner.invoke(main, ["config", "check", str(write(tmp_path, PRESET.replace("kp = 22640.0", "kp = -1.0")))])
+    assert bad.exit_code == 2
+    assert "axis.front.controller.kp" in bad.output
+    over = runner.invoke(main, ["config", "check", "--json", str(write(tmp_path, PRESET.replace("cycle_hz = 500.0", "cycle_hz = 1000.0")))])
+    assert over.exit_code == 1 and "exceeds bus.load_limit" in over.output
+    missing = runner.invoke(main, ["run", "--config", "no-such-machine"])
+    assert missing.exit_code == 2 and "not a preset" in missing.output
+
+
+def test_usage_errors_exit_2():
+    proc = subprocess.run([sys.executable, "-m", "gateway", "run", "--duration", "-1"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "--duration" in proc.stderr

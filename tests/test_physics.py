@@ -1,0 +1,142 @@
+"""The emulator's mechanics against closed forms (ALGORITHMS.md §1)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from emulator.actuator import TorqueActuator
+from emulator.plant import TwoMassPlant
+from gateway.config import GravityConfig, LoadConfig, PlantConfig, ShaftConfig, TorqueStep
+
+MODELS = ("dead_zone", "physical", "elasto_backlash")
+H = 2e-5
+
+
+def plant(model="physical", ks=3300.0, cs=0.0, play=0.1, jm=0.4, jl=5.6, cm=0.0, cl=0.0, load=None):
+    cfg = PlantConfig(motor_inertia=jm, load_inertia=jl, motor_viscous=cm, load_viscous=cl,
+                      shaft=ShaftConfig(model=model, stiffness=ks, damping=cs, backlash=play))
+    return TwoMassPlant(cfg, load or LoadConfig())
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_static_twist_is_torque_over_stiffness_beyond_the_gap(model):
+    torque = 200.0
+    p = plant(model, cs=20.0, load=LoadConfig(steps=(TorqueStep(torque=torque),)))
+    for _ in range(int(3.0 / H)):
+        p.step(H, torque)  # motor torque balanced by the load torque: the internal motion decays
+    assert p.twist == pytest.approx(p.alpha + torque / 3300.0, rel=1e-4)
+    assert p.shaft_torque == pytest.approx(torque, rel=1e-4)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_locked_two_mass_oscillates_at_its_natural_frequency(model):
+    ks, jm, jl = 3300.0, 0.4, 5.6
+    p = plant(model, ks=ks, play=0.0, jm=jm, jl=jl)
+    p.theta_m = 0.01  # initial twist, zero momentum
+    crossings, last, t = [], p.twist, 0.0
+    while len(crossings) < 11:
+        p.step(H, 0.0)
+        t += H
+        if (p.twist > 0) != (last > 0):
+            crossings.append(t)
+        last = p.twist
+    period = 2 * (crossings[-1] - crossings[0]) / (len(crossings) - 1)
+    expected = 2 * math.pi / math.sqrt(ks * (jm + jl) / (jm * jl))
+    assert period == pytest.approx(expected, rel=2e-3)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_energy_is_conserved_without_damping(model):
+    p = plant(model, cs=0.0)
+    p.omega_m, p.omega_l = 3.0, -1.0  # crosses the gap back and forth
+    e0 = p.energy()
+    worst = 0.0
+    for _ in range(int(2.0 / H)):
+        p.step(H, 0.0)
+        worst = max(worst, abs(p.energy() / e0 - 1.0))
+    assert len(p.contacts) >= 4
+    assert worst < 5e-3
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_impact_torque_meets_the_bound_without_damping(model):
+    ks, jm, jl, v = 3300.0, 0.4, 5.6, 2.0
+    p = plant(model, ks=ks, jm=jm, jl=jl)
+    p.omega_m = v  # mid-gap, closing at v
+    peak_torque = peak_accel = 0.0
+    for _ in range(int(0.2 / H)):
+        p.step(H, 0.0)
+        peak_torque = max(peak_torque, abs(p.shaft_torque))
+        peak_accel = max(peak_accel, abs(p.load_accel))
+    bound = v * math.sqrt(ks * jm * jl / (jm + jl))
+    assert p.contacts[0][1] == pytest.approx(v, rel=1e-4)
+    assert peak_torque == pytest.approx(bound, rel=5e-3)
+    assert peak_accel <= bound / jl * 1.005
+
+
+def test_elasto_backlash_has_no_damping_jump_and_loses_energy_in_contact():
+    ks, jm, jl, v = 3300.0, 0.4, 5.6, 2.0
+    p = plant("elasto_backlash", ks=ks, cs=30.0, jm=jm, jl=jl)
+    p.omega_m = v
+    first = None
+    while not p.contacts or p.shaft.in_contact:
+        p.step(H, 0.0)
+        if p.shaft.in_contact and first is None:
+            first = p.shaft_torque
+    assert first is not None and abs(first) < 1.0  # the contact torque starts at zero
+    rebound = abs(p.omega_m - p.omega_l)
+    assert 0.0 < rebound < 0.9 * v  # the damper took energy; the masses separate slower
+
+
+def test_physical_model_tends_to_dead_zone_as_damping_vanishes():
+    a, b = plant("dead_zone", cs=0.0), plant("physical", cs=1e-6)
+    for p in (a, b):
+        p.omega_m = 2.0
+    for _ in range(int(0.5 / H)):
+        a.step(H, 10.0)
+        b.step(H, 10.0)
+    assert b.theta_l == pytest.approx(a.theta_l, abs=1e-6)
+
+
+def test_physical_model_never_pulls_but_dead_zone_damping_can():
+    cs = 300.0
+    for model, may_pull in (("physical", False), ("dead_zone", True)):
+        p = plant(model, cs=cs)
+        p.theta_m = p.alpha + 0.001  # just in contact on the positive side
+        p.shaft.reset(p.twist)
+        p.omega_m = -5.0  # separating fast
+        p.step(H, 0.0)
+        assert (p.shaft_torque < 0) == may_pull
+
+
+def test_rod_crank_gravity_is_balanced_at_mid_stroke_and_under_balance_leaves_a_residual():
+    full = plant(load=LoadConfig(gravity=GravityConfig(weight_torque=441.0, balance=1.0)))
+    under = plant(load=LoadConfig(gravity=GravityConfig(weight_torque=441.0, balance=0.7)))
+    assert full.load.gravity(0.0) == pytest.approx(0.0)
+    assert full.load.gravity(0.15) == pytest.approx(441.0 * (math.cos(0.15) - 1.0))
+    assert under.load.gravity(0.0) == pytest.approx(0.3 * 441.0)
+
+
+def test_settle_puts_the_plant_at_rest_in_contact():
+    p = plant(cl=1.0, load=LoadConfig(steps=(TorqueStep(torque=400.0),)))
+    torque = p.settle(0.0, speed=10.0)
+    assert torque == pytest.approx(410.0)
+    for _ in range(int(0.1 / H)):
+        p.step(H, torque)
+    assert p.omega_m == pytest.approx(10.0, abs=1e-6)
+    assert p.omega_l == pytest.approx(10.0, abs=1e-6)
+
+
+def test_actuator_applies_dead_time_lag_and_saturation():
+    act = TorqueActuator(delay=0.004, lag=0.006, peak_torque=100.0)
+    act.command(0.0, 150.0)
+    h, t, out = 1e-4, 0.0, []
+    for _ in range(300):
+        t += h
+        out.append((t, act.advance(t, h)))
+    assert all(tm == 0.0 for ts, tm in out if ts < 0.004 - 1e-9)
+    after_one_tau = dict(out)[min(dict(out), key=lambda x: abs(x - 0.010))]
+    assert after_one_tau == pytest.approx(100.0 * (1 - math.exp(-1)), rel=0.03)
+    assert act.saturated and out[-1][1] <= 100.0

@@ -1,0 +1,80 @@
+"""lashgate run, the main job: real time, virtual bus, built-in emulator, candump log."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cantools
+
+from gateway.resources import dbc_path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def lashgate(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "gateway", *args], capture_output=True, text=True,
+                          timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+def test_run_prints_the_per_axis_table_for_three_axes_and_exits_0(tmp_path):
+    log = tmp_path / "session.log"
+    proc = lashgate("run", "--duration", "2", "--log", str(log))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].split()[:3] == ["axis", "node", "state"]
+    for name in ("front", "rear_left", "rear_right"):
+        assert any(line.startswith(name) for line in lines), proc.stdout
+    assert "late" in proc.stdout and "frames sent" in proc.stdout
+
+    # every frame of the log decodes with the DBC, and all the protocol's kinds are there
+    db = cantools.database.load_file(str(dbc_path()))
+    seen, count = set(), 0
+    for line in log.read_text().splitlines():
+        ts, channel, frame, direction = line.split()
+        can_id, data = frame.split("#")
+        msg = db.get_message_by_frame_id(int(can_id, 16))
+        msg.decode(bytes.fromhex(data))
+        seen.add(msg.name.rstrip("0123456789").rstrip("_"))
+        count += 1
+    assert count > 2000
+    assert {"SYNC", "COMMAND", "FEEDBACK", "LOAD_FEEDBACK", "HEARTBEAT", "GATEWAY_HEARTBEAT"} <= seen
+
+    # and the cantools command line reads it as it is
+    decoded = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line", str(dbc_path())],
+                             input=log.read_text(), capture_output=True, text=True, timeout=120)
+    assert decoded.returncode == 0
+    assert "Unknown" not in decoded.stdout and "FEEDBACK_1(" in decoded.stdout
+
+
+def test_run_json_summary():
+    proc = lashgate("run", "--duration", "1", "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["machine"] == "motion-base-3dof" and len(doc["axes"]) == 3
+    for a in doc["axes"].values():
+        assert a["fault"] is None and a["feedback_received"] > 300
+        assert a["rms_error"] < 0.01  # rad: the cabin follows the cue to within the play
+
+
+def test_run_on_a_bus_that_does_not_exist_is_a_runtime_failure(tmp_path):
+    cfg = (ROOT / "config" / "motion-base-3dof.toml").read_text().replace(
+        'interface = "virtual"\nchannel = "lashgate"', 'interface = "socketcan"\nchannel = "nosuchcan0"')
+    path = tmp_path / "real.toml"
+    path.write_text(cfg)
+    proc = lashgate("run", "--config", str(path), "--duration", "1")
+    assert proc.returncode == 1
+    assert "cannot open socketcan bus 'nosuchcan0'" in proc.stderr
+
+
+def test_the_installed_command_finds_its_data_outside_the_checkout(tmp_path):
+    script = Path(sys.executable).with_name("lashgate")
+    if not script.exists():
+        import pytest
+        pytest.skip("lashgate is not installed in this environment")
+    proc = subprocess.run([str(script), "config", "check", "motion-base-3dof"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "3 axes" in proc.stdout or "front" in proc.stdout
