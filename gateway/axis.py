@@ -4,8 +4,9 @@ States: DISABLED (commands with Enable=0) → ENABLING (Enable=1, zero torque, u
 reports Enabled) → ENABLED (controller output through the limiter) → FAULT (Enable=0, zero
 torque, latched until an explicit reset). Every path to FAULT ends in zero torque:
 feedback silence longer than watchdog.feedback_timeout, a drive that reports Fault or sends an
-EMCY, a drive that leaves Enabled on its own, a drive that does not enable in time, and a
-controller output that is not a finite number.
+EMCY, a drive that leaves Enabled on its own, a drive that does not enable in time, a following
+error beyond watchdog.max_position_error (position loops) or watchdog.max_speed_error (speed
+loops), and a controller output that is not a finite number.
 """
 
 from __future__ import annotations
@@ -80,7 +81,8 @@ class Axis:
         self.motor_position = self.motor_velocity = 0.0
         self.load_position: float | None = None
         self.last_feedback_t: float | None = None
-        self.reference = Reference()
+        self.reference = Reference()  # the reference the controller followed last cycle
+        self.approach = 0.0  # offset from the commanded reference still to be closed (rad or rad/s)
         self.torque = 0.0
         self.stats = AxisStats()
         self._since: float | None = None  # when the current watchdog period started
@@ -189,8 +191,15 @@ class Axis:
             self.state = AxisState.ENABLED
             self.controller.reset(0.0)
             self.limiter.reset(0.0)
+            self.approach = (self.motor_velocity - reference.velocity if self.speed_loop
+                             else self.motor_position - reference.position)
+        if self.approach:
+            reference = self._approached(reference, dt)
+            self.reference = reference
         enable = fault_reset = False
         torque = 0.0
+        if self.state == AxisState.ENABLED:
+            self._check_following_error(reference)
         if self.state == AxisState.ENABLED:
             fb = AxisFeedback(self.motor_position, self.motor_velocity, self.load_position, self.torque)
             try:
@@ -211,6 +220,30 @@ class Axis:
         cmd = TorqueCommand(self.node, torque, enable, fault_reset, self._alive)
         self._alive = (self._alive + 1) % 256
         return cmd
+
+    def _approached(self, ref: Reference, dt: float) -> Reference:
+        """Bumpless engagement: the reference shifted by the remaining approach offset, which
+        closes at the configured speed (position loops) or acceleration (speed loops)."""
+        lim = self.cfg.limits
+        rate = lim.approach_acceleration if self.speed_loop else lim.approach_speed
+        step = rate * dt
+        off = self.approach
+        self.approach = 0.0 if abs(off) <= step else off - math.copysign(step, off)
+        closing = -math.copysign(rate, off) if self.approach else 0.0
+        if self.speed_loop:
+            return Reference(ref.position, ref.velocity + self.approach, ref.acceleration + closing)
+        return Reference(ref.position + self.approach, ref.velocity + closing, ref.acceleration)
+
+    def _check_following_error(self, ref: Reference) -> None:
+        wd = self.cfg.watchdog
+        if self.speed_loop:
+            e = ref.velocity - self.motor_velocity
+            if abs(e) > wd.max_speed_error:
+                self.fault(f"speed error {e:+.3f} rad/s beyond {wd.max_speed_error:g} rad/s")
+        else:
+            e = ref.position - self.motor_position
+            if abs(e) > wd.max_position_error:
+                self.fault(f"following error {e:+.4f} rad beyond {wd.max_position_error:g} rad")
 
     def _score(self, ref: Reference) -> None:
         if self.speed_loop:

@@ -24,7 +24,7 @@ def test_run_prints_the_per_axis_table_for_three_axes_and_exits_0(tmp_path):
     proc = lashgate("run", "--duration", "2", "--log", str(log))
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
-    assert lines[0].split()[:3] == ["axis", "node", "state"]
+    assert lines[0].split()[:4] == ["axis", "node", "final", "state"]
     for name in ("front", "rear_left", "rear_right"):
         assert any(line.startswith(name) for line in lines), proc.stdout
     assert "late" in proc.stdout and "frames sent" in proc.stdout

@@ -81,6 +81,28 @@ def test_a_drive_fault_faults_the_axis_until_an_explicit_reset(default_cfg):
     m.gateway.enable(1.52)
     m.run(1.56)
     assert axis.state == AxisState.ENABLED
+    # it starts from where the unpowered cabin drifted to, not with a jump to the cue
+    offset = abs(axis.approach)
+    m.run(1.8)
+    assert axis.state == AxisState.ENABLED
+    assert abs(axis.approach) < offset or axis.approach == 0.0
+    limit = m.cfg.axes["rear_left"].limits.max_torque
+    assert max(abs(c.torque) for t, c in commands(m, 1.52) if c.node == axis.node) <= limit
+
+
+def test_enabling_far_from_the_reference_joins_it_at_the_approach_speed(default_cfg):
+    m = Machine(default_cfg)
+    for d in m.emulator.drives.values():
+        d.plant.settle(0.08)  # the cabin stands 0.08 rad off the cue's start
+    m.gateway.enable(0.0)
+    m.run(0.02)
+    a = m.gateway.axes["front"]
+    assert a.state == AxisState.ENABLED and abs(a.approach) > 0.07
+    speed = default_cfg.axes["front"].limits.approach_speed
+    m.run(0.08 / speed + 0.2)
+    assert a.state == AxisState.ENABLED and a.approach == 0.0
+    plant = m.emulator.by_name["front"].plant
+    assert abs(plant.theta_l - a.reference.position) < 0.01
 
 
 def test_a_drive_that_cannot_enable_faults_the_axis_after_the_enable_timeout(default_cfg):
@@ -165,3 +187,26 @@ def test_unwrapper_follows_a_32_bit_wrap():
     u = Unwrapper(span=100.0)
     seq = [40.0, 49.0, -49.0, -40.0, 49.0]
     assert [u(x) for x in seq] == [40.0, 49.0, 51.0, 60.0, 49.0]
+
+
+def test_a_runaway_axis_faults_on_its_following_error(default_cfg):
+    m = Machine(default_cfg)
+    m.gateway.enable(0.0)
+    m.run(0.5)
+    drive = m.emulator.by_name["front"]
+    drive.plant.theta_m += 0.2  # the motor is not where the gateway commands it (slipped coupling, lost counts)
+    drive.plant.theta_l += 0.2
+    m.run(0.51)
+    a = m.gateway.axes["front"]
+    assert a.state == AxisState.FAULT and "following error" in a.fault_reason
+    assert all(c.torque == 0.0 and not c.enable for t, c in commands(m, 0.51) if c.node == 1)
+
+
+def test_a_speed_loop_faults_on_its_speed_error(tue_cfg):
+    m = Machine(tue_cfg)
+    m.gateway.enable(0.0)
+    m.run(0.3)
+    m.emulator.by_name["motor"].plant.omega_m += 150.0
+    m.run(0.31)
+    a = m.gateway.axes["motor"]
+    assert a.state == AxisState.FAULT and "speed error" in a.fault_reason

@@ -97,7 +97,7 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
         rows.append([name, str(a["node"]), a["state"], _error_text(ax, a["rms_error"]),
                      _error_text(ax, a["peak_error"]), f"{a['peak_torque']:.1f}", str(a["commands_sent"]),
                      str(a["feedback_received"]), str(a["missed_cycles"])])
-    click.echo(table(["axis", "node", "state", "rms error", "peak error", "peak torque N·m",
+    click.echo(table(["axis", "node", "final state", "rms error", "peak error", "peak torque N·m",
                       "frames sent", "frames received", "missed cycles"], rows))
     b = summary["bus"]
     click.echo(f"\n{summary['cycles']} cycles at {summary['cycle_hz']:g} Hz, {summary['late_cycles']} late "

@@ -141,6 +141,10 @@ ControllerConfig = Union[PidConfig, PiSpeedConfig]
 class LimitsConfig:
     max_torque: float = q("N·m", "largest commanded output torque", required=True, gt=0.0)
     max_slew: float = q("N·m/s", "largest rate of change of the commanded torque", required=True, gt=0.0)
+    approach_speed: float = q("rad/s", "position loops: after enabling, join the reference from where the "
+                              "axis stands at most this fast", default=0.05, gt=0.0)
+    approach_acceleration: float = q("rad/s²", "speed loops: after enabling, join the reference speed from the "
+                                     "axis' speed at most this fast", default=20.0, gt=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -148,6 +152,10 @@ class WatchdogConfig:
     feedback_timeout: float = q("s", "fault and zero torque after this long without feedback",
                                 default=0.02, gt=0.0, le=10.0)
     enable_timeout: float = q("s", "fault if the drive has not enabled after this long", default=0.5, gt=0.0, le=60.0)
+    max_position_error: float = q("rad", "position loops: fault if |reference − motor position| exceeds this",
+                                  default=0.1, gt=0.0)
+    max_speed_error: float = q("rad/s", "speed loops: fault if |reference − motor speed| exceeds this",
+                               default=100.0, gt=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
