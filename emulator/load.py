@@ -1,4 +1,5 @@
-"""Load torques: disturbance steps and the rod-crank weight minus its spring balance (seed 000)."""
+"""Load torques: disturbance steps and sines, and the rod-crank weight minus its spring balance
+(seed 000)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ class LoadTorque:
         self.w, self.offset, self.balance, self.k = g.weight_torque, g.crank_offset, g.balance, g.spring_rate
         self._w_cos0 = g.weight_torque * math.cos(g.crank_offset)
         self.steps = [(s.start, math.inf if s.end is None else s.end, s.torque) for s in cfg.steps]
+        self.sines = [(s.start, s.amplitude, 2.0 * math.pi * s.frequency, s.phase) for s in cfg.sines]
+        self.timed = bool(self.steps or self.sines)
 
     def gravity(self, theta: float) -> float:
         if not self.w:
@@ -26,9 +29,12 @@ class LoadTorque:
         for start, end, torque in self.steps:
             if start <= t < end:
                 total += torque
+        for start, amplitude, w, phase in self.sines:
+            if t >= start:
+                total += amplitude * math.sin(w * (t - start) + phase)
         return total
 
     def __call__(self, t: float, theta: float) -> float:
-        if self.steps:
+        if self.timed:
             return self.disturbance(t) + self.gravity(theta)
         return self.gravity(theta) if self.w else 0.0

@@ -8,7 +8,8 @@ import pytest
 
 from emulator.actuator import TorqueActuator
 from emulator.plant import TwoMassPlant
-from gateway.config import GravityConfig, LoadConfig, PlantConfig, ShaftConfig, TorqueStep
+from gateway.config import GravityConfig, LoadConfig, PlantConfig, ShaftConfig, TorqueSine, TorqueStep
+from emulator.load import LoadTorque
 
 MODELS = ("dead_zone", "physical", "elasto_backlash")
 H = 2e-5
@@ -140,3 +141,12 @@ def test_actuator_applies_dead_time_lag_and_saturation():
     after_one_tau = dict(out)[min(dict(out), key=lambda x: abs(x - 0.010))]
     assert after_one_tau == pytest.approx(100.0 * (1 - math.exp(-1)), rel=0.03)
     assert act.saturated and out[-1][1] <= 100.0
+
+
+def test_disturbance_profiles_add_up():
+    load = LoadTorque(LoadConfig(steps=(TorqueStep(torque=400.0, start=1.0, end=2.0),),
+                                 sines=(TorqueSine(amplitude=50.0, frequency=2.0, start=0.5),)))
+    assert load(0.4, 0.0) == 0.0
+    assert load(0.625, 0.0) == pytest.approx(50.0)  # a quarter period after its start
+    assert load(1.5, 0.0) == pytest.approx(400.0 + 50.0 * math.sin(2 * math.pi * 2.0 * 1.0), abs=1e-9)
+    assert load(2.5, 0.0) == pytest.approx(0.0, abs=1e-9)

@@ -78,3 +78,34 @@ def test_the_installed_command_finds_its_data_outside_the_checkout(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert "3 axes" in proc.stdout or "front" in proc.stdout
+
+
+def test_sigterm_stops_the_run_with_the_drives_left_disabled_and_the_table_printed(tmp_path):
+    import signal
+    import time
+
+    log = tmp_path / "stopped.log"
+    proc = subprocess.Popen([sys.executable, "-m", "gateway", "run", "--duration", "0", "--log", str(log)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30
+    while (not log.exists() or log.stat().st_size < 20000) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "front" in out and "final state" in out
+    db = cantools.database.load_file(str(dbc_path()))
+    last = {}
+    for line in log.read_text().splitlines():
+        can_id, data = line.split()[2].split("#")
+        msg = db.get_message_by_frame_id(int(can_id, 16))
+        if msg.name.startswith("COMMAND_"):
+            last[msg.name] = msg.decode(bytes.fromhex(data))
+    assert set(last) == {"COMMAND_1", "COMMAND_2", "COMMAND_3"}
+    assert all(v["Enable"] == 0 and v["TargetTorque"] == 0 for v in last.values())
+
+
+def test_emulate_runs_the_drives_alone_and_reports():
+    proc = lashgate("emulate", "--duration", "0.5")
+    assert proc.returncode == 0, proc.stderr
+    assert "front (node 1)" in proc.stderr and "0 watchdog trips" in proc.stderr

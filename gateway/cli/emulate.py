@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 
@@ -33,10 +34,11 @@ def emulate(config: str | None, duration: float) -> None:
     runner = RealTimeRunner(core, bus, 1.0 / cfg.cycle_hz)
     nodes = ", ".join(f"{name} (node {ax.node})" for name, ax in cfg.axes.items())
     click.echo(f"lashgate emulate: {cfg.name} on {cfg.bus.interface}:{cfg.bus.channel}: {nodes}", err=True)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.set())
     try:
-        runner.run(duration or None, threading.Event())
-    except KeyboardInterrupt:
-        pass
+        runner.run(duration or None, stop)
     finally:
         bus.shutdown()
     st = runner.stats

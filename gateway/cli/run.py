@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -134,13 +136,23 @@ def run(config: str | None, duration: float, log_path: Path | None, emulator: bo
                f"{cfg.bus.interface}:{cfg.bus.channel}" + (" with the built-in emulator" if with_emulator else ""),
                err=True)
     started = time.monotonic()
+    stop = threading.Event()
+
+    def request_stop(signum, frame):  # SIGINT, SIGTERM: leave the drives disabled, then report
+        stop.set()
+
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         result = run_session(cfg, duration or None, with_emulator=with_emulator, log_path=log_path,
-                             progress=None if as_json else progress)
+                             progress=None if as_json else progress, stop=stop)
     except BusOpenError as exc:
         fail_runtime(str(exc))
     except OSError as exc:
         fail_runtime(f"cannot write the log {log_path}: {exc}")
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    result.interrupted = stop.is_set()
     if not as_json:
         progress.done()
     summary = _summary(result, cfg)

@@ -16,6 +16,7 @@ from gateway.config.schema import (
     PlantConfig,
     ShaftConfig,
     SineComponent,
+    TorqueSine,
     TorqueStep,
     WatchdogConfig,
 )
@@ -24,5 +25,5 @@ __all__ = [
     "ConfigError", "load_config", "load_preset", "parse_config", "AxisConfig", "BusConfig",
     "CueConfig", "DriveConfig", "EncoderConfig", "GravityConfig", "LimitsConfig", "LoadConfig",
     "MachineConfig", "PidConfig", "PiSpeedConfig", "PlantConfig", "ShaftConfig", "SineComponent",
-    "TorqueStep", "WatchdogConfig",
+    "TorqueSine", "TorqueStep", "WatchdogConfig",
 ]

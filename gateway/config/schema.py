@@ -78,6 +78,14 @@ class TorqueStep:
 
 
 @dataclass(frozen=True, kw_only=True)
+class TorqueSine:
+    amplitude: float = q("N·m", "amplitude of a sinusoidal load disturbance", required=True)
+    frequency: float = q("Hz", "its frequency", required=True, gt=0.0, le=1000.0)
+    phase: float = q("rad", "its phase", default=0.0)
+    start: float = q("s", "when it starts", default=0.0, ge=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
 class GravityConfig:
     """Rod-crank cabin weight minus spring balance (seed 000):
     Tg(θ) = W·cos(θ0 + θ) − b·(W·cos θ0 − k·θ), W weight_torque, θ0 crank_offset, b balance, k spring_rate."""
@@ -92,6 +100,7 @@ class GravityConfig:
 class LoadConfig:
     gravity: GravityConfig = section(GravityConfig, "weight and spring balance")
     steps: tuple[TorqueStep, ...] = field(default=(), metadata={"doc": "load torque steps"})
+    sines: tuple[TorqueSine, ...] = field(default=(), metadata={"doc": "sinusoidal load torques"})
 
 
 @dataclass(frozen=True, kw_only=True)
