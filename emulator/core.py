@@ -10,7 +10,8 @@ from __future__ import annotations
 import can
 
 from gateway.config import MachineConfig
-from gateway.protocol import Codec, CodecError, ErrorCode, Heartbeat, NmtState, Sync, TorqueCommand
+from gateway.protocol import Codec, ErrorCode, Heartbeat, NmtState, Sync, TorqueCommand
+from gateway.protocol.port import Port
 from gateway.protocol.scaling import codec_for
 from emulator.drive import DriveModel
 
@@ -24,7 +25,7 @@ class EmulatorCore:
         self.h = 1.0 / cfg.physics_hz
         self._steps = 0  # physics steps taken; time = steps * h
         self._next_heartbeat = {n: 0.0 for n in self.drives}
-        self.frames_in = self.frames_out = self.bad_frames = 0
+        self.port = Port(self.codec)
 
     @property
     def t(self) -> float:
@@ -41,19 +42,14 @@ class EmulatorCore:
 
     def on_frame(self, frame: can.Message, t: float) -> list[can.Message]:
         self.advance_to(t)
-        self.frames_in += 1
-        try:
-            msg = self.codec.decode(frame)
-        except CodecError:
-            self.bad_frames += 1
-            return []
+        msg = self.port.receive(frame)
         out: list = []
         if isinstance(msg, Sync):
             for d in self.drives.values():
                 out.extend(d.feedback(t))
         elif isinstance(msg, TorqueCommand):
             out.extend(self.drives[msg.node].on_command(msg, t))
-        return self._encode(out, t)
+        return self.port.send(out, t)
 
     def on_tick(self, t: float) -> list[can.Message]:
         self.advance_to(t)
@@ -64,14 +60,9 @@ class EmulatorCore:
                 state = NmtState.OPERATIONAL
                 out.append(Heartbeat(node, state))
                 self._next_heartbeat[node] = t + d.cfg.drive.heartbeat_period
-        return self._encode(out, t)
+        return self.port.send(out, t)
 
     def inject_fault(self, axis: str, code: ErrorCode, t: float) -> list[can.Message]:
         """Latch a fault in one drive now; returns the EMCY frame it sends."""
         self.advance_to(t)
-        return self._encode(self.by_name[axis].inject_fault(code), t)
-
-    def _encode(self, msgs: list, t: float) -> list[can.Message]:
-        frames = [self.codec.encode(m, t) for m in msgs]
-        self.frames_out += len(frames)
-        return frames
+        return self.port.send(self.by_name[axis].inject_fault(code), t)

@@ -17,7 +17,6 @@ from gateway.config import MachineConfig
 from gateway.control import Reference, make_controller
 from gateway.protocol import (
     Codec,
-    CodecError,
     DriveFeedback,
     Emergency,
     GatewayHeartbeat,
@@ -27,6 +26,7 @@ from gateway.protocol import (
     NmtState,
     Sync,
 )
+from gateway.protocol.port import Port
 from gateway.protocol.scaling import codec_for
 
 
@@ -50,7 +50,7 @@ class GatewayCore:
         self.cycles = 0
         self._sync_counter = 0
         self._next_heartbeat = 0.0
-        self.frames_in = self.frames_out = self.bad_frames = self.foreign_frames = 0
+        self.port = Port(self.codec)
         self.drive_heartbeats: dict[int, NmtState] = {}
 
     # -------------------------------------------------------------- requests
@@ -91,17 +91,11 @@ class GatewayCore:
         if t >= self._next_heartbeat:
             out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state))
             self._next_heartbeat = t + self.cfg.heartbeat_period
-        return self._encode(out, t)
+        return self.port.send(out, t)
 
     def on_frame(self, frame: can.Message, t: float) -> list[can.Message]:
-        self.frames_in += 1
-        try:
-            msg = self.codec.decode(frame)
-        except CodecError:
-            self.bad_frames += 1
-            return []
+        msg = self.port.receive(frame)
         if msg is None:
-            self.foreign_frames += 1
             return []
         if isinstance(msg, (DriveFeedback, LoadFeedback)):
             a = self.by_node[msg.node]
@@ -109,7 +103,7 @@ class GatewayCore:
                 a.on_feedback(msg, t)
             else:
                 a.on_load_feedback(msg, t)
-            return self._encode([self._command(a)], t) if a.ready else []
+            return self.port.send([self._command(a)], t) if a.ready else []
         if isinstance(msg, Emergency):
             self.by_node[msg.node].on_emergency(msg, t)
         elif isinstance(msg, Heartbeat):
@@ -118,8 +112,3 @@ class GatewayCore:
 
     def _command(self, a: Axis):
         return a.control(self.references.reference(a.name, self.cycle_t), self.cycle_t, self.period)
-
-    def _encode(self, msgs: list, t: float) -> list[can.Message]:
-        frames = [self.codec.encode(m, t) for m in msgs]
-        self.frames_out += len(frames)
-        return frames

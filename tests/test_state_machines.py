@@ -142,7 +142,7 @@ def test_the_gateway_counts_frames_it_cannot_use_and_carries_on(default_cfg):
     gw = m.gateway
     assert gw.on_frame(can.Message(arbitration_id=0x181, data=b"\x01", is_extended_id=False), 0.1) == []
     assert gw.on_frame(can.Message(arbitration_id=0x555, data=b"\x01", is_extended_id=False), 0.1) == []
-    assert gw.bad_frames == 1 and gw.foreign_frames == 1
+    assert gw.port.bad_frames == 1 and gw.port.foreign_frames == 1
     m.run(0.3)
     assert all(a.state == AxisState.ENABLED for a in gw.axes.values())
 

@@ -80,7 +80,7 @@ def _summary(result: SessionResult, cfg) -> dict:
         "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel,
                 "load_worst": bus_load(cfg).worst, "frames_sent": st.frames_sent,
                 "frames_received": st.frames_received, "send_errors": st.send_errors,
-                "bad_frames": gw.bad_frames},
+                "bad_frames": gw.port.bad_frames},
         "cycles": st.ticks,
         "late_cycles": st.late_ticks + st.skipped_ticks,
         "lateness_p50_s": st.lateness_percentile(50),

@@ -4,20 +4,18 @@ from __future__ import annotations
 
 from gateway.config import PiSpeedConfig
 from gateway.control.base import AxisFeedback, Reference
+from gateway.control.integrator import ClampedIntegral
 
 
 class PiSpeed:
     def __init__(self, cfg: PiSpeedConfig):
         self.cfg = cfg
-        self.integral = 0.0
+        self.integral = ClampedIntegral(cfg.integral_limit)
 
     def reset(self, torque: float = 0.0) -> None:
-        lim = self.cfg.integral_limit
-        self.integral = max(-lim, min(lim, torque))
+        self.integral.reset(torque)
 
     def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
         c = self.cfg
         e = reference.velocity - feedback.motor_velocity
-        lim = c.integral_limit
-        self.integral = max(-lim, min(lim, self.integral + c.kp / c.ti * e * dt))
-        return c.kp * e + self.integral
+        return c.kp * e + self.integral.add(c.kp / c.ti * e * dt)

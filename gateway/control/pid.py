@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from gateway.config import PidConfig
 from gateway.control.base import AxisFeedback, Reference
+from gateway.control.integrator import ClampedIntegral
 
 
 class PidPosition:
@@ -15,16 +16,13 @@ class PidPosition:
 
     def __init__(self, cfg: PidConfig):
         self.cfg = cfg
-        self.integral = 0.0  # N·m, the integral term's contribution
+        self.integral = ClampedIntegral(cfg.integral_limit)
 
     def reset(self, torque: float = 0.0) -> None:
-        lim = self.cfg.integral_limit
-        self.integral = max(-lim, min(lim, torque))
+        self.integral.reset(torque)
 
     def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
         c = self.cfg
         e = reference.position - feedback.motor_position
-        lim = c.integral_limit
-        self.integral = max(-lim, min(lim, self.integral + c.ki * e * dt))
-        return (c.kp * e + self.integral + c.kd * (reference.velocity - feedback.motor_velocity)
+        return (c.kp * e + self.integral.add(c.ki * e * dt) + c.kd * (reference.velocity - feedback.motor_velocity)
                 + c.velocity_ff * reference.velocity + c.acceleration_ff * reference.acceleration)

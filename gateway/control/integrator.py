@@ -1,0 +1,18 @@
+"""A clamped integral term, shared by the controllers that have one."""
+
+from __future__ import annotations
+
+
+class ClampedIntegral:
+    """The running integral of gain·error·dt, in N·m, held within ±limit (anti-windup)."""
+
+    def __init__(self, limit: float):
+        self.limit = limit
+        self.value = 0.0
+
+    def reset(self, value: float = 0.0) -> None:
+        self.value = max(-self.limit, min(self.limit, value))
+
+    def add(self, increment: float) -> float:
+        self.value = max(-self.limit, min(self.limit, self.value + increment))
+        return self.value
