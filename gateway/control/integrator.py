@@ -16,3 +16,15 @@ class ClampedIntegral:
     def add(self, increment: float) -> float:
         self.value = max(-self.limit, min(self.limit, self.value + increment))
         return self.value
+
+
+class IntegratingController:
+    """Base of the controllers whose state is one clamped integral; reset() preloads it so the
+    controller starts bumplessly at a given torque."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.integral = ClampedIntegral(cfg.integral_limit)
+
+    def reset(self, torque: float = 0.0) -> None:
+        self.integral.reset(torque)

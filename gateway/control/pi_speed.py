@@ -4,16 +4,11 @@ from __future__ import annotations
 
 from gateway.config import PiSpeedConfig
 from gateway.control.base import AxisFeedback, Reference
-from gateway.control.integrator import ClampedIntegral
+from gateway.control.integrator import IntegratingController
 
 
-class PiSpeed:
-    def __init__(self, cfg: PiSpeedConfig):
-        self.cfg = cfg
-        self.integral = ClampedIntegral(cfg.integral_limit)
-
-    def reset(self, torque: float = 0.0) -> None:
-        self.integral.reset(torque)
+class PiSpeed(IntegratingController):
+    cfg: PiSpeedConfig
 
     def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
         c = self.cfg

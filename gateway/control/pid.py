@@ -4,22 +4,17 @@ from __future__ import annotations
 
 from gateway.config import PidConfig
 from gateway.control.base import AxisFeedback, Reference
-from gateway.control.integrator import ClampedIntegral
+from gateway.control.integrator import IntegratingController
 
 
-class PidPosition:
+class PidPosition(IntegratingController):
     """u = kp·e + ki·∫e + kd·ė + velocity_ff·ω_ref + acceleration_ff·a_ref, e = θ_ref − θm.
 
     ė is the speed error ω_ref − ωm from the drive's velocity (no differentiation of a noisy
     position). The integral is clamped at integral_limit (N·m) against wind-up.
     """
 
-    def __init__(self, cfg: PidConfig):
-        self.cfg = cfg
-        self.integral = ClampedIntegral(cfg.integral_limit)
-
-    def reset(self, torque: float = 0.0) -> None:
-        self.integral.reset(torque)
+    cfg: PidConfig
 
     def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
         c = self.cfg
