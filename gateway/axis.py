@@ -107,7 +107,8 @@ class Axis:
             self.torque = 0.0
 
     def request_reset(self) -> None:
-        if self.state == AxisState.FAULT:
+        """Clear this axis' fault, and the drive's (also one left latched from an earlier session)."""
+        if self.state == AxisState.FAULT or (self.state == AxisState.DISABLED and self.drive_state == DriveState.FAULT):
             self._reset_pending = True
 
     def start_enabled(self, torque: float, t: float) -> None:
@@ -143,7 +144,9 @@ class Axis:
         self.fresh = True
         if self.active:
             if fb.state == DriveState.FAULT:
-                self.fault("drive reports Fault" + (" (its command watchdog tripped)" if fb.watchdog_tripped else ""))
+                self.fault("drive reports Fault" + (" (its command watchdog tripped: commands stopped "
+                                                    "arriving, e.g. an earlier gateway was killed)"
+                                                    if fb.watchdog_tripped else ""))
             elif self.state == AxisState.ENABLED and fb.state != DriveState.ENABLED:
                 self.fault(f"drive left Enabled on its own (now {fb.state.name})")
 
@@ -211,7 +214,7 @@ class Axis:
             self._score(reference)
         elif self.state == AxisState.ENABLING:
             enable = True
-        elif self.state == AxisState.FAULT and self._reset_pending:
+        elif self._reset_pending and self.state in (AxisState.FAULT, AxisState.DISABLED):
             fault_reset, self._reset_pending = True, False
             self.state, self.fault_reason = AxisState.DISABLED, None
         self.torque = torque

@@ -109,3 +109,9 @@ def test_emulate_runs_the_drives_alone_and_reports():
     proc = lashgate("emulate", "--duration", "0.5")
     assert proc.returncode == 0, proc.stderr
     assert "front (node 1)" in proc.stderr and "0 watchdog trips" in proc.stderr
+
+
+def test_run_with_reset_faults_enables_after_clearing():
+    proc = lashgate("run", "--duration", "0.5", "--reset-faults", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert all(a["fault"] is None and a["feedback_received"] > 100 for a in json.loads(proc.stdout)["axes"].values())

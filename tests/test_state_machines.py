@@ -210,3 +210,25 @@ def test_a_speed_loop_faults_on_its_speed_error(tue_cfg):
     m.run(0.31)
     a = m.gateway.axes["motor"]
     assert a.state == AxisState.FAULT and "speed error" in a.fault_reason
+
+
+def test_a_fault_left_in_a_drive_by_an_earlier_session_is_cleared_only_on_request(default_cfg):
+    from gateway.protocol import ErrorCode as EC
+    m = Machine(default_cfg)
+    for d in m.emulator.drives.values():
+        d.inject_fault(EC.COMMAND_TIMEOUT)  # what a killed gateway leaves behind
+        d.watchdog_tripped = True
+    m.gateway.enable(0.0)
+    m.run(0.02)
+    assert all(a.state == AxisState.FAULT and "watchdog tripped" in a.fault_reason for a in m.gateway.axes.values())
+
+    m = Machine(default_cfg)
+    for d in m.emulator.drives.values():
+        d.inject_fault(EC.COMMAND_TIMEOUT)
+    m.run(0.01)  # listen: the axes learn that their drives are in Fault
+    m.gateway.reset()
+    m.run(0.02)
+    assert all(d.state == DriveState.DISABLED for d in m.emulator.drives.values())
+    m.gateway.enable(0.02)
+    m.run(0.06)
+    assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())

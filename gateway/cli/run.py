@@ -107,9 +107,11 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
                f"max {summary['lateness_max_s'] * 1e6:.0f} µs); bus {b['interface']}:{b['channel']} "
                f"{b['frames_sent']} frames sent, {b['frames_received']} received, {b['send_errors']} send errors, "
                f"worst-case load {b['load_worst'] * 100:.0f} %")
-    for name, a in summary["axes"].items():
-        if a["fault"]:
-            click.echo(f"axis {name}: FAULT: {a['fault']}")
+    faults = {name: a["fault"] for name, a in summary["axes"].items() if a["fault"]}
+    for name, reason in faults.items():
+        click.echo(f"axis {name}: FAULT: {reason}")
+    if any(r.startswith("drive reports Fault") for r in faults.values()):
+        click.echo("(a fault latched in a drive is cleared only on request: run again with --reset-faults)")
 
 
 @click.command()
@@ -120,8 +122,11 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
               help="Record every frame to this file (.log candump, .asc, .blf, .csv: by its extension).")
 @click.option("--emulator/--no-emulator", default=None,
               help="Run the built-in emulator in this process. Default: on for the virtual bus, off otherwise.")
+@click.option("--reset-faults", is_flag=True,
+              help="Clear faults the drives report (e.g. a watchdog trip left by a killed session) before enabling.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")
-def run(config: str | None, duration: float, log_path: Path | None, emulator: bool | None, as_json: bool) -> None:
+def run(config: str | None, duration: float, log_path: Path | None, emulator: bool | None, reset_faults: bool,
+        as_json: bool) -> None:
     """Run the gateway in real time: enable every axis, follow the built-in motion cue, and
     print a per-axis summary (tracking error, peak torque, frames, late cycles).
 
@@ -144,7 +149,7 @@ def run(config: str | None, duration: float, log_path: Path | None, emulator: bo
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         result = run_session(cfg, duration or None, with_emulator=with_emulator, log_path=log_path,
-                             progress=None if as_json else progress, stop=stop)
+                             progress=None if as_json else progress, stop=stop, reset_faults=reset_faults)
     except BusOpenError as exc:
         fail_runtime(str(exc))
     except OSError as exc:

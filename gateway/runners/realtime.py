@@ -53,7 +53,8 @@ class RealTimeRunner:
         self._next_tick = 0.0
 
     def now(self) -> float:
-        return self.clock() - self._t0
+        """Core time: seconds since the first run() started (0 before it)."""
+        return 0.0 if self._t0 is None else self.clock() - self._t0
 
     def _send(self, frames: list[can.Message], t: float) -> None:
         for f in frames:

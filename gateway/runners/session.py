@@ -22,6 +22,7 @@ from gateway.runners.realtime import RealTimeRunner, RunnerStats
 from emulator.core import EmulatorCore
 
 STOP_CYCLES = 5  # cycles of Enable=0 sent after the run, so the drives end disabled
+RESET_CYCLES = 5  # cycles to learn the drives' states and send FaultReset before enabling
 
 
 @dataclass
@@ -35,7 +36,7 @@ class SessionResult:
 
 def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bool,
                 log_path: Path | None = None, progress: Callable[[float, GatewayCore], None] | None = None,
-                stop: threading.Event | None = None) -> SessionResult:
+                stop: threading.Event | None = None, reset_faults: bool = False) -> SessionResult:
     stop = stop or threading.Event()
     gateway = GatewayCore(cfg, MotionCue(cfg))
     period = 1.0 / cfg.cycle_hz
@@ -53,7 +54,11 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
                                           name="lashgate-emulator", daemon=True)
             emu_thread.start()
         runner = RealTimeRunner(gateway, gw_bus, period, log=log, channel=cfg.bus.channel)
-        gateway.enable(0.0)
+        if reset_faults:  # listen first, then clear the faults the drives report, then enable
+            runner.run(RESET_CYCLES * period)
+            gateway.reset()
+            runner.run(2 * RESET_CYCLES * period)
+        gateway.enable(runner.now())
         interrupted = False
 
         def on_tick(t: float) -> None:
