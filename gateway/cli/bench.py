@@ -9,7 +9,7 @@ import click
 from gateway.cli.common import EXIT_OK, EXIT_USAGE, fail_runtime, table
 
 
-@click.command()
+@click.command(short_help="Lock-step scenarios from the papers, scored against a zero-play twin.")
 @click.argument("scenario_name", metavar="SCENARIO", required=False)
 @click.option("--list", "list_only", is_flag=True, help="List the scenarios and exit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full result as JSON.")

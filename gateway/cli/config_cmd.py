@@ -12,12 +12,12 @@ from gateway.cli.common import EXIT_FAILURE, EXIT_OK, resolve_config, table
 from gateway.protocol.busload import bus_load
 
 
-@click.group()
+@click.group(short_help="Check machine configurations.")
 def config() -> None:
     """Machine configurations."""
 
 
-@config.command("check")
+@config.command("check", short_help="Validate a configuration and print what it describes.")
 @click.argument("file", metavar="FILE|PRESET")
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
 def check(file: str, as_json: bool) -> None:

@@ -14,7 +14,7 @@ from gateway.runners.realtime import RealTimeRunner
 from emulator.core import EmulatorCore
 
 
-@click.command()
+@click.command(short_help="Run the drive emulator alone on the configured bus.")
 @config_option
 @click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=0.0, show_default=True,
               help="Seconds to run; 0 runs until Ctrl-C.")
@@ -30,6 +30,9 @@ def emulate(config: str | None, duration: float) -> None:
         bus = open_bus(cfg.bus)
     except BusOpenError as exc:
         fail_runtime(str(exc))
+    if cfg.bus.interface == "virtual":
+        click.echo("lashgate emulate: note: the virtual interface reaches only this process; to serve a "
+                   "gateway in another process use socketcan (vcan0) or udp_multicast in [bus]", err=True)
     core = EmulatorCore(cfg)
     runner = RealTimeRunner(core, bus, 1.0 / cfg.cycle_hz)
     nodes = ", ".join(f"{name} (node {ax.node})" for name, ax in cfg.axes.items())

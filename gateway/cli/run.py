@@ -114,7 +114,7 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
         click.echo("(a fault latched in a drive is cleared only on request: run again with --reset-faults)")
 
 
-@click.command()
+@click.command(short_help="Run the gateway in real time (default: 3-axis machine, built-in emulator).")
 @config_option
 @click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=10.0, show_default=True,
               help="Seconds to run; 0 runs until Ctrl-C.")

@@ -173,6 +173,8 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
     """Build and validate a MachineConfig from an already parsed TOML document."""
     b = _Builder(source)
     data = dict(data)
+    if "axes" in data:
+        b.fail("axes", "unknown key: axes are written as [axis.NAME] tables")
     defaults = data.pop("axis_defaults", {})
     axes = data.pop("axis", None)
     if not isinstance(defaults, dict):
