@@ -1,7 +1,9 @@
 """Bench figures (ALGORITHMS.md §6), all SI, computed from a run's trace and its twin's.
 
 The controlled variable is the load angle for position loops and the motor speed for speed
-loops (seed 001), compared with the reference.
+loops (seed 001), compared with the reference. Oscillation is measured on the error y − r over
+the final window, so a tracked cue does not count as oscillation; with seed 001's constant
+speed reference that is the oscillation of the speed itself.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ def score(tr: AxisTrace, twin: AxisTrace | None, *, start: float = 0.0, osc_wind
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     rms = float(np.sqrt(np.mean(e ** 2))) if len(e) else 0.0
     final = t >= t[-1] - osc_window
-    osc_p2p, osc_hz = oscillation(y[final], t[final])
+    osc_p2p, osc_hz = oscillation((y - r)[final], t[final])
     contacts = [v for (tc, v) in tr.contacts if tc >= start]
     m = {
         "rms_error": rms,

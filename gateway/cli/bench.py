@@ -20,7 +20,7 @@ def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: 
 
     Every run is scored on the backlash plant and on a zero-play twin with the same controller
     and input. Metrics are SI: rms_error, peak_error, rms_error_ratio (to the twin), osc_p2p and
-    osc_hz (final 1 s), time_in_gap (s), closing_speed_max (rad/s), shock_peak (rad/s², load
+    osc_hz (of the error, final 1 s), time_in_gap (s), closing_speed_max (rad/s), shock_peak (rad/s², load
     acceleration beyond the twin's), torque_rms (N·m).
     """
     from gateway.bench.scenario import SCENARIOS, to_json
