@@ -7,6 +7,7 @@ disables them and keeps cycling a few periods so the drives receive Enable=0 bef
 
 from __future__ import annotations
 
+import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,8 +46,12 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
     log = can.Logger(str(log_path)) if log_path else None
     gw_bus = open_bus(cfg.bus)
     emu_bus = None
+    switch_interval = sys.getswitchinterval()
     try:
         if with_emulator:
+            # two real-time loops share one interpreter: hand the GIL over well within a cycle
+            # (CPython's default switch interval, 5 ms, is longer than a 2 ms cycle)
+            sys.setswitchinterval(min(sys.getswitchinterval(), period / 10))
             emu_bus = open_bus(cfg.bus)
             emulator = EmulatorCore(cfg)
             emu_runner = RealTimeRunner(emulator, emu_bus, period)
@@ -73,6 +78,7 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
         runner.run(runner.now() + STOP_CYCLES * period)
         return SessionResult(gateway, runner.stats, emulator, emu_runner.stats if emu_runner else None, interrupted)
     finally:
+        sys.setswitchinterval(switch_interval)
         emu_stop.set()
         if emu_thread is not None:
             emu_thread.join(timeout=2.0)
