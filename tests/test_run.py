@@ -115,3 +115,11 @@ def test_run_with_reset_faults_enables_after_clearing():
     proc = lashgate("run", "--duration", "0.5", "--reset-faults", "--json")
     assert proc.returncode == 0, proc.stderr
     assert all(a["fault"] is None and a["feedback_received"] > 100 for a in json.loads(proc.stdout)["axes"].values())
+
+
+def test_log_files_python_can_cannot_write_are_refused_clearly(tmp_path):
+    unknown = lashgate("run", "--duration", "0.2", "--log", str(tmp_path / "x.xyz"))
+    assert unknown.returncode == 2 and "python-can writes no .xyz logs" in unknown.stderr
+    nowhere = lashgate("run", "--duration", "0.2", "--log", str(tmp_path / "no" / "such" / "dir.log"))
+    assert nowhere.returncode == 1 and "cannot write the log" in nowhere.stderr
+    assert "Traceback" not in unknown.stderr + nowhere.stderr

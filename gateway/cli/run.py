@@ -16,7 +16,21 @@ from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, fail_runtim
 from gateway.core import GatewayCore
 from gateway.protocol.busload import bus_load
 from gateway.runners.bus import BusOpenError
-from gateway.runners.session import SessionResult, run_session
+from gateway.runners.session import LogOpenError, SessionResult, run_session
+
+
+def _check_log_path(ctx, param, value: Path | None) -> Path | None:
+    """A log file python-can can write, judged by its extension (also e.g. .asc.gz)."""
+    if value is None:
+        return None
+    from can.io.logger import MESSAGE_WRITERS
+
+    suffixes = value.suffixes[-2:] if value.suffix == ".gz" else value.suffixes[-1:]
+    suffix = suffixes[0].lower() if suffixes else ""
+    if suffix not in MESSAGE_WRITERS:
+        known = ", ".join(sorted(k for k in MESSAGE_WRITERS if k))
+        raise click.BadParameter(f"python-can writes no {suffix or 'extension-less'!s} logs; use one of {known}")
+    return value
 
 
 def _error_text(axis, value: float) -> str:
@@ -119,6 +133,7 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
 @click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=10.0, show_default=True,
               help="Seconds to run; 0 runs until Ctrl-C.")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
+              callback=_check_log_path,
               help="Record every frame to this file (.log candump, .asc, .blf, .csv: by its extension).")
 @click.option("--emulator/--no-emulator", default=None,
               help="Run the built-in emulator in this process. Default: on for the virtual bus, off otherwise.")
@@ -152,8 +167,8 @@ def run(config: str | None, duration: float, log_path: Path | None, emulator: bo
                              progress=None if as_json else progress, stop=stop, reset_faults=reset_faults)
     except BusOpenError as exc:
         fail_runtime(str(exc))
-    except OSError as exc:
-        fail_runtime(f"cannot write the log {log_path}: {exc}")
+    except LogOpenError as exc:
+        fail_runtime(str(exc))
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

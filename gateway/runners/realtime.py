@@ -3,7 +3,8 @@
 The loop waits on bus.recv until the next deadline, feeds every frame to the core and sends what
 it returns; at each deadline it calls on_tick. It measures its own lateness (how long after its
 deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer full) instead of
-dying on them. Core time starts at 0 when run() starts.
+dying on them. Core time starts at 0 when run() starts; frames written to the log carry
+wall-clock time (epoch seconds), so a recording lines up with the rest of the machine's logs.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ class RealTimeRunner:
         self.stats = RunnerStats()
         self.t = 0.0
         self._t0: float | None = None
+        self._epoch = 0.0  # wall-clock time at core time 0, for the log
         self._next_tick = 0.0
 
     def now(self) -> float:
@@ -66,7 +68,7 @@ class RealTimeRunner:
                 continue
             self.stats.frames_sent += 1
             if self.log is not None:
-                f.timestamp, f.is_rx, f.channel = t, False, self.channel
+                f.timestamp, f.is_rx, f.channel = self._epoch + t, False, self.channel
                 self.log(f)
 
     def run(self, until: float | None = None, stop: threading.Event | None = None,
@@ -78,6 +80,7 @@ class RealTimeRunner:
         st = self.stats
         if self._t0 is None:
             self._t0 = self.clock()
+            self._epoch = time.time()
         next_tick = self._next_tick
         while True:
             now = self.now()
@@ -108,7 +111,7 @@ class RealTimeRunner:
             t = self.now()
             st.frames_received += 1
             if self.log is not None:
-                frame.timestamp, frame.is_rx, frame.channel = t, True, self.channel
+                frame.timestamp, frame.is_rx, frame.channel = self._epoch + t, True, self.channel
                 self.log(frame)
             self._send(self.core.on_frame(frame, t), t)
         self._next_tick = next_tick

@@ -26,6 +26,18 @@ STOP_CYCLES = 5  # cycles of Enable=0 sent after the run, so the drives end disa
 RESET_CYCLES = 5  # cycles to learn the drives' states and send FaultReset before enabling
 
 
+class LogOpenError(RuntimeError):
+    pass
+
+
+def open_log(path: Path) -> can.Listener:
+    """python-can's writer for the file's extension (.log candump, .asc, .blf, .csv, ...)."""
+    try:
+        return can.Logger(str(path))
+    except (OSError, ImportError, ValueError, NotImplementedError) as exc:
+        raise LogOpenError(f"cannot write the log {path}: {exc}") from exc
+
+
 @dataclass
 class SessionResult:
     gateway: GatewayCore
@@ -43,7 +55,7 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
     period = 1.0 / cfg.cycle_hz
     emulator = emu_runner = emu_thread = None
     emu_stop = threading.Event()
-    log = can.Logger(str(log_path)) if log_path else None
+    log = open_log(log_path) if log_path else None
     gw_bus = open_bus(cfg.bus)
     emu_bus = None
     switch_interval = sys.getswitchinterval()
