@@ -97,7 +97,7 @@ class _Builder:
         if not isinstance(value, dict):
             self.fail(key, f"expected a table, got {_describe(value)}")
         tag = value.get("type")
-        if tag not in by_tag:
+        if not isinstance(tag, str) or tag not in by_tag:
             self.fail(f"{key}.type", f"expected one of {', '.join(map(repr, by_tag))}, got {_describe(tag)}")
         return self.build(by_tag[tag], value, key)
 

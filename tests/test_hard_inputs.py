@@ -1,0 +1,101 @@
+"""Bad input gets a clear error, never a crash: random config edits and random frames."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from functools import lru_cache
+from pathlib import Path
+
+import can
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gateway.axis import AxisState
+from gateway.config import ConfigError, MachineConfig, parse_config
+from gateway.protocol import TorqueCommand
+from harness import Machine
+
+ROOT = Path(__file__).resolve().parents[1]
+PRESET = tomllib.loads((ROOT / "config" / "motion-base-3dof.toml").read_text())
+
+
+def leaves(doc, prefix=()):
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield from leaves(v, prefix + (k,))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            yield from leaves(v, prefix + (i,))
+    else:
+        yield prefix
+
+
+LEAVES = list(leaves(PRESET))
+ANY_VALUE = st.one_of(
+    st.integers(-10**12, 10**12), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
+    st.booleans(), st.lists(st.integers(), max_size=3), st.dictionaries(st.text(max_size=4), st.integers(), max_size=2),
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(path=st.sampled_from(LEAVES), value=ANY_VALUE)
+def test_any_edit_of_a_config_is_loaded_or_refused_with_a_config_error(path, value):
+    doc = copy.deepcopy(PRESET)
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    try:
+        cfg = parse_config(doc, "edited.toml")
+    except ConfigError as exc:
+        assert str(exc).startswith("edited.toml")
+    else:
+        assert isinstance(cfg, MachineConfig)
+
+
+@lru_cache(maxsize=1)
+def running_machine():
+    from gateway.config import load_preset
+    m = Machine(load_preset("motion-base-3dof"))
+    m.gateway.enable(0.0)
+    m.run(0.5)
+    return m
+
+
+FRAMES = st.builds(
+    lambda can_id, data, ext: can.Message(arbitration_id=can_id, data=data, is_extended_id=ext),
+    st.one_of(st.sampled_from([0x080, 0x181, 0x182, 0x183, 0x281, 0x201, 0x081, 0x701, 0x77F]),
+              st.integers(0, 0x7FF)),
+    st.binary(max_size=8), st.booleans(),
+)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(frame=FRAMES)
+def test_random_frames_never_crash_the_gateway_nor_command_beyond_limits(frame):
+    m = running_machine()
+    gw = m.gateway
+    t = m.runner.t
+    out = gw.on_frame(frame, t)
+    for f in out:
+        msg = gw.codec.decode(f)
+        assert isinstance(msg, TorqueCommand)
+        limit = next(a for a in gw.axes.values() if a.node == msg.node).cfg.limits.max_torque
+        assert abs(msg.torque) <= limit + 1e-6
+
+
+@settings(max_examples=3000, deadline=None)
+@given(frame=FRAMES)
+def test_random_frames_never_crash_the_emulator(frame):
+    m = running_machine()
+    m.emulator.on_frame(frame, m.runner.t)
+
+
+def test_after_the_fuzz_every_axis_is_either_still_controlled_or_safely_faulted():
+    m = running_machine()
+    m.run(m.runner.t + 0.2)
+    for a in m.gateway.axes.values():
+        assert a.state in (AxisState.ENABLED, AxisState.FAULT)
+        if a.state == AxisState.FAULT:
+            assert a.torque == 0.0
