@@ -1,0 +1,61 @@
+"""Lock-step speed: simulated seconds per wall second per axis, and the codec's cost per frame.
+
+    python benchmarks/lockstep_speed.py [--seconds 5]
+
+Prints figures and ratios only; nothing here asserts a time (the machine is shared and noisy).
+Issue 5's goal for the bench is >= 50 simulated s per wall s per axis.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import can
+
+from gateway.bench.simulate import simulate
+from gateway.config import load_preset
+from gateway.protocol import DriveFeedback, DriveState, TorqueCommand
+from gateway.protocol.scaling import codec_for
+
+
+def lockstep(preset: str, seconds: float) -> None:
+    cfg = load_preset(preset)
+    t0 = time.perf_counter()
+    simulate(cfg, seconds)
+    wall = time.perf_counter() - t0
+    axes = len(cfg.axes)
+    print(f"{preset:18s} {axes} axes, {cfg.cycle_hz:g} Hz cycle, {cfg.physics_hz:g} Hz physics: "
+          f"{seconds:g} s simulated in {wall:.2f} s wall = {seconds / wall:.2f} x real time, "
+          f"{seconds * axes / wall:.2f} simulated axis-s per wall s")
+
+
+def codec(n: int = 20000) -> None:
+    cfg = load_preset("motion-base-3dof")
+    c = codec_for(cfg)
+    fb = DriveFeedback(1, 0.1234, 0.05, DriveState.ENABLED, False, False, 7)
+    cmd = TorqueCommand(1, 123.4, True, False, 9)
+    frame_fb, frame_cmd = c.encode(fb), c.encode(cmd)
+    m_fb = c.db.get_message_by_frame_id(frame_fb.arbitration_id)
+    data = bytes(frame_fb.data)
+    for label, fn in (
+        ("Codec.encode(FEEDBACK)", lambda: c.encode(fb)),
+        ("Codec.decode(FEEDBACK)", lambda: c.decode(frame_fb)),
+        ("Codec.encode(COMMAND)", lambda: c.encode(cmd)),
+        ("Codec.decode(COMMAND)", lambda: c.decode(frame_cmd)),
+        ("cantools decode_message", lambda: c.db.decode_message(m_fb.frame_id, data)),
+        ("can.Message()", lambda: can.Message(arbitration_id=0x181, data=data, is_extended_id=False)),
+    ):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        print(f"{label:26s} {(time.perf_counter() - t0) / n * 1e6:7.2f} µs/frame")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per machine")
+    args = ap.parse_args()
+    for preset in ("motion-base-3dof", "tue-dct-2006"):
+        lockstep(preset, args.seconds)
+    codec()
