@@ -11,12 +11,12 @@ import math
 from dataclasses import dataclass
 
 from gateway.config import AxisConfig
-from gateway.protocol import DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand
+from gateway.protocol import (
+    DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand, signal_range,
+)
 from emulator.actuator import TorqueActuator
 from emulator.encoder import Encoder
 from emulator.plant import TwoMassPlant
-
-_VELOCITY_WIRE_MAX = 327.67  # rad/s at the motor shaft, the range of MotorVelocity
 
 
 @dataclass
@@ -37,7 +37,7 @@ class DriveModel:
         self.motor_encoder = Encoder(rad_per_count, d.velocity_filter)
         self.load_encoder = (Encoder(2.0 * math.pi / cfg.encoder.load_counts_per_rev)
                              if cfg.encoder.load_counts_per_rev else None)
-        self.velocity_limit = _VELOCITY_WIRE_MAX / d.gear_ratio
+        self.velocity_limit = signal_range("FEEDBACK", "MotorVelocity")[1] / d.gear_ratio  # what the wire carries
         self.state = DriveState.DISABLED
         self.fault_code = ErrorCode.NO_ERROR
         self.watchdog_tripped = False

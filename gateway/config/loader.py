@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from gateway.config.schema import AxisConfig, MachineConfig
+from gateway.protocol.codec import signal_range
 from gateway.resources import preset_path
 
 
@@ -133,10 +134,6 @@ class _Builder:
         return value
 
 
-_TORQUE_WIRE_RANGE = 3.2767  # TargetTorque spans +-3276.7 per mille of rated torque
-_VELOCITY_WIRE_RANGE = 327.67  # MotorVelocity spans +-327.67 rad/s at the motor shaft
-
-
 def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
     if not cfg.axes:
         b.fail("axis", "expected at least one [axis.NAME] table")
@@ -146,9 +143,10 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if ax.node in nodes:
             b.fail(f"{k}.node", f"node {ax.node} is already used by axis {nodes[ax.node]!r}")
         nodes[ax.node] = name
-        wire_max = _TORQUE_WIRE_RANGE * ax.drive.rated_torque
+        wire_factor = signal_range("COMMAND", "TargetTorque")[1] * 1e-3
+        wire_max = wire_factor * ax.drive.rated_torque
         if ax.drive.peak_torque > wire_max:
-            b.fail(f"{k}.drive.peak_torque", f"expected at most {wire_max:g} N·m (3.2767 x rated_torque, "
+            b.fail(f"{k}.drive.peak_torque", f"expected at most {wire_max:g} N·m ({wire_factor:g} x rated_torque, "
                    f"the range of TargetTorque), got {ax.drive.peak_torque!r}")
         if ax.limits.max_torque > ax.drive.peak_torque:
             b.fail(f"{k}.limits.max_torque", f"expected at most the drive's peak_torque "

@@ -1,6 +1,6 @@
 """The lashgate CAN protocol: typed messages in SI units and the codec built from the DBC."""
 
-from gateway.protocol.codec import Codec, CodecError, NodeScaling
+from gateway.protocol.codec import Codec, CodecError, NodeScaling, signal_range
 from gateway.protocol.messages import (
     DriveFeedback,
     DriveState,
@@ -17,7 +17,7 @@ from gateway.protocol.messages import (
 )
 
 __all__ = [
-    "Codec", "CodecError", "NodeScaling", "DriveFeedback", "DriveState", "Emergency", "ErrorCode",
+    "Codec", "CodecError", "NodeScaling", "signal_range", "DriveFeedback", "DriveState", "Emergency", "ErrorCode",
     "GatewayHeartbeat", "GatewayState", "Heartbeat", "LoadFeedback", "Message", "NmtState", "Sync",
     "TorqueCommand",
 ]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -57,6 +58,21 @@ class NodeScaling:
         return _TWO_PI / self.load_counts_per_rev if self.load_counts_per_rev else 0.0
 
 
+@lru_cache(maxsize=None)
+def signal_range(kind: str, signal: str) -> tuple[float, float]:
+    """(minimum, maximum) of a signal in its DBC unit, e.g. ("COMMAND", "TargetTorque") in per mille.
+    For the code outside this module that must keep values inside the wire's range."""
+    db = cantools.database.load_file(str(dbc_path()))
+    name = kind if kind in ("SYNC", "GATEWAY_HEARTBEAT") else f"{kind}_1"
+    sig = db.get_message_by_name(name).get_signal_by_name(signal)
+    return float(sig.minimum), float(sig.maximum)
+
+
+def _on_step(value: float, step: float) -> float:
+    """The value on the signal's grid, so that cantools' range check sees what will be sent."""
+    return round(value / step) * step
+
+
 def _wrap_int32(counts: int) -> int:
     return (counts + (1 << 31)) % _INT32_SPAN - (1 << 31)
 
@@ -67,6 +83,9 @@ class Codec:
     def __init__(self, scalings: Mapping[int, NodeScaling], dbc: str | Path | None = None):
         self.db = cantools.database.load_file(str(dbc or dbc_path()))
         self.scalings = dict(scalings)
+        node1 = self.db.get_message_by_name("COMMAND_1"), self.db.get_message_by_name("FEEDBACK_1")
+        self._torque_step = node1[0].get_signal_by_name("TargetTorque").scale  # per mille
+        self._velocity_step = node1[1].get_signal_by_name("MotorVelocity").scale  # rad/s at the motor
         self._by_id: dict[int, tuple[str, int, object]] = {}
         self._by_kind: dict[tuple[str, int], object] = {}
         for m in self.db.messages:
@@ -182,7 +201,7 @@ class Codec:
             kind, node = "FEEDBACK", msg.node
             values = {
                 "MotorPosition": _wrap_int32(round(msg.position / s.motor_rad_per_count)),
-                "MotorVelocity": round(msg.velocity * s.gear_ratio * 100.0) / 100.0,
+                "MotorVelocity": _on_step(msg.velocity * s.gear_ratio, self._velocity_step),
                 "DriveState": int(msg.state),
                 "TorqueSaturated": int(msg.torque_saturated),
                 "WatchdogTripped": int(msg.watchdog_tripped),
@@ -201,7 +220,7 @@ class Codec:
             s = self._scaling(msg.node)
             kind, node = "COMMAND", msg.node
             values = {
-                "TargetTorque": round(msg.torque / s.rated_torque * 1e4) / 10.0,
+                "TargetTorque": _on_step(msg.torque / s.rated_torque * 1e3, self._torque_step),
                 "Enable": int(msg.enable),
                 "FaultReset": int(msg.fault_reset),
                 "AliveCounter": msg.alive,
