@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import pytest
+from hypothesis import settings
+
+# CI draws the same examples every run (a red CI is then a real regression, never a new draw);
+# local runs keep exploring new random examples.
+settings.register_profile("ci", derandomize=True, deadline=None)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 from gateway.config import load_preset
 
