@@ -44,8 +44,8 @@ class DriveModel:
         self.last_command_t: float | None = None
         self.safe_torque_off = False  # STO input active: the power stage cannot be enabled
         self._last_cmd_alive: int | None = None
-        self._alive = 0
-        self._load_alive = 0
+        self._alive = 0  # FEEDBACK and LOAD_FEEDBACK go out together and share it
+        self.motor_torque = 0.0  # Tm applied in the last physics step
         self.counters = DriveCounters()
 
     # --------------------------------------------------------------- control
@@ -53,6 +53,7 @@ class DriveModel:
         """Begin a run already enabled, holding this torque (a run that starts in steady state)."""
         self.state = DriveState.ENABLED
         self.actuator.hold(torque)
+        self.motor_torque = self.actuator.torque
         self.last_command_t = t
 
     def on_command(self, cmd: TorqueCommand, t: float) -> list[Emergency]:
@@ -106,8 +107,8 @@ class DriveModel:
     # --------------------------------------------------------------- physics
     def step(self, t: float, h: float) -> None:
         """One physics sub-step ending at time t."""
-        tm = self.actuator.advance(t, h) if self.state == DriveState.ENABLED else 0.0
-        self.plant.step(h, tm)
+        self.motor_torque = self.actuator.advance(t, h) if self.state == DriveState.ENABLED else 0.0
+        self.plant.step(h, self.motor_torque)
 
     # -------------------------------------------------------------- feedback
     def feedback(self, t: float) -> list:
@@ -116,10 +117,9 @@ class DriveModel:
         vel = max(-self.velocity_limit, min(self.velocity_limit, vel))
         out: list = [DriveFeedback(self.node, pos, vel, self.state, self.actuator.saturated,
                                    self.watchdog_tripped, self._alive)]
-        self._alive = (self._alive + 1) % 256
         if self.load_encoder is not None:
-            out.append(LoadFeedback(self.node, self.load_encoder.quantise(p.theta_l), self._load_alive))
-            self._load_alive = (self._load_alive + 1) % 256
+            out.append(LoadFeedback(self.node, self.load_encoder.quantise(p.theta_l), self._alive))
+        self._alive = (self._alive + 1) % 256
         self.counters.feedback_sent += 1
         return out
 

@@ -54,7 +54,6 @@ class AxisStats:
     feedback_alive_gaps: int = 0
     missed_cycles: int = 0
     emergencies: int = 0
-    faults: int = 0
     peak_torque: float = 0.0
     error_sq_sum: float = 0.0
     error_peak: float = 0.0
@@ -84,9 +83,9 @@ class Axis:
         self.reference = Reference()  # the reference the controller followed last cycle
         self.approach = 0.0  # offset from the commanded reference still to be closed (rad or rad/s)
         self.torque = 0.0
+        self.error = 0.0  # tracking error of the controlled variable, last enabled cycle
         self.stats = AxisStats()
-        self._since: float | None = None  # when the current watchdog period started
-        self._enable_t = 0.0
+        self._since: float | None = None  # when enabling (or a run already enabled) started
         self._reset_pending = False
         self._alive = 0
         self._fb_alive: int | None = None
@@ -99,7 +98,7 @@ class Axis:
     # ------------------------------------------------------------ requests
     def request_enable(self, t: float) -> None:
         if self.state == AxisState.DISABLED:
-            self.state, self._enable_t, self._since = AxisState.ENABLING, t, t
+            self.state, self._since = AxisState.ENABLING, t
 
     def request_disable(self) -> None:
         if self.state in (AxisState.ENABLING, AxisState.ENABLED):
@@ -121,7 +120,6 @@ class Axis:
     def fault(self, reason: str) -> None:
         if self.state != AxisState.FAULT:
             self.state, self.fault_reason = AxisState.FAULT, reason
-            self.stats.faults += 1
             self.stats.fault_reasons.append(reason)
         self.torque = 0.0
         self.limiter.reset(0.0)
@@ -180,7 +178,7 @@ class Axis:
         last = self.last_feedback_t if self.last_feedback_t is not None and self.last_feedback_t >= self._since else self._since
         if t - last > wd.feedback_timeout + 1e-9:
             self.fault(f"feedback silent for {t - last:.3f} s (limit {wd.feedback_timeout:g} s)")
-        elif self.state == AxisState.ENABLING and t - self._enable_t > wd.enable_timeout + 1e-9:
+        elif self.state == AxisState.ENABLING and t - self._since > wd.enable_timeout + 1e-9:
             self.fault(f"drive did not enable within {wd.enable_timeout:g} s")
 
     # ------------------------------------------------------------ output
@@ -254,6 +252,7 @@ class Axis:
         else:
             measured = self.load_position if self.load_position is not None else self.motor_position
             e = ref.position - measured
+        self.error = e
         s = self.stats
         s.error_sq_sum += e * e
         s.error_samples += 1

@@ -42,13 +42,12 @@ class GatewayCore:
         self.period = 1.0 / cfg.cycle_hz
         self.axes = {
             name: Axis(name, ax, make_controller(ax), self.codec.position_span(ax.node),
-                       self.codec.load_position_span(ax.node) if ax.encoder.load_counts_per_rev else 0.0)
+                       self.codec.load_position_span(ax.node))
             for name, ax in cfg.axes.items()
         }
         self.by_node = {a.node: a for a in self.axes.values()}
         self.cycle_t = 0.0
         self.cycles = 0
-        self._sync_counter = 0
         self._next_heartbeat = 0.0
         self.port = Port(self.codec)
         self.drive_heartbeats: dict[int, NmtState] = {}
@@ -84,10 +83,9 @@ class GatewayCore:
                 else:
                     out.append(self._command(a))
             a.new_cycle()
+        out.append(Sync(self.cycles % 256))
         self.cycle_t = t
         self.cycles += 1
-        out.append(Sync(self._sync_counter))
-        self._sync_counter = (self._sync_counter + 1) % 256
         if t >= self._next_heartbeat:
             out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state))
             self._next_heartbeat = t + self.cfg.heartbeat_period

@@ -7,7 +7,7 @@ simulation can see: the true angles and speeds, the gap, the shaft torque, the l
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,7 +28,6 @@ class AxisTrace:
     contacts: list[tuple[float, float]]  # (t, closing speed) from the plant
     speed_loop: bool
     alpha: float
-    faults: list[str] = field(default_factory=list)
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.data[key]
@@ -46,8 +45,7 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
     for name, axis in gateway.axes.items():
         ref = cue.reference(name, 0.0)
         drive = emulator.by_name[name]
-        speed = ref.velocity
-        torque = drive.settle(ref.position, speed, 0.0)
+        torque = drive.settle(ref.position, ref.velocity, 0.0)
         drive.start_enabled(torque, 0.0)
         axis.start_enabled(torque, 0.0)
     period = 1.0 / cfg.cycle_hz
@@ -66,7 +64,7 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
             ref = a.reference
             rows[name].append((t, ref.position, ref.velocity, p.theta_m, p.omega_m, p.theta_l, p.omega_l,
                                p.twist, p.shaft.gap_position, float(p.shaft.in_contact), p.shaft_torque,
-                               d.actuator.torque if d.state.name == "ENABLED" else 0.0, a.torque, p.load_accel))
+                               d.motor_torque, a.torque, p.load_accel))
 
     runner.run_until(duration, record)
     traces = {}
@@ -74,5 +72,5 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
         arr = np.array(rows[name], dtype=float).reshape(-1, len(CHANNELS))
         data = {ch: arr[:, i] for i, ch in enumerate(CHANNELS)}
         p = emulator.by_name[name].plant
-        traces[name] = AxisTrace(data, list(p.contacts), a.speed_loop, p.alpha, list(a.stats.fault_reasons))
+        traces[name] = AxisTrace(data, list(p.contacts), a.speed_loop, p.alpha)
     return traces

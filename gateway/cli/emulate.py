@@ -47,7 +47,7 @@ def emulate(config: str | None, duration: float) -> None:
     st = runner.stats
     click.echo(f"{st.frames_received} frames received, {st.frames_sent} sent, {core.port.bad_frames} bad; "
                f"{st.ticks} ticks, {st.late_ticks + st.skipped_ticks} late (lateness p99 "
-               f"{st.lateness_percentile(99) * 1e6:.0f} µs): a late emulator is not real time", err=True)
+               f"{st.lateness_percentiles(99)[0] * 1e6:.0f} µs): a late emulator is not real time", err=True)
     for d in core.drives.values():
         click.echo(f"  {d.name}: {d.state.name.lower()}, {d.counters.commands} commands, "
                    f"{d.counters.watchdog_trips} watchdog trips", err=True)

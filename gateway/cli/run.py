@@ -53,9 +53,7 @@ class _Progress:
         total = f"/{self.duration:g}" if self.duration else ""
         parts = [f"t={t:5.1f}{total} s"]
         for a in gw.axes.values():
-            e = a.reference.velocity - a.motor_velocity if a.speed_loop else a.reference.position - (
-                a.load_position if a.load_position is not None else a.motor_position)
-            parts.append(f"{a.name} {a.state.value} err {_error_text(a, abs(e))} T {a.torque:7.1f} N·m")
+            parts.append(f"{a.name} {a.state.value} err {_error_text(a, abs(a.error))} T {a.torque:7.1f} N·m")
         line = " | ".join(parts)
         if self.tty:
             click.echo("\r" + line[:200].ljust(200), nl=False, err=True)
@@ -97,8 +95,7 @@ def _summary(result: SessionResult, cfg) -> dict:
                 "bad_frames": gw.port.bad_frames},
         "cycles": st.ticks,
         "late_cycles": st.late_ticks + st.skipped_ticks,
-        "lateness_p50_s": st.lateness_percentile(50),
-        "lateness_p99_s": st.lateness_percentile(99),
+        **dict(zip(("lateness_p50_s", "lateness_p99_s"), st.lateness_percentiles(50, 99))),
         "lateness_max_s": max(st.lateness, default=0.0),
         "emulator": result.emulator is not None,
         "interrupted": result.interrupted,
@@ -165,14 +162,11 @@ def run(config: str | None, duration: float, log_path: Path | None, emulator: bo
     try:
         result = run_session(cfg, duration or None, with_emulator=with_emulator, log_path=log_path,
                              progress=None if as_json else progress, stop=stop, reset_faults=reset_faults)
-    except BusOpenError as exc:
-        fail_runtime(str(exc))
-    except LogOpenError as exc:
+    except (BusOpenError, LogOpenError) as exc:
         fail_runtime(str(exc))
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    result.interrupted = stop.is_set()
     if not as_json:
         progress.done()
     summary = _summary(result, cfg)

@@ -33,21 +33,22 @@ class RunnerStats:
 
     MAX_SAMPLES = 2_000_000
 
-    def lateness_percentile(self, p: float) -> float:
+    def lateness_percentiles(self, *ps: float) -> list[float]:
+        """Lateness (s) at each percentile p, from one sort of the samples."""
         if not self.lateness:
-            return 0.0
+            return [0.0 for _ in ps]
         s = sorted(self.lateness)
-        return s[min(len(s) - 1, int(p / 100.0 * len(s)))]
+        return [s[min(len(s) - 1, int(p / 100.0 * len(s)))] for p in ps]
 
 
 class RealTimeRunner:
     def __init__(self, core: Core, bus: can.BusABC, period: float, *,
                  clock: Callable[[], float] = time.monotonic, log: can.Listener | None = None,
-                 late_threshold: float | None = None, channel: str | None = None):
+                 channel: str | None = None):
         self.core, self.bus, self.period = core, bus, period
         self.channel = channel  # the channel name written to the log
         self.clock, self.log = clock, log
-        self.late_threshold = 0.2 * period if late_threshold is None else late_threshold
+        self.late_threshold = 0.2 * period  # a tick later than this counts as late
         self.stats = RunnerStats()
         self.t = 0.0
         self._t0: float | None = None

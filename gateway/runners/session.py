@@ -43,7 +43,6 @@ class SessionResult:
     gateway: GatewayCore
     stats: RunnerStats
     emulator: EmulatorCore | None
-    emulator_stats: RunnerStats | None
     interrupted: bool = False
 
 
@@ -75,20 +74,17 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
             runner.run(RESET_CYCLES * period)
             gateway.reset()
             runner.run(2 * RESET_CYCLES * period)
-        gateway.enable(runner.now())
-        interrupted = False
-
-        def on_tick(t: float) -> None:
-            if progress is not None:
-                progress(t, gateway)
-
+        start = runner.now()
+        gateway.enable(start)
+        on_tick = (lambda t: progress(t, gateway)) if progress is not None else None
         try:
-            runner.run(duration, stop, on_tick)
+            runner.run(None if duration is None else start + duration, stop, on_tick)
         except KeyboardInterrupt:
-            interrupted = True
+            stop.set()
+        interrupted = stop.is_set()
         gateway.disable()
         runner.run(runner.now() + STOP_CYCLES * period)
-        return SessionResult(gateway, runner.stats, emulator, emu_runner.stats if emu_runner else None, interrupted)
+        return SessionResult(gateway, runner.stats, emulator, interrupted)
     finally:
         sys.setswitchinterval(switch_interval)
         emu_stop.set()

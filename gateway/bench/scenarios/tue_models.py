@@ -37,9 +37,9 @@ def _run(progress) -> dict:
             done += 1
             progress(f"[{done}/{total}] {model} shaft, cs {cs:g}: backlash")
             tr = simulate(cfg, DURATION)["motor"]
-            for plant, trace, ref in (("backlash", tr, twin), ("twin", twin, None)):
+            for plant, trace in (("backlash", tr), ("twin", twin)):
                 runs.append({"controller": "pi", "plant": plant, "shaft_model": model, "shaft_damping": cs,
-                             "metrics": score(tr if plant == "backlash" else twin, ref if plant == "backlash" else twin)})
+                             "metrics": score(trace, twin)})
             speeds[model] = tr
             traces[(level, model)] = tr
         diff = speeds["dead_zone"]["omega_m"] - speeds["physical"]["omega_m"]
@@ -50,7 +50,7 @@ def _run(progress) -> dict:
             "motor_speed_rms_difference": rms_diff,
             "motor_speed_peak_difference": float(np.max(np.abs(diff))),
             "relative_to_speed_excursion": rms_diff / float(np.sqrt(np.mean(excursion ** 2))),
-            "time_in_gap": {m: float(np.sum(speeds[m]["in_contact"] < 0.5) * 1e-3) for m in MODELS},
+            "time_in_gap": {m: score(speeds[m], None)["time_in_gap"] for m in MODELS},
         })
     low, high = comparison[0]["motor_speed_rms_difference"], comparison[1]["motor_speed_rms_difference"]
     return {
