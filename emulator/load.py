@@ -6,23 +6,18 @@ from __future__ import annotations
 import math
 
 from gateway.config import LoadConfig
+from gateway.control.load_model import GravityTorque
 
 
 class LoadTorque:
     """Td(t) + Tg(θl): torque opposing positive load motion, in N·m."""
 
     def __init__(self, cfg: LoadConfig):
-        g = cfg.gravity
-        self.w, self.offset, self.balance, self.k = g.weight_torque, g.crank_offset, g.balance, g.spring_rate
-        self._w_cos0 = g.weight_torque * math.cos(g.crank_offset)
+        self.gravity = GravityTorque(cfg.gravity)
+        self.w = cfg.gravity.weight_torque
         self.steps = [(s.start, math.inf if s.end is None else s.end, s.torque) for s in cfg.steps]
         self.sines = [(s.start, s.amplitude, 2.0 * math.pi * s.frequency, s.phase) for s in cfg.sines]
         self.timed = bool(self.steps or self.sines)
-
-    def gravity(self, theta: float) -> float:
-        if not self.w:
-            return 0.0
-        return self.w * math.cos(self.offset + theta) - self.balance * (self._w_cos0 - self.k * theta)
 
     def disturbance(self, t: float) -> float:
         total = 0.0

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from gateway.config import AxisConfig
+from gateway.config.schema import SPEED_CONTROLLERS
 from gateway.control import AxisFeedback, Controller, Reference, TorqueLimiter
 from gateway.protocol import DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand
 
@@ -71,7 +72,7 @@ class Axis:
         self.name, self.cfg, self.node = name, cfg, cfg.node
         self.controller = controller
         self.limiter = TorqueLimiter(cfg.limits)
-        self.speed_loop = cfg.controller.type == "pi_speed"
+        self.speed_loop = cfg.controller.type in SPEED_CONTROLLERS
         self._unwrap_motor = Unwrapper(position_span)
         self._unwrap_load = Unwrapper(load_position_span)
         self.state = AxisState.DISABLED

@@ -41,7 +41,7 @@ class GatewayCore:
         self.references = references
         self.period = 1.0 / cfg.cycle_hz
         self.axes = {
-            name: Axis(name, ax, make_controller(ax), self.codec.position_span(ax.node),
+            name: Axis(name, ax, make_controller(ax, self.period), self.codec.position_span(ax.node),
                        self.codec.load_position_span(ax.node))
             for name, ax in cfg.axes.items()
         }

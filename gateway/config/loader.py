@@ -14,7 +14,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
-from gateway.config.schema import AxisConfig, MachineConfig
+from gateway.config.schema import SPEED_CONTROLLERS, AxisConfig, ControllerConfig, MachineConfig
 from gateway.protocol.codec import signal_range
 from gateway.resources import preset_path
 
@@ -157,14 +157,35 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if ax.drive.command_timeout < 2.0 / cfg.cycle_hz:
             b.fail(f"{k}.drive.command_timeout", f"expected at least two cycles "
                    f"({2.0 / cfg.cycle_hz:g} s at {cfg.cycle_hz:g} Hz), got {ax.drive.command_timeout!r}")
-        wants = "speed" if ax.controller.type == "pi_speed" else "position"
+        _check_controller(ax.controller, f"{k}.controller", b)
+        adaptation = getattr(ax.controller, "adaptation", None)
+        if adaptation is not None and adaptation.sensor == "load" and not ax.encoder.load_counts_per_rev:
+            b.fail(f"{k}.controller.adaptation.sensor", "'load' needs a load encoder "
+                   "(encoder.load_counts_per_rev > 0); use 'motor' or 'auto'")
+        wants = "speed" if ax.controller.type in SPEED_CONTROLLERS else "position"
         if ax.cue.kind != wants:
             b.fail(f"{k}.cue.kind", f"controller {ax.controller.type!r} needs a {wants!r} cue, got {ax.cue.kind!r}")
         for i, step in enumerate(ax.load.steps):
             if step.end is not None and step.end < step.start:
                 b.fail(f"{k}.load.steps[{i}].end", f"expected a time after start {step.start:g} s, got {step.end!r}")
+    for name, c in cfg.controllers.items():
+        _check_controller(c, f"controllers.{name}", b)
     if cfg.physics_hz < cfg.cycle_hz:
         b.fail("physics_hz", f"expected at least cycle_hz ({cfg.cycle_hz:g} Hz), got {cfg.physics_hz!r}")
+
+
+def _check_controller(c, key: str, b: _Builder) -> None:
+    filters = {"": c} if c.type == "speed_filter" else {".high": c.high, ".low": c.low} if c.type == "soft_switching" else {}
+    for sub, f in filters.items():
+        for name in ("omega", "zeta"):
+            if len(getattr(f, name)) != 4:
+                b.fail(f"{key}{sub}.{name}", f"expected 4 numbers (filters 1-2 and 3-4), got {len(getattr(f, name))}")
+    if c.type == "soft_switching" and c.torque_max <= c.torque_min:
+        b.fail(f"{key}.torque_max", f"expected more than torque_min {c.torque_min:g} N·m, got {c.torque_max!r}")
+    if c.type == "linuxcnc":
+        positions = [p.position for p in c.table]
+        if any(b2 <= a for a, b2 in zip(positions, positions[1:])):
+            b.fail(f"{key}.table", "expected points in increasing position")
 
 
 def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
@@ -181,11 +202,21 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
         b.fail("axis", "missing; expected at least one [axis.NAME] table")
     if not isinstance(axes, dict):
         b.fail("axis", f"expected a table of [axis.NAME] tables, got {_describe(axes)}")
+    library = data.get("controllers", {})
+    if not isinstance(library, dict):
+        b.fail("controllers", f"expected a table of [controllers.NAME] tables, got {_describe(library)}")
     merged = {}
     for name, table in axes.items():
         if not isinstance(table, dict):
             b.fail(f"axis.{name}", f"expected a table, got {_describe(table)}")
-        merged[name] = b.build(AxisConfig, _deep_merge(defaults, table), f"axis.{name}")
+        table = _deep_merge(defaults, table)
+        if isinstance(table.get("controller"), str):
+            ref = table["controller"]
+            if ref not in library:
+                known = ", ".join(sorted(library)) or "none"
+                b.fail(f"axis.{name}.controller", f"no [controllers.{ref}] table (named controllers: {known})")
+            table["controller"] = library[ref]
+        merged[name] = b.build(AxisConfig, table, f"axis.{name}")
     cfg = b.build(MachineConfig, data, "")
     cfg = dataclasses.replace(cfg, axes=merged)
     _check_machine(cfg, b)

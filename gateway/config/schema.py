@@ -143,7 +143,144 @@ class PiSpeedConfig:
     integral_limit: float = q("N·m", "largest integral contribution", default=1e9, ge=0.0)
 
 
-ControllerConfig = Union[PidConfig, PiSpeedConfig]
+@dataclass(frozen=True, kw_only=True)
+class PiObserverConfig:
+    """Seed 001 §2.1 "strong action": PI on motor speed plus K0 times the filtered shaft-torque
+    estimate T̂ = (Tm − Jm·s·ωm)/(tfilt·s + 1)."""
+
+    type: Literal["pi_observer"] = "pi_observer"
+    kp: float = q("N·m·s/rad", "proportional gain", required=True, ge=0.0)
+    ti: float = q("s", "integral time", required=True, gt=0.0)
+    integral_limit: float = q("N·m", "largest integral contribution", default=1e9, ge=0.0)
+    observer_gain: float = q("1", "K0, the share of the shaft-torque estimate added to the PI output",
+                             required=True, ge=-10.0, le=10.0)
+    filter_time: float = q("s", "tfilt, time constant of the estimate and of the compensation", required=True, gt=0.0)
+    motor_inertia: float = q("kg·m²", "Ĵm, the motor inertia the observer assumes", required=True, gt=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpeedFilterConfig:
+    """Seed 001 eq. 2.9: kp·(Ti·s+1)/(Ti·s) · (s²/ω1²+2ζ1·s/ω1+1)/(s²/ω2²+2ζ2·s/ω2+1)
+    · (s²/ω3²+2ζ3·s/ω3+1)/(s²/ω4²+2ζ4·s/ω4+1) on the motor speed error, Tustin at the loop rate."""
+
+    type: Literal["speed_filter"] = "speed_filter"
+    kp: float = q("N·m·s/rad", "proportional gain", required=True, ge=0.0)
+    ti: float = q("s", "integral time", required=True, gt=0.0)
+    omega: tuple[float, ...] = field(default=(), metadata={
+        "unit": "rad/s", "doc": "ω1, ω2, ω3, ω4: corner frequencies of the two filters (numerator, denominator)",
+        "gt": 0.0, "ge": None, "le": None})
+    zeta: tuple[float, ...] = field(default=(), metadata={
+        "unit": "1", "doc": "ζ1, ζ2, ζ3, ζ4: their damping ratios", "gt": 0.0, "ge": None, "le": 10.0})
+    integral_limit: float = q("N·m", "largest integral contribution", default=1e9, ge=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SoftSwitchingConfig:
+    """Seed 001 §3.3 "weak action": u = v·u_high + (1 − v)·u_low, v = clip((|T| − Tmin)/(Tmax − Tmin), 0, 1)
+    with T the motor torque."""
+
+    type: Literal["soft_switching"] = "soft_switching"
+    high: SpeedFilterConfig = field(metadata={"doc": "G_high, used under load"})
+    low: SpeedFilterConfig = field(metadata={"doc": "G_low, used near zero torque"})
+    torque_min: float = q("N·m", "Tmin: at or below it only G_low acts", default=0.0, ge=0.0)
+    torque_max: float = q("N·m", "Tmax: at or above it only G_high acts (seed 001: ks·α)", required=True, gt=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlayAdaptationConfig:
+    """On-line estimate of the play d̂± (ALGORITHMS.md §2): gradient steps with projection, leakage
+    toward the configured play and a dead band, from the load encoder or from the motor side."""
+
+    sensor: Literal["auto", "load", "motor", "none"] = q(
+        "", "error source: load encoder, motor side (gap crossings through the torque estimate), "
+        "auto (load when the axis has a load encoder), none (fixed play)", default="auto")
+    error: Literal["model", "tracking"] = q(
+        "", "load sensor only: model (twist − d̂ − T̂/ks, the backlash model's output error) or tracking "
+        "(yd − y, seed 000's literal law, which also learns the loop's lag)", default="model")
+    gain: float = q("1", "Kb: share of the error taken per sample (load) or per crossing (motor)",
+                    default=0.02, ge=0.0, le=1.0)
+    max_play: float = q("rad", "projection: the estimate of the total play stays in [0, max_play]",
+                        default=0.02, gt=0.0, le=0.5)
+    leakage: float = q("1/s", "pull of the estimate toward the configured play (guards against drift)",
+                       default=0.0, ge=0.0)
+    dead_band: float = q("rad", "errors smaller than this do not adapt (noise)", default=0.0, ge=0.0)
+    torque_threshold: float = q("N·m", "|T̂| above which the gear is taken to be in contact on T̂'s side",
+                                default=20.0, gt=0.0)
+    filter_time: float = q("s", "time constant of the shaft-torque estimate", default=0.005, gt=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DriveModelConfig:
+    """What a compensator assumes of the mechanics (may differ from the plant: that is the test)."""
+
+    motor_inertia: float = q("kg·m²", "Ĵm", required=True, gt=0.0)
+    load_inertia: float = q("kg·m²", "Ĵl", required=True, gt=0.0)
+    stiffness: float = q("N·m/rad", "k̂s", required=True, gt=0.0)
+    motor_viscous: float = q("N·m·s/rad", "ĉm", default=0.0, ge=0.0)
+    load_viscous: float = q("N·m·s/rad", "ĉl", default=0.0, ge=0.0)
+    motor_coulomb: float = q("N·m", "motor Coulomb friction", default=0.0, ge=0.0)
+    load_coulomb: float = q("N·m", "load Coulomb friction", default=0.0, ge=0.0)
+    coulomb_speed: float = q("rad/s", "speed over which the Coulomb sign is smoothed", default=0.005, gt=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class FuzzyInverseConfig:
+    """Seed 000: zd = yd + d̂ᵀ·X(ẏd), the basis on the sign of the desired load velocity, in front of a
+    PID on motor position."""
+
+    type: Literal["fuzzy_inverse"] = "fuzzy_inverse"
+    loop: PidConfig = field(metadata={"doc": "the position loop on the motor-side reference zd"})
+    model: DriveModelConfig = field(metadata={"doc": "the mechanics the estimator assumes"})
+    play: float = q("rad", "total play 2α assumed at start (the estimate starts here)", required=True, ge=0.0, le=0.5)
+    basis: Literal["indicator", "smooth"] = q(
+        "", "indicator: the paper's (zd jumps at reversals); smooth: a raised-cosine band in ẏd", default="indicator")
+    transition_speed: float = q("rad/s", "smooth basis: half-width of the band in ẏd", default=0.02, gt=0.0)
+    adaptation: PlayAdaptationConfig = section(PlayAdaptationConfig, "on-line estimate of the play")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TorqueInverseConfig:
+    """Torque-scheduled backlash inverse: the gap side follows the predicted shaft torque
+    T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd); zd = yd + d̂·S(T̂s/band) + T̂s/k̂s, S a C¹ step with zero slope
+    at its ends (soft landing), evaluated `anticipation` ahead."""
+
+    type: Literal["torque_inverse"] = "torque_inverse"
+    loop: PidConfig = field(metadata={"doc": "the position loop on the motor-side reference zd"})
+    model: DriveModelConfig = field(metadata={"doc": "the mechanics the inverse and estimator assume"})
+    play: float = q("rad", "total play 2α assumed at start", required=True, ge=0.0, le=0.5)
+    band: float = q("N·m", "half-width in predicted shaft torque over which the gap is crossed", default=5.0, gt=0.0)
+    crossing_time: float = q("s", "the band widens so that a crossing at the present torque rate takes at "
+                             "least this long (bounds the motor's acceleration across the gap)", default=0.0,
+                             ge=0.0, le=1.0)
+    anticipation: float = q("s", "how far ahead the crossing is scheduled (loop and drive delay)", default=0.0,
+                            ge=0.0, le=0.5)
+    gravity: GravityConfig = section(GravityConfig, "the weight and balance the inverse assumes")
+    adaptation: PlayAdaptationConfig = section(PlayAdaptationConfig, "on-line estimate of the play")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlayTablePoint:
+    position: float = q("rad", "load position", required=True)
+    play: float = q("rad", "total play measured there", required=True, ge=0.0, le=0.5)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinuxCncConfig:
+    """Fixed compensation as LinuxCNC applies BACKLASH: ±play/2 by the sign of the commanded velocity,
+    through a ramp limited in rate and acceleration, optionally with a play table by position."""
+
+    type: Literal["linuxcnc"] = "linuxcnc"
+    loop: PidConfig = field(metadata={"doc": "the position loop on the motor-side reference"})
+    play: float = q("rad", "BACKLASH: total play", required=True, ge=0.0, le=0.5)
+    max_velocity: float = q("rad/s", "fastest the compensation offset moves", default=0.05, gt=0.0)
+    max_acceleration: float = q("rad/s²", "largest acceleration of the compensation offset", default=5.0, gt=0.0)
+    table: tuple[PlayTablePoint, ...] = field(default=(), metadata={
+        "doc": "play by load position, linearly interpolated (replaces play where given)"})
+
+
+ControllerConfig = Union[PidConfig, PiSpeedConfig, PiObserverConfig, SpeedFilterConfig, SoftSwitchingConfig,
+                         FuzzyInverseConfig, TorqueInverseConfig, LinuxCncConfig]
+SPEED_CONTROLLERS = ("pi_speed", "pi_observer", "speed_filter", "soft_switching")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -188,4 +325,6 @@ class MachineConfig:
     physics_hz: float = q("Hz", "emulator integration rate", default=10000.0, gt=0.0, le=1e6)
     heartbeat_period: float = q("s", "gateway heartbeat period", default=0.1, gt=0.0, le=60.0)
     bus: BusConfig = section(BusConfig, "the CAN bus")
+    controllers: dict[str, ControllerConfig] = field(default_factory=dict, metadata={
+        "doc": "named controllers, [controllers.NAME]; an axis may write controller = \"NAME\""})
     axes: dict[str, AxisConfig] = field(default_factory=dict, metadata={"doc": "the axes, [axis.NAME]"})

@@ -1,0 +1,40 @@
+"""A backlash compensator in front of a position loop: it turns the load reference yd into a
+motor-side reference zd (and optionally a feed-forward torque); a PID on motor position follows zd."""
+
+from __future__ import annotations
+
+from gateway.config.schema import PidConfig
+from gateway.control.base import AxisFeedback, Reference
+from gateway.control.pid import PidPosition
+
+
+class CompensatedPosition:
+    """Subclasses implement shape(); `motor_reference` is what the loop followed last cycle."""
+
+    def __init__(self, loop: PidConfig):
+        self.loop = PidPosition(loop)
+        self.motor_reference = Reference()
+
+    def reset(self, torque: float = 0.0) -> None:
+        self.loop.reset(torque)
+        self.reset_shaper()
+
+    def reset_shaper(self) -> None:
+        pass
+
+    def shape(self, reference: Reference, feedback: AxisFeedback, dt: float) -> tuple[Reference, float]:
+        """(motor-side reference, feed-forward torque in N·m)."""
+        raise NotImplementedError
+
+    def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
+        self.motor_reference, feedforward = self.shape(reference, feedback, dt)
+        return self.loop.step(self.motor_reference, feedback, dt) + feedforward
+
+
+def smooth_step(x: float) -> tuple[float, float]:
+    """S(x) = (3x − x³)/2 on [−1, 1], ±1 outside, and dS/dx: C¹, zero slope at both ends."""
+    if x >= 1.0:
+        return 1.0, 0.0
+    if x <= -1.0:
+        return -1.0, 0.0
+    return 0.5 * x * (3.0 - x * x), 1.5 * (1.0 - x * x)

@@ -1,0 +1,129 @@
+"""On-line estimate of the play (ALGORITHMS.md §2), from the load encoder or from the motor side.
+
+The estimate is d̂+ ≥ 0 ≥ d̂−: where the motor stands relative to the load when the gear is in
+contact on the positive or the negative flank, less the elastic twist. The total play is
+d̂+ − d̂−. Every update is projected onto 0 ≤ d̂+ − d̂− ≤ max_play, d̂+ ≥ 0 ≥ d̂−; `leakage` pulls
+the estimate back toward the configured play and `dead_band` ignores errors below the noise, so
+the estimate cannot drift while nothing informative happens.
+
+Load encoder ("model" error): in contact on side s (|T̂| above the threshold, sign s), the
+backlash model predicts twist = d̂s + T̂/k̂s; the error e = (θm − θl) − d̂s − T̂/k̂s moves d̂s by
+Kb·e (only the active side learns, as in seed 000's Δd̂ = Kb·e·X). "tracking" uses seed 000's
+literal error yd − y instead, which also learns the loop's lag and the elastic twist.
+
+Motor side: the motor runs free across the gap (shaft torque ≈ 0). From the last sample in
+contact on one flank to the first on the other, the motor travels the play plus what the load
+moved meanwhile (taken as coasting at the speed it had when contact was lost) plus the change
+of elastic twist (|T̂a| + |T̂b|)/k̂s. Each complete crossing gives one measurement of the total
+play, taken with gain Kb; the centre is not observable from the motor side and stays put.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from gateway.config.schema import DriveModelConfig, PlayAdaptationConfig
+from gateway.control.base import AxisFeedback
+
+
+@dataclass
+class _Contact:
+    side: int
+    t: float
+    motor_position: float
+    motor_velocity: float
+    torque: float
+
+
+class PlayEstimate:
+    def __init__(self, play: float, cfg: PlayAdaptationConfig, model: DriveModelConfig | None,
+                 has_load_encoder: bool):
+        self.cfg, self.model = cfg, model
+        self.nominal = play
+        sensor = cfg.sensor
+        if sensor == "auto":
+            sensor = "load" if has_load_encoder else "motor"
+        if sensor == "load" and not has_load_encoder:
+            raise ValueError("adaptation.sensor is 'load' but the axis has no load encoder")
+        self.sensor = sensor
+        self.plus, self.minus = play / 2.0, -play / 2.0
+        self.crossings = 0  # complete gap crossings seen (motor side)
+        self.rejected = 0  # crossings whose measurement was implausible and ignored
+        self._held: _Contact | None = None  # the last sample in contact on the current flank
+        self._t = 0.0
+
+    @property
+    def play(self) -> float:
+        return self.plus - self.minus
+
+    @property
+    def centre(self) -> float:
+        return 0.5 * (self.plus + self.minus)
+
+    def side_offset(self, side: int) -> float:
+        return self.plus if side > 0 else self.minus
+
+    # ------------------------------------------------------------------ updates
+    def update(self, side: int, fb: AxisFeedback, shaft_torque: float, tracking_error: float, dt: float) -> None:
+        """One sample. side: the flank the compensator schedules (±1, 0 at rest)."""
+        self._t += dt
+        if self.sensor == "none":
+            return
+        if self.cfg.leakage:
+            k = min(1.0, self.cfg.leakage * dt)
+            self.plus += k * (self.nominal / 2.0 - self.plus)
+            self.minus += k * (-self.nominal / 2.0 - self.minus)
+        contact = self._contact_side(shaft_torque)
+        if self.sensor == "load":
+            if contact and contact == side and fb.load_position is not None:
+                if self.cfg.error == "tracking":
+                    e = tracking_error  # seed 000: Δd̂s = Kb·(yd − y)
+                else:
+                    e = (fb.motor_position - fb.load_position) - self.side_offset(side) - shaft_torque / self.model.stiffness
+                if abs(e) > self.cfg.dead_band:
+                    self._move(side, self.cfg.gain * e)
+        else:
+            self._watch_crossing(contact, fb, shaft_torque)
+        self._project()
+
+    def _contact_side(self, torque: float) -> int:
+        th = self.cfg.torque_threshold
+        return 1 if torque > th else -1 if torque < -th else 0
+
+    def _watch_crossing(self, contact: int, fb: AxisFeedback, torque: float) -> None:
+        if not contact:
+            return
+        held = self._held
+        if held is not None and contact != held.side:
+            dt = self._t - held.t
+            load_travel = held.motor_velocity * dt
+            motor_travel = fb.motor_position - held.motor_position
+            elastic = (abs(held.torque) + abs(torque)) / self.model.stiffness
+            measured = held.side * (load_travel - motor_travel) - elastic
+            self.crossings += 1
+            if 0.0 <= measured <= self.cfg.max_play and dt < 1.0:
+                err = measured - self.play
+                if abs(err) > self.cfg.dead_band:
+                    half = 0.5 * self.cfg.gain * err
+                    self.plus += half
+                    self.minus -= half
+            else:
+                self.rejected += 1
+        self._held = _Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque)
+
+    def _move(self, side: int, delta: float) -> None:
+        """d̂s += delta (in d̂'s own coordinates: positive moves either flank's offset up)."""
+        if side > 0:
+            self.plus += delta
+        else:
+            self.minus += delta
+
+    def _project(self) -> None:
+        self.plus, self.minus = max(self.plus, 0.0), min(self.minus, 0.0)
+        excess = self.plus - self.minus - self.cfg.max_play
+        if excess > 0:
+            self.plus -= excess / 2.0
+            self.minus += excess / 2.0
+        if not (math.isfinite(self.plus) and math.isfinite(self.minus)):
+            raise ArithmeticError("play estimate is not finite")

@@ -1,0 +1,81 @@
+"""Torque-scheduled backlash inverse for spring-balanced inertial axes.
+
+With the weight balanced, the flank the gear rests on follows the sign of the shaft torque the
+load needs, T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd), which reverses mid-stroke with the
+acceleration, not with the velocity. The motor-side reference is
+
+    zd = yd + ĉ + ĥ·S(T̂s,ahead / band) + T̂s/k̂s        (ĉ centre, ĥ half of the estimated play)
+
+with S a C¹ step (zero slope at both ends), so the motor crosses the gap smoothly and meets the
+other flank at nearly zero relative speed: the soft landing. T̂s,ahead looks `anticipation`
+ahead (T̂s + anticipation·dT̂s/dt). The band widens to |dT̂s/dt|·crossing_time/2 when the torque
+changes fast, so a crossing never asks for more motor acceleration than that time allows; it
+is frozen while a crossing is under way. The position loop follows zd with the motor-side
+feed-forward Ĵm·z̈d + ĉm·żd + F̂m·sgn(żd) + T̂s (the loop's own feed-forward gains are not used).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from gateway.config.schema import TorqueInverseConfig
+from gateway.control.base import AxisFeedback, Reference
+from gateway.control.compensated import CompensatedPosition, smooth_step
+from gateway.control.load_model import GravityTorque
+from gateway.control.play_estimate import PlayEstimate
+from gateway.control.torque_observer import ShaftTorqueObserver
+
+
+class TorqueInverse(CompensatedPosition):
+    def __init__(self, cfg: TorqueInverseConfig, dt: float, has_load_encoder: bool):
+        super().__init__(dataclasses.replace(cfg.loop, velocity_ff=0.0, acceleration_ff=0.0))
+        self.cfg, self.m = cfg, cfg.model
+        self.gravity = GravityTorque(cfg.gravity)
+        self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder)
+        self.observer = ShaftTorqueObserver(cfg.model.motor_inertia, cfg.adaptation.filter_time, dt)
+        self.reset_shaper()
+
+    def reset_shaper(self) -> None:
+        self.observer.reset()
+        self._last_ts: float | None = None
+        self._last_offset_rate: float | None = None
+        self._band: float | None = None  # frozen while crossing
+        self.predicted_torque = 0.0
+        self.crossing = 0.0  # S: −1 and +1 on the flanks, between while crossing
+
+    def predicted_shaft_torque(self, ref: Reference) -> float:
+        m = self.m
+        return (m.load_inertia * ref.acceleration + m.load_viscous * ref.velocity
+                + m.load_coulomb * math.tanh(ref.velocity / m.coulomb_speed) + self.gravity(ref.position))
+
+    def shape(self, reference: Reference, feedback: AxisFeedback, dt: float) -> tuple[Reference, float]:
+        c, m, est = self.cfg, self.m, self.estimate
+        ts = self.predicted_shaft_torque(reference)
+        rate = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
+        self._last_ts = ts
+        ahead = ts + c.anticipation * rate
+        band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
+        x = ahead / band
+        self._band = band if abs(x) < 1.0 else None
+        s, ds = smooth_step(x)
+        self.predicted_torque, self.crossing = ts, s
+        half = 0.5 * est.play
+        offset = est.centre + half * s + ts / m.stiffness
+        offset_rate = (half * ds / band + 1.0 / m.stiffness) * rate
+        offset_accel = (0.0 if self._last_offset_rate is None or dt <= 0.0
+                        else (offset_rate - self._last_offset_rate) / dt)
+        self._last_offset_rate = offset_rate
+        motor = Reference(reference.position + offset, reference.velocity + offset_rate,
+                          reference.acceleration + offset_accel)
+        shaft = self.observer.step(feedback.last_torque, feedback.motor_velocity)
+        side = 1 if s >= 1.0 else -1 if s <= -1.0 else 0
+        if side:
+            tracking = reference.position - (feedback.load_position if feedback.load_position is not None
+                                             else feedback.motor_position)
+            est.update(side, feedback, shaft, tracking, dt)
+        else:
+            est.update(0, feedback, shaft, 0.0, dt)  # crossing: the motor-side source watches it
+        feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
+                       + m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed) + ts)
+        return motor, feedforward
