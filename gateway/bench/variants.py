@@ -17,3 +17,19 @@ def with_shaft(cfg: MachineConfig, **changes) -> MachineConfig:
         shaft = dataclasses.replace(a.plant.shaft, **changes)
         return dataclasses.replace(a, plant=dataclasses.replace(a.plant, shaft=shaft))
     return map_axes(cfg, change)
+
+
+def with_controller(cfg: MachineConfig, controller) -> MachineConfig:
+    """Every axis under this controller (a config object, or the name of a [controllers.NAME] table)."""
+    if isinstance(controller, str):
+        controller = cfg.controllers[controller]
+    return map_axes(cfg, lambda a: dataclasses.replace(a, controller=controller))
+
+
+def only_axis(cfg: MachineConfig, name: str) -> MachineConfig:
+    """The machine reduced to one axis."""
+    return dataclasses.replace(cfg, axes={name: cfg.axes[name]})
+
+
+def with_drive(cfg: MachineConfig, **changes) -> MachineConfig:
+    return map_axes(cfg, lambda a: dataclasses.replace(a, drive=dataclasses.replace(a.drive, **changes)))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from gateway import __version__
+from gateway.cli.analyze import analyze
 from gateway.cli.bench import bench
 from gateway.cli.config_cmd import config
 from gateway.cli.emulate import emulate
@@ -21,6 +22,7 @@ def main() -> None:
       lashgate run                      the default 3-axis machine against the built-in emulator
       lashgate bench --list             lock-step scenarios from the papers
       lashgate config check FILE        validate a machine configuration
+      lashgate analyze limit-cycles     describing-function prediction of backlash limit cycles
 
     Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error.
     """
@@ -30,3 +32,4 @@ main.add_command(run)
 main.add_command(emulate)
 main.add_command(bench)
 main.add_command(config)
+main.add_command(analyze)

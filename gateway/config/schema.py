@@ -184,6 +184,9 @@ class SoftSwitchingConfig:
     low: SpeedFilterConfig = field(metadata={"doc": "G_low, used near zero torque"})
     torque_min: float = q("N·m", "Tmin: at or below it only G_low acts", default=0.0, ge=0.0)
     torque_max: float = q("N·m", "Tmax: at or above it only G_high acts (seed 001: ks·α)", required=True, gt=0.0)
+    tracking_time: float = q("s", "bumpless transfer: each controller's integral follows the applied torque, in "
+                             "proportion to how little it is used, with this time constant (0: independent states)",
+                             default=0.0, ge=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)

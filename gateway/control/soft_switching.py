@@ -15,8 +15,10 @@ def switching_weight(torque: float, torque_min: float, torque_max: float) -> flo
 
 
 class SoftSwitching:
-    """Both controllers run on the same speed error every cycle (so either can take over without a
-    bump); u = v·u_high + (1 − v)·u_low with v from the torque commanded last cycle."""
+    """Both controllers run on the same speed error every cycle; u = v·u_high + (1 − v)·u_low with v
+    from the torque commanded last cycle. With tracking_time > 0 the integral of the controller
+    that is used less follows the applied torque (back-calculation), so a controller that takes
+    over does not bring a stale integral with it."""
 
     def __init__(self, cfg: SoftSwitchingConfig, dt: float):
         self.cfg = cfg
@@ -32,4 +34,10 @@ class SoftSwitching:
         e = reference.velocity - feedback.motor_velocity
         u_high, u_low = self.high.output(e, dt), self.low.output(e, dt)
         self.weight = v = switching_weight(feedback.last_torque, self.cfg.torque_min, self.cfg.torque_max)
-        return v * u_high + (1.0 - v) * u_low
+        u = v * u_high + (1.0 - v) * u_low
+        tt = self.cfg.tracking_time
+        if tt > 0.0:
+            k = min(1.0, dt / tt)
+            self.high.integral.add(k * (1.0 - v) * (u - u_high))
+            self.low.integral.add(k * v * (u - u_low))
+        return u

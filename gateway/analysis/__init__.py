@@ -1,0 +1,1 @@
+"""Linear analysis of the configured loops: describing-function limit-cycle prediction (ALGORITHMS.md §5)."""
