@@ -8,6 +8,7 @@ from click.testing import CliRunner
 
 from gateway.bench.metrics import oscillation, score
 from gateway.bench.simulate import simulate, zero_play
+from gateway.bench.variants import with_controller
 from gateway.cli import main
 from gateway.config import load_preset
 
@@ -20,12 +21,12 @@ def test_two_identical_lock_step_runs_are_identical():
     b = simulate(cfg, 1.0)
     for name in a:
         for ch in a[name].data:
-            assert np.array_equal(a[name][ch], b[name][ch]), (name, ch)
+            assert np.array_equal(a[name][ch], b[name][ch], equal_nan=True), (name, ch)
         assert json.dumps(score(a[name], None)) == json.dumps(score(b[name], None))
 
 
 def test_the_twin_has_no_gap_and_the_backlash_plant_does():
-    cfg = load_preset("motion-base-3dof")
+    cfg = with_controller(load_preset("motion-base-3dof"), "pid")
     bl = simulate(cfg, 3.0)["front"]
     tw = simulate(zero_play(cfg), 3.0)["front"]
     m = score(bl, tw, start=0.5)

@@ -50,8 +50,12 @@ def test_tue_preset_holds_seed_001_parameters_exactly():
     (lambda s: s.replace("stiffness = 40000.0", "stiffness = -3.0"), "axis.front.plant.shaft.stiffness", "> 0"),
     (lambda s: s.replace("stiffness = 40000.0", 'stiffness = "stiff"'), "axis.front.plant.shaft.stiffness", "a number in N·m/rad"),
     (lambda s: s.replace('model = "physical"', 'model = "rubber"'), "axis.front.plant.shaft.model", "one of 'dead_zone'"),
-    (lambda s: s.replace("kp = 22640.0", "kp = 22640.0\nkpp = 1.0"), "axis.front.controller.kpp", "unknown key"),
-    (lambda s: s.replace('type = "pid"', 'type = "lqr"'), "axis.front.controller.type", "one of 'pid', 'pi_speed'"),
+    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {type = "pid", kp = 1.0, kpp = 1.0}'),
+     "axis.front.controller.kpp", "unknown key"),
+    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {type = "lqr"}'),
+     "axis.front.controller.type", "one of 'pid', 'pi_speed'"),
+    (lambda s: s.replace('controller = "torque_inverse"', 'controller = "nope"'),
+     "axis.front.controller", "no [controllers.nope]"),
     (lambda s: s.replace("node = 2", "node = 1"), "axis.rear_left.node", "already used"),
     (lambda s: s.replace("node = 3", "node = 9"), "axis.rear_right.node", "<= 6"),
     (lambda s: s.replace("max_torque = 1200.0", "max_torque = 2000.0"), "axis.front.limits.max_torque", "peak_torque"),
@@ -83,9 +87,9 @@ def test_config_check_cli_exit_codes(tmp_path):
     ok = runner.invoke(main, ["config", "check", str(ROOT / "config" / "motion-base-3dof.toml")])
     assert ok.exit_code == 0, ok.output
     assert "worst case 53.8 %" in ok.output
-    bad = runner.invoke(main, ["config", "check", str(write(tmp_path, PRESET.replace("kp = 22640.0", "kp = -1.0")))])
+    bad = runner.invoke(main, ["config", "check", str(write(tmp_path, PRESET.replace("[controllers.torque_inverse.loop]\nkp = 22640.0", "[controllers.torque_inverse.loop]\nkp = -1.0")))])
     assert bad.exit_code == 2
-    assert "axis.front.controller.kp" in bad.output
+    assert "axis.front.controller.loop.kp" in bad.output
     over = runner.invoke(main, ["config", "check", "--json", str(write(tmp_path, PRESET.replace("cycle_hz = 500.0", "cycle_hz = 1000.0")))])
     assert over.exit_code == 1 and "exceeds bus.load_limit" in over.output
     missing = runner.invoke(main, ["run", "--config", "no-such-machine"])

@@ -11,15 +11,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gateway.bench.variants import with_shaft
-from gateway.config import MachineConfig
+import dataclasses
+
+from gateway.bench.variants import map_axes, with_shaft
+from gateway.config import AxisConfig, MachineConfig
 from gateway.core import GatewayCore
 from gateway.motion import MotionCue
 from gateway.runners.lockstep import LinkModel, LockStep
 from emulator.core import EmulatorCore
 
 CHANNELS = ("t", "ref_position", "ref_velocity", "theta_m", "omega_m", "theta_l", "omega_l", "twist",
-            "gap_position", "in_contact", "shaft_torque", "motor_torque", "command", "load_accel")
+            "gap_position", "in_contact", "shaft_torque", "motor_torque", "command", "load_accel",
+            "motor_ref", "weight", "play_plus", "play_minus")
+NAN = float("nan")
+
+
+def probe(controller) -> tuple[float, float, float, float]:
+    """What a compensator holds, for plots: the motor-side reference it made, the switching weight v,
+    the play estimate d̂+, d̂− (NaN where the controller has none)."""
+    motor_ref = getattr(controller, "motor_reference", None)
+    est = getattr(controller, "estimate", None)
+    return (motor_ref.position if motor_ref is not None else NAN, getattr(controller, "weight", NAN),
+            est.plus if est is not None else NAN, est.minus if est is not None else NAN)
 
 
 @dataclass
@@ -34,8 +47,19 @@ class AxisTrace:
 
 
 def zero_play(cfg: MachineConfig) -> MachineConfig:
-    """The twin: the same machine with no play on any axis."""
-    return with_shaft(cfg, backlash=0.0)
+    """The twin: the same machine with no play on any axis, and every compensator told so (a fixed
+    compensation configured for the play would otherwise inject it into a machine that has none)."""
+    return map_axes(with_shaft(cfg, backlash=0.0), _controller_without_play)
+
+
+def _controller_without_play(a: AxisConfig) -> AxisConfig:
+    c = a.controller
+    if not hasattr(c, "play"):
+        return a
+    changes = {"play": 0.0}
+    if getattr(c, "table", ()):
+        changes["table"] = tuple(dataclasses.replace(p, play=0.0) for p in c.table)
+    return dataclasses.replace(a, controller=dataclasses.replace(c, **changes))
 
 
 def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel()) -> dict[str, AxisTrace]:
@@ -64,7 +88,7 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
             ref = a.reference
             rows[name].append((t, ref.position, ref.velocity, p.theta_m, p.omega_m, p.theta_l, p.omega_l,
                                p.twist, p.shaft.gap_position, float(p.shaft.in_contact), p.shaft_torque,
-                               d.motor_torque, a.torque, p.load_accel))
+                               d.motor_torque, a.torque, p.load_accel) + probe(a.controller))
 
     runner.run_until(duration, record)
     traces = {}

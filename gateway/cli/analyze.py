@@ -60,15 +60,15 @@ def limit_cycles(config: str | None, controller_name: str | None, axis_name: str
             import matplotlib  # noqa: F401
         except ImportError:
             fail_usage("--plot needs matplotlib: pip install 'lashgate[plot]'")
+    loop = Loop.of(ax, controller)
+    omega_max = 0.9 * 3.141592653589793 * cfg.cycle_hz  # up to the loop's Nyquist frequency
     try:
-        loop = Loop.of(ax, controller)
+        if nonlinearity == "dead_zone":
+            found = dead_zone_cycles(loop, shaft.backlash / 2.0, shaft.stiffness, omega_max)
+        else:
+            found = play_cycles(loop, shaft.backlash, omega_max)
     except NotLinear as exc:
         fail_usage(str(exc))
-    omega_max = 0.9 * 3.141592653589793 * cfg.cycle_hz  # up to the loop's Nyquist frequency
-    if nonlinearity == "dead_zone":
-        found = dead_zone_cycles(loop, shaft.backlash / 2.0, shaft.stiffness, omega_max)
-    else:
-        found = play_cycles(loop, shaft.backlash, omega_max)
     doc = {"config": cfg.name, "axis": axis_name, "controller": controller_name, "nonlinearity": nonlinearity,
            "half_gap": shaft.backlash / 2.0, "stiffness": shaft.stiffness,
            "intersections": [i.to_dict() for i in found]}

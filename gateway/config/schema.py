@@ -210,6 +210,8 @@ class PlayAdaptationConfig:
     torque_threshold: float = q("N·m", "|T̂| above which the gear is taken to be in contact on T̂'s side",
                                 default=20.0, gt=0.0)
     filter_time: float = q("s", "time constant of the shaft-torque estimate", default=0.005, gt=0.0)
+    contact_time: float = q("s", "motor side: a contact on the new flank counts once it has lasted this long",
+                            default=0.01, ge=0.0, le=1.0)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -16,15 +16,15 @@ from gateway.config.schema import FuzzyInverseConfig
 from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition
 from gateway.control.play_estimate import PlayEstimate
-from gateway.control.torque_observer import ShaftTorqueObserver
+from gateway.control.torque_observer import observer_for
 
 
 class FuzzyInverse(CompensatedPosition):
     def __init__(self, cfg: FuzzyInverseConfig, dt: float, has_load_encoder: bool):
         super().__init__(cfg.loop)
         self.cfg = cfg
-        self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder)
-        self.observer = ShaftTorqueObserver(cfg.model.motor_inertia, cfg.adaptation.filter_time, dt)
+        self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder, dt)
+        self.observer = observer_for(cfg.model, cfg.adaptation.filter_time, dt)
         self.weight = 1.0  # share of d̂+ in the offset (X+ of the basis)
         self.side = 1
 

@@ -49,13 +49,16 @@ class LinuxCncBacklash(CompensatedPosition):
         c = self.cfg
         err = target - self.offset
         # the fastest approach that can still stop at the target: v = sqrt(2·a·|err|), capped
-        wanted = math.copysign(min(c.max_velocity, math.sqrt(2.0 * c.max_acceleration * abs(err))), err)
         dv = c.max_acceleration * dt
+        # (discrete form: the speed from which braking at max_acceleration every step ends at the target)
+        brake = -0.5 * dv + math.sqrt(0.25 * dv * dv + 2.0 * c.max_acceleration * abs(err))
+        wanted = math.copysign(min(c.max_velocity, brake), err)
         rate = min(self.offset_rate + dv, max(self.offset_rate - dv, wanted))
         accel = (rate - self.offset_rate) / dt if dt > 0.0 else 0.0
         step = rate * dt
-        if abs(step) >= abs(err):
+        if abs(step) >= abs(err) and abs(self.offset_rate) <= dv:  # lands within a step, slow enough to stop
             self.offset, rate = target, 0.0
+            accel = -self.offset_rate / dt if dt > 0.0 else 0.0
         else:
             self.offset += step
         self.offset_rate = rate

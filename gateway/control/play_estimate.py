@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from gateway.config.schema import DriveModelConfig, PlayAdaptationConfig
 from gateway.control.base import AxisFeedback
+from gateway.control.filters import lag
 
 
 @dataclass
@@ -38,8 +39,10 @@ class _Contact:
 
 class PlayEstimate:
     def __init__(self, play: float, cfg: PlayAdaptationConfig, model: DriveModelConfig | None,
-                 has_load_encoder: bool):
+                 has_load_encoder: bool, dt: float):
         self.cfg, self.model = cfg, model
+        self._twist_filter = lag(cfg.filter_time, dt)
+        self._twist_primed = False
         self.nominal = play
         sensor = cfg.sensor
         if sensor == "auto":
@@ -51,6 +54,7 @@ class PlayEstimate:
         self.crossings = 0  # complete gap crossings seen (motor side)
         self.rejected = 0  # crossings whose measurement was implausible and ignored
         self._held: _Contact | None = None  # the last sample in contact on the current flank
+        self._arrival: tuple[_Contact, float] | None = None  # first sample on the new flank, not yet confirmed
         self._t = 0.0
 
     @property
@@ -75,17 +79,27 @@ class PlayEstimate:
             self.plus += k * (self.nominal / 2.0 - self.plus)
             self.minus += k * (-self.nominal / 2.0 - self.minus)
         contact = self._contact_side(shaft_torque)
+        twist = None
+        if self.sensor == "load" and fb.load_position is not None:
+            # the measured twist through the same lag as the torque estimate, so the two line up
+            twist = self._twist_filter.step(fb.motor_position - fb.load_position) if self._twist_primed else \
+                self._prime_twist(fb.motor_position - fb.load_position)
         if self.sensor == "load":
             if contact and contact == side and fb.load_position is not None:
                 if self.cfg.error == "tracking":
                     e = tracking_error  # seed 000: Δd̂s = Kb·(yd − y)
                 else:
-                    e = (fb.motor_position - fb.load_position) - self.side_offset(side) - shaft_torque / self.model.stiffness
+                    e = twist - self.side_offset(side) - shaft_torque / self.model.stiffness
                 if abs(e) > self.cfg.dead_band:
                     self._move(side, self.cfg.gain * e)
         else:
             self._watch_crossing(contact, fb, shaft_torque)
         self._project()
+
+    def _prime_twist(self, twist: float) -> float:
+        self._twist_filter.reset(twist)
+        self._twist_primed = True
+        return twist
 
     def _contact_side(self, torque: float) -> int:
         th = self.cfg.torque_threshold
@@ -93,12 +107,22 @@ class PlayEstimate:
 
     def _watch_crossing(self, contact: int, fb: AxisFeedback, torque: float) -> None:
         if not contact:
+            self._arrival = None
             return
         held = self._held
         if held is not None and contact != held.side:
-            dt = self._t - held.t
+            # a new flank counts once the contact has lasted (an impact rings through T̂ for a while)
+            if self._arrival is None or self._arrival[0].side != contact:
+                self._arrival = (_Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque), 0.0)
+                return
+            first, _ = self._arrival
+            if self._t - first.t < self.cfg.contact_time:
+                return
+            self._arrival = None
+            fb_position, torque = first.motor_position, first.torque
+            dt = first.t - held.t
             load_travel = held.motor_velocity * dt
-            motor_travel = fb.motor_position - held.motor_position
+            motor_travel = fb_position - held.motor_position
             elastic = (abs(held.torque) + abs(torque)) / self.model.stiffness
             measured = held.side * (load_travel - motor_travel) - elastic
             self.crossings += 1
@@ -110,7 +134,10 @@ class PlayEstimate:
                     self.minus -= half
             else:
                 self.rejected += 1
-        self._held = _Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque)
+            self._held = _Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque)
+            return
+        if held is None or contact == held.side:
+            self._held = _Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque)
 
     def _move(self, side: int, delta: float) -> None:
         """d̂s += delta (in d̂'s own coordinates: positive moves either flank's offset up)."""

@@ -24,7 +24,7 @@ from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition, smooth_step
 from gateway.control.load_model import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
-from gateway.control.torque_observer import ShaftTorqueObserver
+from gateway.control.torque_observer import observer_for
 
 
 class TorqueInverse(CompensatedPosition):
@@ -32,8 +32,8 @@ class TorqueInverse(CompensatedPosition):
         super().__init__(dataclasses.replace(cfg.loop, velocity_ff=0.0, acceleration_ff=0.0))
         self.cfg, self.m = cfg, cfg.model
         self.gravity = GravityTorque(cfg.gravity)
-        self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder)
-        self.observer = ShaftTorqueObserver(cfg.model.motor_inertia, cfg.adaptation.filter_time, dt)
+        self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder, dt)
+        self.observer = observer_for(cfg.model, cfg.adaptation.filter_time, dt)
         self.reset_shaper()
 
     def reset_shaper(self) -> None:

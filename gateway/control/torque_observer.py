@@ -6,12 +6,19 @@ delay and lag); ωm is the drive's reported speed. Both are referred to the gear
 
 from __future__ import annotations
 
+import math
+
 from gateway.control.filters import DiscreteFilter, lag
 
 
 class ShaftTorqueObserver:
-    def __init__(self, motor_inertia: float, filter_time: float, dt: float):
+    """With a motor friction model (viscous cm, Coulomb Fm smoothed over coulomb_speed) the friction
+    the motor loses before the gear is taken out too: T̂ = (Tm − Ĵm·s·ωm − ĉm·ωm − F̂m·sgn ωm)/(tfilt·s + 1)."""
+
+    def __init__(self, motor_inertia: float, filter_time: float, dt: float, *, viscous: float = 0.0,
+                 coulomb: float = 0.0, coulomb_speed: float = 1.0):
         self.jm = motor_inertia
+        self.viscous, self.coulomb, self.coulomb_speed = viscous, coulomb, coulomb_speed
         self._torque = lag(filter_time, dt)
         self._accel = DiscreteFilter.from_continuous([1.0, 0.0], [filter_time, 1.0], dt)  # s/(τs + 1)
         self.value = 0.0
@@ -22,9 +29,17 @@ class ShaftTorqueObserver:
         self._primed = False
 
     def step(self, motor_torque: float, motor_speed: float) -> float:
+        if self.viscous or self.coulomb:
+            motor_torque -= self.viscous * motor_speed + self.coulomb * math.tanh(motor_speed / self.coulomb_speed)
         if not self._primed:
             self._torque.reset(motor_torque)
             self._accel.reset(motor_speed)
             self._primed = True
         self.value = self._torque.step(motor_torque) - self.jm * self._accel.step(motor_speed)
         return self.value
+
+
+def observer_for(model, filter_time: float, dt: float) -> ShaftTorqueObserver:
+    """The observer of a compensator's drive model (its inertia and motor friction)."""
+    return ShaftTorqueObserver(model.motor_inertia, filter_time, dt, viscous=model.motor_viscous,
+                               coulomb=model.motor_coulomb, coulomb_speed=model.coulomb_speed)

@@ -1,3 +1,11 @@
 """Bench scenarios; importing this package registers them all."""
 
-from gateway.bench.scenarios import tue_models  # noqa: F401
+from gateway.bench.scenarios import (  # noqa: F401
+    ensica,
+    friction_axis,
+    identify,
+    tue_models,
+    tue_sine,
+    tue_soft_switching,
+    tue_torque_observer,
+)

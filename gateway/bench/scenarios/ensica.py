@@ -1,0 +1,115 @@
+"""ensica-balanced and ensica-underbalanced: the default machine's front axis (seed 000's drive
+on a spring-balanced rod-crank), a motion cue with reversals and mid-stroke torque reversals.
+
+Balanced, the shaft torque the load needs changes sign with the acceleration, so the gear
+crosses its play mid-stroke; every position controller is compared there. Under-balanced by
+30 % (seed 000's stop-gap) the torque never changes sign: PID alone does not cross the gap, and
+the bench shows what that costs in motor torque (heat ∝ ∫Tm² dt).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from gateway.bench.compare import compare, metric
+from gateway.bench.plots import plot_runs
+from gateway.bench.scenario import scenario
+from gateway.bench.variants import map_axes, only_axis
+from gateway.config import load_preset
+
+DURATION = 10.0
+START = 2.0  # after the fade-in
+AXIS = "front"
+COMPENSATORS = ("linuxcnc", "fuzzy_inverse", "fuzzy_inverse_motor", "torque_inverse", "torque_inverse_motor")
+
+
+MOTOR_SIDE_GAIN = 0.3  # per crossing: one measurement per gap crossing, not per sample
+
+
+def with_sensor(controller, sensor: str):
+    """The adaptive inverse learning from this sensor (the motor side takes a larger step per crossing)."""
+    changes = {"sensor": sensor}
+    if sensor == "motor":
+        changes["gain"] = MOTOR_SIDE_GAIN
+    return dataclasses.replace(controller, adaptation=dataclasses.replace(controller.adaptation, **changes))
+
+
+def position_controllers(cfg) -> dict:
+    lib = cfg.controllers
+    return {"pid": lib["pid"], "linuxcnc": lib["linuxcnc"],
+            "fuzzy_inverse": with_sensor(lib["fuzzy_inverse"], "load"),
+            "fuzzy_inverse_motor": with_sensor(lib["fuzzy_inverse"], "motor"),
+            "torque_inverse": with_sensor(lib["torque_inverse"], "load"),
+            "torque_inverse_motor": with_sensor(lib["torque_inverse"], "motor")}
+
+
+def balanced_axis():
+    return only_axis(load_preset("motion-base-3dof"), AXIS)
+
+
+def with_balance(cfg, balance: float):
+    def change(a):
+        gravity = dataclasses.replace(a.load.gravity, balance=balance)
+        return dataclasses.replace(a, load=dataclasses.replace(a.load, gravity=gravity))
+    return map_axes(cfg, change)
+
+
+def _balanced(progress) -> dict:
+    cfg = balanced_axis()
+    runs, traces = compare(cfg, AXIS, position_controllers(cfg), DURATION, start=START, progress=progress)
+    pid_shock, pid_torque = metric(runs, "pid", "shock_peak"), metric(runs, "pid", "torque_rms")
+    table = {}
+    for name in COMPENSATORS:
+        table[name] = {"rms_error_ratio": metric(runs, name, "rms_error_ratio"),
+                       "shock_over_pid": metric(runs, name, "shock_peak") / pid_shock,
+                       "torque_rms_over_pid": metric(runs, name, "torque_rms") / pid_torque}
+    best = min(table, key=lambda n: table[n]["shock_over_pid"])
+    g = table[best]
+    return {
+        "scenario": "ensica-balanced",
+        "description": __doc__.strip().splitlines()[0],
+        "runs": runs,
+        "against_pid": table,
+        "best": best,
+        "goals": {"rms_error_ratio_le_1.2": g["rms_error_ratio"] <= 1.2,
+                  "shock_le_0.2_of_pid": g["shock_over_pid"] <= 0.2,
+                  "torque_rms_within_2pct_of_pid": abs(g["torque_rms_over_pid"] - 1.0) <= 0.02},
+        "_traces": traces,
+    }
+
+
+def _underbalanced(progress) -> dict:
+    balanced = balanced_axis()
+    cfg = with_balance(balanced, 0.7)
+    runs, traces = compare(cfg, AXIS, {"pid": cfg.controllers["pid"]}, DURATION, start=START, progress=progress,
+                           extra={"balance": 0.7})
+    progress("reference: PID on the balanced axis")
+    ref_runs, ref_traces = compare(balanced, AXIS, {"pid_balanced": balanced.controllers["pid"]}, DURATION,
+                                   start=START, extra={"balance": 1.0})
+    runs += ref_runs
+    traces.update(ref_traces)
+    under, bal = metric(runs, "pid", "torque_rms"), metric(runs, "pid_balanced", "torque_rms")
+    return {
+        "scenario": "ensica-underbalanced",
+        "description": "seed 000's stop-gap: 30 % under-balance, PID only; what it costs in torque",
+        "runs": runs,
+        "torque_rms_over_balanced": under / bal,
+        "heat_over_balanced": (under / bal) ** 2,
+        "_traces": traces,
+    }
+
+
+def _plot_balanced(result: dict, path: str) -> None:
+    plot_runs(result, path, title="ensica-balanced: load error, gap, torque and play estimates",
+              window=(START, START + 3.0))
+
+
+def _plot_underbalanced(result: dict, path: str) -> None:
+    plot_runs(result, path, title="ensica-underbalanced: PID, 30 % under-balanced vs balanced",
+              window=(START, START + 3.0))
+
+
+scenario("ensica-balanced", "seed 000's axis, spring-balanced: every position compensator against PID",
+         _plot_balanced)(_balanced)
+scenario("ensica-underbalanced", "seed 000's stop-gap, 30 % under-balance: PID, the shock and heat reference",
+         _plot_underbalanced)(_underbalanced)

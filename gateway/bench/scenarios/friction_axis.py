@@ -1,0 +1,64 @@
+"""friction-axis: a play-dominated axis (heavy load friction, light load inertia, no weight),
+where the gear rests on the flank of the velocity's sign, so seed 000's velocity-scheduled
+inverse is the right model. The default machine's drive with a 1.5 kg·m² load, 80 N·m Coulomb
+and 50 N·m·s/rad viscous friction on the load; every compensator's model is told so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from gateway.bench.compare import compare, metric
+from gateway.bench.plots import plot_runs
+from gateway.bench.scenario import scenario
+from gateway.bench.scenarios.ensica import AXIS, START, balanced_axis, with_sensor
+from gateway.bench.variants import map_axes
+
+DURATION = 10.0
+LOAD = {"load_inertia": 1.5, "load_coulomb": 80.0, "load_viscous": 50.0}
+
+
+def machine():
+    def change(a):
+        plant = dataclasses.replace(a.plant, **LOAD)
+        load = dataclasses.replace(a.load, gravity=dataclasses.replace(a.load.gravity, weight_torque=0.0))
+        return dataclasses.replace(a, plant=plant, load=load)
+    return map_axes(balanced_axis(), change)
+
+
+def told(controller):
+    """The compensator with its model of the load changed to this axis'."""
+    if hasattr(controller, "model"):
+        controller = dataclasses.replace(controller, model=dataclasses.replace(controller.model, **LOAD))
+    if hasattr(controller, "gravity"):
+        controller = dataclasses.replace(controller, gravity=dataclasses.replace(controller.gravity, weight_torque=0.0))
+    if controller.type in ("pid", "fuzzy_inverse", "linuxcnc"):
+        loop = controller if controller.type == "pid" else controller.loop
+        loop = dataclasses.replace(loop, acceleration_ff=41.6 + LOAD["load_inertia"],
+                                   velocity_ff=4.0 + LOAD["load_viscous"])
+        controller = loop if controller.type == "pid" else dataclasses.replace(controller, loop=loop)
+    return controller
+
+
+def _run(progress) -> dict:
+    cfg = machine()
+    lib = cfg.controllers
+    controllers = {"pid": told(lib["pid"]), "linuxcnc": told(lib["linuxcnc"]),
+                   "fuzzy_inverse": told(with_sensor(lib["fuzzy_inverse"], "load")),
+                   "torque_inverse": told(with_sensor(lib["torque_inverse"], "load"))}
+    runs, traces = compare(cfg, AXIS, controllers, DURATION, start=START, progress=progress)
+    return {
+        "scenario": "friction-axis",
+        "description": __doc__.strip().splitlines()[0],
+        "runs": runs,
+        "rms_error_ratio": {n: metric(runs, n, "rms_error_ratio") for n in controllers},
+        "_traces": traces,
+    }
+
+
+def _plot(result: dict, path: str) -> None:
+    plot_runs(result, path, title="friction-axis: play-dominated axis (seed 000 Fig. 9, 11)",
+              window=(START, START + 3.0))
+
+
+scenario("friction-axis", "a play-dominated axis where seed 000's velocity-scheduled inverse fits", _plot)(_run)

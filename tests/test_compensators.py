@@ -1,0 +1,188 @@
+"""The compensators (issue 3): discretisation, estimates, limits, and the seed 001 claims on the bench."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from gateway.bench.simulate import simulate
+from gateway.bench.variants import only_axis, with_controller
+from gateway.config import ConfigError, load_preset, parse_config
+from gateway.control import AxisFeedback, Reference, make_controller
+from gateway.control.filters import DiscreteFilter, biquad, frequency_response, tustin
+from gateway.control.linuxcnc import LinuxCncBacklash
+from gateway.control.soft_switching import switching_weight
+from gateway.control.speed_filter import SpeedFilter
+
+
+def _continuous_g(c, w):
+    s = 1j * w
+    g = c.kp * (c.ti * s + 1) / (c.ti * s)
+    om, z = c.omega, c.zeta
+    for a, b in ((0, 1), (2, 3)):
+        g *= (s ** 2 / om[a] ** 2 + 2 * z[a] * s / om[a] + 1) / (s ** 2 / om[b] ** 2 + 2 * z[b] * s / om[b] + 1)
+    return g
+
+
+@pytest.mark.parametrize("name", ["g_high", "g_low"])
+def test_tustin_speed_controller_matches_the_continuous_frequency_response(name):
+    """The discrete G(z), measured by driving the controller object with sines, against G(jω) of
+    eq. 2.9 up to a fifth of the Nyquist frequency (Tustin's warping stays below a few %)."""
+    cfg = load_preset("tue-dct-2006")
+    c = cfg.controllers[name]
+    dt = 1.0 / cfg.cycle_hz
+    for w in (5.0, 20.0, 45.0, 80.0, 150.0, 300.0, 600.0):
+        ctrl = SpeedFilter(c, dt)
+        ctrl.reset(0.0)
+        n = int(round(40 * 2 * math.pi / w / dt))
+        t = np.arange(n) * dt
+        e = np.sin(w * t)
+        u = np.array([ctrl.output(x, dt) for x in e])
+        half = slice(n // 2, n)
+        basis = np.column_stack([np.sin(w * t[half]), np.cos(w * t[half]), np.ones(n - n // 2), t[half]])
+        coef = np.linalg.lstsq(basis, u[half], rcond=None)[0]
+        measured = coef[0] + 1j * coef[1]  # u = Re(G·e^{jωt}) for e = sin: a·sin + b·cos ↔ a + jb
+        g = _continuous_g(c, w)
+        assert abs(measured - g) / abs(g) < 0.05, (name, w, measured, g)
+
+
+def test_tustin_coefficients_against_the_bilinear_map():
+    b, a = tustin([1.0], [0.01, 1.0], 0.001)  # 1/(0.01 s + 1) at 1 kHz
+    assert a[0] == 1.0
+    w = np.array([1.0, 10.0, 100.0])
+    h = frequency_response(b, a, w, 0.001)
+    wd = 2 / 0.001 * np.tan(w * 0.001 / 2)  # the frequency Tustin maps ω to
+    assert np.allclose(h, 1 / (0.01j * wd + 1), rtol=1e-9)
+
+
+def test_filters_start_in_steady_state():
+    f = biquad(80, 0.25, 80, 0.55, 0.001)
+    f.reset(3.0)
+    assert all(abs(f.step(3.0) - 3.0) < 1e-9 for _ in range(50))
+    lag = DiscreteFilter.from_continuous([1.0], [0.01, 1.0], 0.001)
+    lag.reset(-2.0)
+    assert lag.step(-2.0) == pytest.approx(-2.0)
+
+
+def test_switching_weight_is_eq_3_1():
+    assert switching_weight(0.0, 0.0, 165.0) == 0.0
+    assert switching_weight(-82.5, 0.0, 165.0) == pytest.approx(0.5)
+    assert switching_weight(400.0, 0.0, 165.0) == 1.0
+    assert switching_weight(50.0, 100.0, 300.0) == 0.0
+
+
+def test_linuxcnc_offset_ramp_respects_its_velocity_and_acceleration_limits():
+    cfg = load_preset("motion-base-3dof")
+    c = cfg.controllers["linuxcnc"]
+    comp = LinuxCncBacklash(c)
+    comp.reset(0.0)
+    dt = 0.002
+    offsets, rates = [], []
+    for k in range(400):
+        v = 0.1 if (k // 100) % 2 == 0 else -0.1  # reversals every 0.2 s
+        ref, _ = comp.shape(Reference(0.0, v, 0.0), AxisFeedback(0.0, 0.0, None, 0.0), dt)
+        offsets.append(comp.offset)
+        rates.append(comp.offset_rate)
+    assert max(abs(r) for r in rates) <= c.max_velocity + 1e-12
+    assert max(abs(b - a) for a, b in zip(rates, rates[1:])) <= c.max_acceleration * dt + 1e-12
+    tol = c.max_acceleration * dt * dt  # a discrete ramp may pass its target by less than one step's braking
+    assert max(offsets) == pytest.approx(c.play / 2, abs=tol) and min(offsets) == pytest.approx(-c.play / 2, abs=tol)
+    assert offsets[-1] == pytest.approx(-c.play / 2)  # and settles on it
+
+
+def test_linuxcnc_play_table_is_interpolated_by_position():
+    cfg = load_preset("motion-base-3dof")
+    c = dataclasses.replace(cfg.controllers["linuxcnc"], table=(
+        dataclasses.replace(_point(), position=-0.1, play=0.002), dataclasses.replace(_point(), position=0.1, play=0.006)))
+    comp = LinuxCncBacklash(c)
+    assert comp.play_at(0.0) == pytest.approx(0.004)
+    assert comp.play_at(-1.0) == pytest.approx(0.002) and comp.play_at(1.0) == pytest.approx(0.006)
+
+
+def _point():
+    from gateway.config.schema import PlayTablePoint
+    return PlayTablePoint(position=0.0, play=0.0)
+
+
+def test_every_configured_controller_builds_and_runs_bounded_in_lock_step():
+    cfg = only_axis(load_preset("motion-base-3dof"), "front")
+    lim = cfg.axes["front"].limits
+    for name in cfg.controllers:
+        tr = simulate(with_controller(cfg, name), 3.0)["front"]
+        assert np.all(np.abs(tr["command"]) <= lim.max_torque + 1e-9), name
+        slew = np.abs(np.diff(tr["command"])) * cfg.cycle_hz
+        assert np.all(slew <= lim.max_slew * 1.0001), name
+        assert np.max(np.abs(tr["theta_l"] - tr["ref_position"])) < 0.01, name  # tracks, to a few mrad
+
+
+def test_adaptive_inverse_learns_an_unknown_play_from_the_load_encoder():
+    from gateway.bench.scenarios.ensica import with_sensor
+    from gateway.bench.variants import with_shaft
+
+    base = only_axis(load_preset("motion-base-3dof"), "front")
+    true = 2.0 * base.axes["front"].plant.shaft.backlash
+    cfg = with_shaft(base, backlash=true)
+    c = with_sensor(cfg.controllers["torque_inverse"], "load")
+    tr = simulate(with_controller(cfg, c), 6.0)["front"]
+    est = tr["play_plus"] - tr["play_minus"]
+    assert est[0] == pytest.approx(true / 2, rel=0.05)  # starts at the configured (nominal) play
+    assert abs(est[-1] - true) < abs(est[0] - true) * 0.5  # and moves most of the way to the truth
+    assert np.all(tr["play_plus"] >= 0) and np.all(tr["play_minus"] <= 0)  # projection
+
+
+def test_named_controllers_resolve_and_bad_references_are_config_errors():
+    doc = _tiny()
+    doc["controllers"] = {"slow": {"type": "pi_speed", "kp": 10.0, "ti": 0.2}}
+    doc["axis"]["a"]["controller"] = "slow"
+    doc["axis"]["a"]["cue"] = {"kind": "speed"}
+    cfg = parse_config(doc)
+    assert cfg.axes["a"].controller.kp == 10.0
+    doc["axis"]["a"]["controller"] = "fast"
+    with pytest.raises(ConfigError, match="no \\[controllers.fast\\]"):
+        parse_config(doc)
+    doc["axis"]["a"]["controller"] = {"type": "speed_filter", "kp": 1.0, "ti": 0.2, "omega": [1.0, 2.0], "zeta": [0.1, 0.2]}
+    with pytest.raises(ConfigError, match="expected 4 numbers"):
+        parse_config(doc)
+
+
+def test_a_load_sensor_without_a_load_encoder_is_refused():
+    cfg = load_preset("motion-base-3dof")
+    c = cfg.controllers["torque_inverse"]
+    doc = _tiny()
+    doc["axis"]["a"]["controller"] = _as_table(dataclasses.replace(
+        c, adaptation=dataclasses.replace(c.adaptation, sensor="load")))
+    with pytest.raises(ConfigError, match="adaptation.sensor"):
+        parse_config(doc)
+
+
+def _as_table(obj):
+    if dataclasses.is_dataclass(obj):
+        return {f.name: _as_table(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                if getattr(obj, f.name) is not None}
+    if isinstance(obj, tuple):
+        return [_as_table(v) for v in obj]
+    return obj
+
+
+def _tiny() -> dict:
+    return {"name": "tiny", "axis": {"a": {
+        "node": 1,
+        "plant": {"motor_inertia": 1.0, "load_inertia": 1.0, "shaft": {"stiffness": 1000.0, "backlash": 0.01}},
+        "drive": {"rated_torque": 100.0, "peak_torque": 200.0},
+        "controller": {"type": "pid", "kp": 100.0},
+        "limits": {"max_torque": 100.0, "max_slew": 10000.0},
+    }}}
+
+
+def test_factory_builds_every_type_in_the_presets():
+    for preset in ("motion-base-3dof", "tue-dct-2006"):
+        cfg = load_preset(preset)
+        ax = next(iter(cfg.axes.values()))
+        for c in cfg.controllers.values():
+            ctrl = make_controller(dataclasses.replace(ax, controller=c), 1.0 / cfg.cycle_hz)
+            ctrl.reset(10.0)
+            u = ctrl.step(Reference(0.0, 0.0, 0.0), AxisFeedback(0.0, 0.0, 0.0, 10.0), 1.0 / cfg.cycle_hz)
+            assert math.isfinite(u)
