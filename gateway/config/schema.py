@@ -209,7 +209,9 @@ class PlayAdaptationConfig:
     dead_band: float = q("rad", "errors smaller than this do not adapt (noise)", default=0.0, ge=0.0)
     torque_threshold: float = q("N·m", "|T̂| above which the gear is taken to be in contact on T̂'s side",
                                 default=20.0, gt=0.0)
-    filter_time: float = q("s", "time constant of the shaft-torque estimate", default=0.005, gt=0.0)
+    filter_time: float = q("s", "time constant of the shaft-torque estimate (and of the measured twist it is "
+                           "compared with); Ĵm·ω̇m from the drive's speed is noisy, ~26 N·m RMS unfiltered at "
+                           "500 Hz on the default machine", default=0.03, gt=0.0)
     contact_time: float = q("s", "motor side: a contact on the new flank counts once it has lasted this long",
                             default=0.01, ge=0.0, le=1.0)
 
