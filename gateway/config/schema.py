@@ -261,6 +261,9 @@ class TorqueInverseConfig:
                              ge=0.0, le=1.0)
     anticipation: float = q("s", "how far ahead the crossing is scheduled (loop and drive delay)", default=0.0,
                             ge=0.0, le=0.5)
+    max_offset_speed: float = q("rad/s", "fastest the motor-side offset (twist) may change", default=0.2, gt=0.0)
+    max_offset_acceleration: float = q("rad/s²", "largest acceleration of the offset (bounds the feed-forward "
+                                       "torque Ĵm·z̈d a crossing asks for)", default=2.0, gt=0.0)
     gravity: GravityConfig = section(GravityConfig, "the weight and balance the inverse assumes")
     adaptation: PlayAdaptationConfig = section(PlayAdaptationConfig, "on-line estimate of the play")
 
@@ -312,6 +315,35 @@ class WatchdogConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class MotionConfig:
+    """What the axis accepts from the motion software, and where it parks."""
+
+    soft_min: float = q("rad", "soft position limit, low (load side, from the park position's zero)", default=-0.15)
+    soft_max: float = q("rad", "soft position limit, high", default=0.15)
+    max_velocity: float = q("rad/s", "fastest the reference may move", default=1.0, gt=0.0)
+    max_acceleration: float = q("rad/s²", "largest reference acceleration (3 rad/s²: 0.9 m/s² at a 0.3 m crank)",
+                                default=3.0, gt=0.0)
+    park_position: float = q("rad", "where the axis parks", default=0.0)
+    park_speed: float = q("rad/s", "how fast it goes there", default=0.05, gt=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class InputConfig:
+    """Motion setpoints from the motion software over UDP (absent port: the built-in cue)."""
+
+    host: str = q("", "address the listener binds to (keep 127.0.0.1 unless the motion PC is remote)",
+                  default="127.0.0.1")
+    port: int = q("", "UDP port (0: no listener; the built-in cue drives the axes)", default=0, ge=0, le=65535)
+    format: Literal["auto", "native", "text"] = q(
+        "", "native: lashgate's binary datagram; text: FlyPT Mover / SimTools style numbers; auto: by content",
+        default="auto")
+    timeout: float = q("s", "park when no valid datagram came for this long", default=0.5, gt=0.0, le=60.0)
+    intensity: float = q("1", "scale applied to every target before the soft limits", default=1.0, ge=0.0, le=1.0)
+    status_socket: str = q("", "Unix socket of the status and command interface ('' for none)",
+                           default="/run/lashgate/lashgate.sock")
+
+
+@dataclass(frozen=True, kw_only=True)
 class AxisConfig:
     node: int = q("", "CAN node id of the drive", required=True, ge=1, le=6)
     plant: PlantConfig = field(metadata={"doc": "the mechanics (used by the emulator)"})
@@ -322,6 +354,7 @@ class AxisConfig:
     limits: LimitsConfig = field(metadata={"doc": "torque limits"})
     watchdog: WatchdogConfig = section(WatchdogConfig, "gateway-side watchdogs")
     cue: CueConfig = section(CueConfig, "the built-in motion cue")
+    motion: MotionConfig = section(MotionConfig, "soft limits, rate limits and park position")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -332,6 +365,7 @@ class MachineConfig:
     physics_hz: float = q("Hz", "emulator integration rate", default=10000.0, gt=0.0, le=1e6)
     heartbeat_period: float = q("s", "gateway heartbeat period", default=0.1, gt=0.0, le=60.0)
     bus: BusConfig = section(BusConfig, "the CAN bus")
+    input: InputConfig = section(InputConfig, "motion setpoints from the motion software")
     controllers: dict[str, ControllerConfig] = field(default_factory=dict, metadata={
         "doc": "named controllers, [controllers.NAME]; an axis may write controller = \"NAME\""})
     axes: dict[str, AxisConfig] = field(default_factory=dict, metadata={"doc": "the axes, [axis.NAME]"})

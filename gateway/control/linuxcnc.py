@@ -7,11 +7,11 @@ compensation file plays that role)."""
 from __future__ import annotations
 
 import bisect
-import math
 
 from gateway.config.schema import LinuxCncConfig
 from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition
+from gateway.control.ramp import RampFollower
 
 
 class LinuxCncBacklash(CompensatedPosition):
@@ -21,10 +21,12 @@ class LinuxCncBacklash(CompensatedPosition):
         self._positions = [p.position for p in cfg.table]
         self._plays = [p.play for p in cfg.table]
         self.offset = self.offset_rate = 0.0
+        self.ramp = RampFollower()
         self.side = 0
         self._primed = False
 
     def reset_shaper(self) -> None:
+        self.ramp.reset(self.offset)
         self.offset_rate = 0.0
         self._primed = False
 
@@ -45,22 +47,12 @@ class LinuxCncBacklash(CompensatedPosition):
             self.side = 1 if reference.velocity > 0.0 else -1
         target = 0.5 * self.play_at(reference.position) * self.side
         if not self._primed:  # a run that starts in steady state starts on its flank
-            self.offset, self._primed = target, True
+            self.ramp.reset(target)
+            self._primed = True
         c = self.cfg
-        err = target - self.offset
-        # the fastest approach that can still stop at the target: v = sqrt(2·a·|err|), capped
-        dv = c.max_acceleration * dt
-        # (discrete form: the speed from which braking at max_acceleration every step ends at the target)
-        brake = -0.5 * dv + math.sqrt(0.25 * dv * dv + 2.0 * c.max_acceleration * abs(err))
-        wanted = math.copysign(min(c.max_velocity, brake), err)
-        rate = min(self.offset_rate + dv, max(self.offset_rate - dv, wanted))
-        accel = (rate - self.offset_rate) / dt if dt > 0.0 else 0.0
-        step = rate * dt
-        if abs(step) >= abs(err) and abs(self.offset_rate) <= dv:  # lands within a step, slow enough to stop
-            self.offset, rate = target, 0.0
-            accel = -self.offset_rate / dt if dt > 0.0 else 0.0
-        else:
-            self.offset += step
-        self.offset_rate = rate
+        self.ramp.step(target, c.max_velocity, c.max_acceleration, dt)
+        self.offset, self.offset_rate = self.ramp.position, self.ramp.velocity
+        accel = self.ramp.acceleration
+        rate = self.offset_rate
         return Reference(reference.position + self.offset, reference.velocity + rate,
                          reference.acceleration + accel), 0.0

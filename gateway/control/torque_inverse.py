@@ -10,7 +10,9 @@ with S a C¹ step (zero slope at both ends), so the motor crosses the gap smooth
 other flank at nearly zero relative speed: the soft landing. T̂s,ahead looks `anticipation`
 ahead (T̂s + anticipation·dT̂s/dt). The band widens to |dT̂s/dt|·crossing_time/2 when the torque
 changes fast, so a crossing never asks for more motor acceleration than that time allows; it
-is frozen while a crossing is under way. The position loop follows zd with the motor-side
+is frozen while a crossing is under way. The offset zd − yd then passes a ramp limited in speed
+and acceleration, so no reference (a motion input's steps included) asks for an unbounded
+feed-forward. The position loop follows zd with the motor-side
 feed-forward Ĵm·z̈d + ĉm·żd + F̂m·sgn(żd) + T̂s (the loop's own feed-forward gains are not used).
 """
 
@@ -24,6 +26,7 @@ from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition, smooth_step
 from gateway.control.load_model import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
+from gateway.control.ramp import RampFollower
 from gateway.control.torque_observer import observer_for
 
 
@@ -40,6 +43,7 @@ class TorqueInverse(CompensatedPosition):
         self.observer.reset()
         self._last_ts: float | None = None
         self._last_offset_rate: float | None = None
+        self.offset_ramp = RampFollower()
         self._band: float | None = None  # frozen while crossing
         self.predicted_torque = 0.0
         self.crossing = 0.0  # S: −1 and +1 on the flanks, between while crossing
@@ -62,12 +66,13 @@ class TorqueInverse(CompensatedPosition):
         self.predicted_torque, self.crossing = ts, s
         half = 0.5 * est.play
         offset = est.centre + half * s + ts / m.stiffness
-        offset_rate = (half * ds / band + 1.0 / m.stiffness) * rate
-        offset_accel = (0.0 if self._last_offset_rate is None or dt <= 0.0
-                        else (offset_rate - self._last_offset_rate) / dt)
-        self._last_offset_rate = offset_rate
-        motor = Reference(reference.position + offset, reference.velocity + offset_rate,
-                          reference.acceleration + offset_accel)
+        ramp = self.offset_ramp
+        if self._last_offset_rate is None:
+            ramp.reset(offset)
+        ramp.step(offset, c.max_offset_speed, c.max_offset_acceleration, dt)
+        self._last_offset_rate = ramp.velocity
+        motor = Reference(reference.position + ramp.position, reference.velocity + ramp.velocity,
+                          reference.acceleration + ramp.acceleration)
         shaft = self.observer.step(feedback.last_torque, feedback.motor_velocity)
         side = 1 if s >= 1.0 else -1 if s <= -1.0 else 0
         if side:

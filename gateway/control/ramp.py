@@ -1,0 +1,39 @@
+"""A position that follows a target with limited velocity and acceleration (braking in time to
+stop on it), in discrete time. Shared by LinuxCNC-style backlash compensation and the shaping
+of motion setpoints."""
+
+from __future__ import annotations
+
+import math
+
+
+class RampFollower:
+    def __init__(self, position: float = 0.0):
+        self.position, self.velocity, self.acceleration = position, 0.0, 0.0
+
+    def reset(self, position: float, velocity: float = 0.0) -> None:
+        self.position, self.velocity, self.acceleration = position, velocity, 0.0
+
+    def step(self, target: float, max_velocity: float, max_acceleration: float, dt: float,
+             target_velocity: float = 0.0) -> None:
+        """One step toward a target moving at target_velocity (0: a fixed target)."""
+        if dt <= 0.0:
+            return
+        err = target - self.position
+        dv = max_acceleration * dt
+        # the speed from which braking at max_acceleration every step ends on the target
+        brake = -0.5 * dv + math.sqrt(0.25 * dv * dv + 2.0 * max_acceleration * abs(err))
+        wanted = max(-max_velocity, min(max_velocity, target_velocity + math.copysign(brake, err)))
+        rate = min(self.velocity + dv, max(self.velocity - dv, wanted))
+        if (not target_velocity and abs(rate * dt) >= abs(err)
+                and abs(self.velocity) <= dv):  # lands within a step, slow enough to stop
+            self.acceleration = -self.velocity / dt
+            self.position, self.velocity = target, 0.0
+            return
+        self.acceleration = (rate - self.velocity) / dt
+        self.velocity = rate
+        self.position += rate * dt
+
+    @property
+    def at_rest(self) -> bool:
+        return self.velocity == 0.0
