@@ -22,26 +22,29 @@ class Silenced:
 class Machine:
     """Gateway and emulator cores of one config in lock-step, with a frame trace."""
 
-    def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None):
+    def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None, supervised=False):
         from emulator.core import EmulatorCore
         from gateway.core import GatewayCore
+        from gateway.machine import SupervisedGateway
         from gateway.motion import MotionCue
         from gateway.runners.lockstep import LockStep
 
         self.cfg = cfg
-        self.gateway = GatewayCore(cfg, MotionCue(cfg))
+        self.supervised = SupervisedGateway(cfg) if supervised else None
+        self.gateway = self.supervised.gateway if supervised else GatewayCore(cfg, MotionCue(cfg))
         self.emulator = EmulatorCore(cfg)
         self.runner = LockStep()
         period = 1.0 / cfg.cycle_hz
-        gw = self.gateway if gateway_silent_after is None else Silenced(self.gateway, gateway_silent_after)
+        core = self.supervised or self.gateway
+        gw = core if gateway_silent_after is None else Silenced(core, gateway_silent_after)
         em = self.emulator if emulator_silent_after is None else Silenced(self.emulator, emulator_silent_after)
         self.runner.add(gw, period)
         self.runner.add(em, period, phase=period / 2)
         self.frames = []  # (t, sender index, frame)
         self.runner.trace = lambda t, sender, f: self.frames.append((t, sender, f))
 
-    def run(self, until):
-        self.runner.run_until(until)
+    def run(self, until, on_tick=None):
+        self.runner.run_until(until, on_tick)
 
     def decoded(self, since=0.0, sender=None):
         codec = self.gateway.codec

@@ -165,6 +165,12 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         wants = "speed" if ax.controller.type in SPEED_CONTROLLERS else "position"
         if ax.cue.kind != wants:
             b.fail(f"{k}.cue.kind", f"controller {ax.controller.type!r} needs a {wants!r} cue, got {ax.cue.kind!r}")
+        m = ax.motion
+        if not m.soft_min < m.soft_max:
+            b.fail(f"{k}.motion.soft_max", f"expected more than soft_min {m.soft_min:g} rad, got {m.soft_max!r}")
+        if not m.soft_min <= m.park_position <= m.soft_max:
+            b.fail(f"{k}.motion.park_position", f"expected within the soft limits [{m.soft_min:g}, {m.soft_max:g}] rad, "
+                   f"got {m.park_position!r}")
         for i, step in enumerate(ax.load.steps):
             if step.end is not None and step.end < step.start:
                 b.fail(f"{k}.load.steps[{i}].end", f"expected a time after start {step.start:g} s, got {step.end!r}")

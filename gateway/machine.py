@@ -1,0 +1,158 @@
+"""The machine supervisor: parked, armed, e-stop and fault for the whole cabin. Sans-I/O.
+
+It is the gateway's reference source. Every reference comes out of a per-axis ramp limited in
+velocity and acceleration, so no state change is a jump:
+
+- PARKING: every axis goes to its park position at its park speed; then PARKED.
+- PARKED: holding the park position, enabled. `arm` (only here, and only with a fresh input
+  stream) starts RUNNING.
+- RUNNING: following the motion software's targets (soft-limited, rate-limited). `park`, or
+  the input stream going silent for input.timeout, parks the machine.
+- ESTOP: `estop` from any state: every axis Enable=0, zero torque, at once. Latched.
+- FAULT: any axis fault (feedback silence, drive fault, following error, ...): that axis is at
+  zero torque (the axis' own fault), every other axis stops within its acceleration limit and
+  holds where it stopped. Latched.
+- `reset` (from ESTOP or FAULT) clears the faults, re-enables and parks.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+from gateway.axis import AxisState
+from gateway.control import Reference
+from gateway.control.ramp import RampFollower
+from gateway.core import GatewayCore
+from gateway.motion.setpoint_input import SetpointInput
+
+
+class MachineState(str, Enum):
+    STARTING = "starting"
+    PARKING = "parking"
+    PARKED = "parked"
+    RUNNING = "running"
+    ESTOP = "estop"
+    FAULT = "fault"
+
+
+class CommandRefused(RuntimeError):
+    pass
+
+
+class Supervisor:
+    def __init__(self, gateway_cfg, setpoints: SetpointInput):
+        self.cfg = gateway_cfg
+        self.input = setpoints
+        self.motion = {n: a.motion for n, a in gateway_cfg.axes.items()}
+        self.ramps = {n: RampFollower() for n in gateway_cfg.axes}
+        self.state = MachineState.STARTING
+        self.reason = "starting: waiting for every axis' feedback"
+        self.gateway: GatewayCore | None = None
+        self._last_t: float | None = None
+        self.events: list[tuple[float, str]] = []  # (time, what happened), for the status and the log
+
+    def bind(self, gateway: GatewayCore) -> None:
+        self.gateway = gateway
+
+    # ------------------------------------------------------------ ReferenceSource
+    def reference(self, axis: str, t: float) -> Reference:
+        r = self.ramps[axis]
+        return Reference(r.position, r.velocity, r.acceleration)
+
+    # ------------------------------------------------------------------ commands
+    def arm(self, t: float) -> None:
+        if self.state != MachineState.PARKED:
+            raise CommandRefused(f"arm needs the machine parked; it is {self.state.value}")
+        if not self.input.fresh(t):
+            raise CommandRefused("arm needs a live motion input stream; no valid datagram within "
+                                 f"{self.input.cfg.timeout:g} s")
+        self._to(MachineState.RUNNING, "armed", t)
+
+    def park(self, t: float) -> None:
+        if self.state in (MachineState.ESTOP, MachineState.FAULT):
+            raise CommandRefused(f"the machine is in {self.state.value}: reset it first")
+        if self.state == MachineState.RUNNING:
+            self._to(MachineState.PARKING, "park requested", t)
+
+    def estop(self, t: float) -> None:
+        self.gateway.disable()
+        self._to(MachineState.ESTOP, "e-stop", t)
+
+    def reset(self, t: float) -> None:
+        if self.state not in (MachineState.ESTOP, MachineState.FAULT):
+            raise CommandRefused(f"nothing to reset: the machine is {self.state.value}")
+        self.gateway.reset()
+        self._to(MachineState.STARTING, "reset", t)
+
+    # ----------------------------------------------------------------------- tick
+    def on_tick(self, t: float) -> None:
+        """Call once per cycle, before the gateway's own tick."""
+        gw = self.gateway
+        dt = 0.0 if self._last_t is None else t - self._last_t
+        self._last_t = t
+        axes = gw.axes
+        faulted = [n for n, a in axes.items() if a.state == AxisState.FAULT]
+        if faulted and self.state not in (MachineState.FAULT, MachineState.ESTOP, MachineState.STARTING):
+            a = axes[faulted[0]]
+            self._to(MachineState.FAULT, f"axis {faulted[0]} fault: {a.fault_reason}", t)
+        if self.state == MachineState.STARTING:
+            if all(a.last_feedback_t is not None for a in axes.values()) and not faulted:
+                for n, a in axes.items():  # start the ramps where the cabin is
+                    self.ramps[n].reset(a.load_position if a.load_position is not None else a.motor_position)
+                gw.enable(t)
+                self._to(MachineState.PARKING, "parking from where the cabin stands", t)
+            return
+        if self.state == MachineState.RUNNING and not self.input.fresh(t):
+            self._to(MachineState.PARKING, f"motion input silent for more than {self.input.cfg.timeout:g} s", t)
+        for n, ramp in self.ramps.items():
+            m = self.motion[n]
+            if self.state == MachineState.RUNNING:
+                ramp.step(self.input.targets[n], m.max_velocity, m.max_acceleration, dt, self.input.velocities[n])
+            elif self.state in (MachineState.PARKING, MachineState.PARKED):
+                ramp.step(m.park_position, m.park_speed, m.max_acceleration, dt)
+            elif self.state == MachineState.FAULT:  # quick stop: brake to standstill and hold
+                stop_at = ramp.position + ramp.velocity * abs(ramp.velocity) / (2.0 * m.max_acceleration)
+                ramp.step(stop_at if not ramp.at_rest else ramp.position, m.max_velocity, m.max_acceleration, dt)
+        if self.state == MachineState.PARKING and all(
+                r.at_rest and r.position == self.motion[n].park_position for n, r in self.ramps.items()):
+            self._to(MachineState.PARKED, "parked", t)
+
+    def _to(self, state: MachineState, reason: str, t: float) -> None:
+        self.state, self.reason = state, reason
+        self.events.append((t, f"{state.value}: {reason}"))
+        del self.events[:-50]
+
+    # ---------------------------------------------------------------------- status
+    def status(self, t: float) -> dict:
+        gw = self.gateway
+        axes = {}
+        for n, a in gw.axes.items():
+            est = getattr(a.controller, "estimate", None)
+            axes[n] = {"state": a.state.value, "fault": a.fault_reason, "reference": a.reference.position,
+                       "motor_position": a.motor_position, "load_position": a.load_position,
+                       "torque": a.torque, "error": a.error,
+                       "backlash_estimate": est.play if est is not None else None,
+                       "feedback": a.stats.feedback, "commands": a.stats.commands,
+                       "missed_cycles": a.stats.missed_cycles, "alive_gaps": a.stats.feedback_alive_gaps}
+        inp = self.input
+        return {"state": self.state.value, "reason": self.reason, "time": t, "axes": axes,
+                "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped,
+                          "fresh": inp.fresh(t), "age": None if inp.last_t is None else t - inp.last_t},
+                "events": [f"{te:.3f} {e}" for te, e in self.events[-10:]]}
+
+
+class SupervisedGateway:
+    """The gateway core under the supervisor: one core for the runners (real time or lock-step)."""
+
+    def __init__(self, cfg):
+        self.input = SetpointInput(cfg)
+        self.supervisor = Supervisor(cfg, self.input)
+        self.gateway = GatewayCore(cfg, self.supervisor)
+        self.supervisor.bind(self.gateway)
+
+    def on_tick(self, t: float):
+        self.supervisor.on_tick(t)
+        return self.gateway.on_tick(t)
+
+    def on_frame(self, frame, t: float):
+        return self.gateway.on_frame(frame, t)

@@ -1,0 +1,171 @@
+"""The machine supervisor and the motion input (issue 4), in lock-step with the emulator."""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from gateway.axis import AxisState
+from gateway.config import load_preset
+from gateway.machine import CommandRefused, MachineState
+from gateway.motion.setpoint_input import SetpointInput
+from gateway.protocol import ErrorCode
+from gateway.motion.setpoints import SetpointError, decode, encode_native
+from tests.harness import Machine
+
+CFG = load_preset("motion-base-3dof")
+NAMES = list(CFG.axes)
+
+
+class Sender:
+    """Native datagrams at 60 Hz from a sine, as motion software would send them."""
+
+    def __init__(self, machine, amplitude=0.05, hz=0.5, stop_at=math.inf, rate=60.0):
+        self.m, self.amplitude, self.hz, self.stop_at, self.period = machine, amplitude, hz, stop_at, 1.0 / rate
+        self.next, self.seq = 0.0, 0
+
+    def __call__(self, idx, t):
+        if idx == 0 and t >= self.next and t < self.stop_at:
+            v = self.amplitude * math.sin(2 * math.pi * self.hz * t)
+            self.m.supervised.input.on_datagram(encode_native([v, -v, 0.5 * v], self.seq), t)
+            self.seq += 1
+            self.next += self.period
+
+
+def started(sender_kwargs=None):
+    m = Machine(CFG, supervised=True)
+    send = Sender(m, **(sender_kwargs or {}))
+    m.run(1.5, send)
+    return m, send
+
+
+def test_start_parks_then_arm_follows_the_input_within_the_soft_limits():
+    m, send = started()
+    sup = m.supervised.supervisor
+    assert sup.state == MachineState.PARKED, sup.reason
+    assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
+    sup.arm(m.runner.t)
+    m.run(5.0, send)
+    assert sup.state == MachineState.RUNNING
+    front = m.gateway.axes["front"]
+    target = m.supervised.input.targets["front"]
+    assert abs(front.reference.position - target) < 0.01
+    assert abs(front.load_position - front.reference.position) < 0.005
+
+
+def test_arm_is_refused_unless_parked_with_a_live_input():
+    m = Machine(CFG, supervised=True)
+    m.run(1.5)
+    sup = m.supervised.supervisor
+    with pytest.raises(CommandRefused, match="live motion input"):
+        sup.arm(m.runner.t)
+    m2, _ = started()
+    s2 = m2.supervised.supervisor
+    s2.arm(m2.runner.t)
+    with pytest.raises(CommandRefused, match="parked"):
+        s2.arm(m2.runner.t)
+
+
+def test_input_loss_parks_the_machine():
+    m, send = started({"stop_at": 3.0})
+    sup = m.supervised.supervisor
+    sup.arm(m.runner.t)
+    m.run(3.0 + CFG.input.timeout + 0.1, send)
+    assert sup.state in (MachineState.PARKING, MachineState.PARKED)
+    assert "silent" in " ".join(e for _, e in sup.events)
+    m.run(9.0, send)
+    assert sup.state == MachineState.PARKED
+    for n, a in m.gateway.axes.items():
+        assert abs(a.reference.position - CFG.axes[n].motion.park_position) < 1e-9
+        assert abs(a.load_position - a.reference.position) < 0.005
+
+
+def test_estop_is_zero_torque_with_enable_off_at_once_and_latched():
+    m, send = started()
+    sup = m.supervised.supervisor
+    sup.arm(m.runner.t)
+    m.run(3.0, send)
+    sup.estop(m.runner.t)
+    m.run(3.1, send)
+    cmds = [msg for t, msg in m.decoded(since=3.01, sender=0) if type(msg).__name__ == "TorqueCommand"]
+    assert cmds and all(c.torque == 0.0 and not c.enable for c in cmds)
+    with pytest.raises(CommandRefused):
+        sup.arm(m.runner.t)
+    sup.reset(m.runner.t)
+    m.run(8.0, send)
+    assert sup.state == MachineState.PARKED
+
+
+def test_an_axis_fault_stops_the_others_and_zeroes_the_faulted_one():
+    m, send = started()
+    sup = m.supervised.supervisor
+    sup.arm(m.runner.t)
+    m.run(3.0, send)
+    m.runner.send(1, m.emulator.inject_fault("rear_left", ErrorCode.OVER_CURRENT, m.runner.t), m.runner.t)
+    m.run(4.0, send)
+    assert sup.state == MachineState.FAULT and "rear_left" in sup.reason
+    axes = m.gateway.axes
+    assert axes["rear_left"].state == AxisState.FAULT and axes["rear_left"].torque == 0.0
+    for n in ("front", "rear_right"):
+        ramp = sup.ramps[n]
+        assert ramp.at_rest and axes[n].state == AxisState.ENABLED  # quick stop, holding
+    held = {n: sup.ramps[n].position for n in ("front", "rear_right")}
+    m.run(5.0, send)
+    assert {n: sup.ramps[n].position for n in held} == held
+
+
+def test_native_datagrams_decode_and_bad_ones_are_counted():
+    inp = SetpointInput(CFG)
+    assert inp.on_datagram(encode_native([0.01, 0.02, 0.03], 1), 0.0)
+    assert inp.targets == pytest.approx({"front": 0.01, "rear_left": 0.02, "rear_right": 0.03}, abs=1e-7)
+    assert not inp.on_datagram(encode_native([0.01, 0.02, 0.03], 1), 0.01)  # same sequence: stale
+    assert not inp.on_datagram(encode_native([0.01, 0.02], 2), 0.02)
+    assert not inp.on_datagram(encode_native([float("nan"), 0.0, 0.0], 3), 0.03)
+    assert not inp.on_datagram(b"LGSP\x02" + bytes(20), 0.04)
+    assert not inp.on_datagram(b"\xff" * 3, 0.05)
+    assert inp.dropped == {"stale": 1, "wrong_axis_count": 1, "not_finite": 1, "unsupported_version": 1,
+                           "malformed": 1}
+    assert inp.on_datagram(encode_native([9.0, -9.0, 0.0], 4), 0.06)  # far outside: clipped, never beyond
+    m = CFG.axes["front"].motion
+    assert inp.targets["front"] == m.soft_max and inp.targets["rear_left"] == m.soft_min and inp.clipped == 2
+
+
+def test_text_datagrams_as_flypt_and_simtools_send_them():
+    assert decode(b"0.5,-0.25,0\r\n", 3).targets == (0.5, -0.25, 0.0)
+    assert decode(b"A1=1;A2=-1;A3=0.1", 3).targets == (1.0, -1.0, 0.1)
+    inp = SetpointInput(CFG)
+    assert inp.on_datagram(b"1 -1 0\n", 0.0)
+    m = CFG.axes["front"].motion
+    assert inp.targets["front"] == pytest.approx(m.soft_max) and inp.targets["rear_right"] == pytest.approx(
+        (m.soft_min + m.soft_max) / 2)
+    for bad in (b"1,2,3", b"0.1,0.2", b"x,y,z", b"\xff\xfe", b"nan,0,0"):
+        with pytest.raises(SetpointError):
+            decode(bad, 3)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(st.binary(max_size=64))
+def test_any_datagram_is_taken_within_limits_or_counted(data):
+    inp = SetpointInput(CFG)
+    taken = inp.on_datagram(data, 0.0)
+    assert taken == (inp.accepted == 1) and taken != (inp.dropped_total == 1)
+    if taken:
+        for n, v in inp.targets.items():
+            m = CFG.axes[n].motion
+            assert m.soft_min <= v <= m.soft_max
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=0, max_size=8),
+       st.integers(0, 2 ** 32 - 1))
+def test_any_native_datagram_is_taken_within_limits_or_counted(values, seq):
+    data = struct.pack("<4sBBHI", b"LGSP", 1, len(values), 0, seq) + struct.pack(f"<{len(values)}f", *values)
+    inp = SetpointInput(CFG)
+    if inp.on_datagram(data, 0.0):
+        assert len(values) == 3 and all(math.isfinite(v) for v in values)
+        assert all(CFG.axes[n].motion.soft_min <= v <= CFG.axes[n].motion.soft_max for n, v in inp.targets.items())
+    else:
+        assert inp.dropped_total == 1
