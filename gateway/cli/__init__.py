@@ -9,6 +9,7 @@ from gateway.cli.analyze import analyze
 from gateway.cli.bench import bench
 from gateway.cli.config_cmd import config
 from gateway.cli.emulate import emulate
+from gateway.cli.operate import arm, estop, park, reset, status
 from gateway.cli.run import run
 
 
@@ -23,6 +24,8 @@ def main() -> None:
       lashgate bench --list             lock-step scenarios from the papers
       lashgate config check FILE        validate a machine configuration
       lashgate analyze limit-cycles     describing-function prediction of backlash limit cycles
+      lashgate run --input-port 4321    the service: parks, then follows motion software after `lashgate arm`
+      lashgate status                   the running service's state (also arm, park, estop, reset)
 
     Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error.
     """
@@ -33,3 +36,5 @@ main.add_command(emulate)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)
+for _cmd in (status, arm, park, estop, reset):
+    main.add_command(_cmd)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import signal
 import sys
 import threading
 import time
@@ -12,7 +12,9 @@ from pathlib import Path
 import click
 
 from gateway.axis import AxisState
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, fail_runtime, resolve_config, table
+from gateway.cli.common import (
+    EXIT_FAILURE, EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals, table,
+)
 from gateway.core import GatewayCore
 from gateway.protocol.busload import bus_load
 from gateway.runners.bus import BusOpenError
@@ -92,11 +94,15 @@ def _summary(result: SessionResult, cfg) -> dict:
         "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel,
                 "load_worst": bus_load(cfg).worst, "frames_sent": st.frames_sent,
                 "frames_received": st.frames_received, "send_errors": st.send_errors,
-                "bad_frames": gw.port.bad_frames},
+                "last_send_error": st.last_send_error, "receive_errors": st.receive_errors,
+                "last_receive_error": st.last_receive_error, "error_frames": st.error_frames, "bus_off": st.bus_off,
+                "last_bus_error": st.last_bus_error, "bad_frames": gw.port.bad_frames},
         "cycles": st.ticks,
         "late_cycles": st.late_ticks + st.skipped_ticks,
         **dict(zip(("lateness_p50_s", "lateness_p99_s"), st.lateness_percentiles(50, 99))),
         "lateness_max_s": max(st.lateness, default=0.0),
+        **dict(zip(("latency_p50_s", "latency_p99_s"), st.latency_percentiles(50, 99))),
+        "latency_max_s": max(st.latency, default=0.0),
         "emulator": result.emulator is not None,
         "interrupted": result.interrupted,
         "axes": axes,
@@ -118,6 +124,16 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
                f"max {summary['lateness_max_s'] * 1e6:.0f} µs); bus {b['interface']}:{b['channel']} "
                f"{b['frames_sent']} frames sent, {b['frames_received']} received, {b['send_errors']} send errors, "
                f"worst-case load {b['load_worst'] * 100:.0f} %")
+    click.echo(f"frame in to command out: p50 {summary['latency_p50_s'] * 1e6:.0f} µs, "
+               f"p99 {summary['latency_p99_s'] * 1e6:.0f} µs, max {summary['latency_max_s'] * 1e6:.0f} µs")
+    if b["send_errors"]:
+        click.echo(f"send errors: {b['send_errors']} (last: {b['last_send_error']}); the frames were dropped, "
+                   "the drives' command watchdogs cover a lasting loss")
+    if b["receive_errors"]:
+        click.echo(f"receive errors: {b['receive_errors']} (last: {b['last_receive_error']})")
+    if b["error_frames"]:
+        click.echo(f"bus error frames: {b['error_frames']}, bus-off {b['bus_off']} times (last: {b['last_bus_error']}); "
+                   "recovery is the interface's: ip link set DEV type can restart-ms 100")
     faults = {name: a["fault"] for name, a in summary["axes"].items() if a["fault"]}
     for name, reason in faults.items():
         click.echo(f"axis {name}: FAULT: {reason}")
@@ -125,10 +141,28 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
         click.echo("(a fault latched in a drive is cleared only on request: run again with --reset-faults)")
 
 
+def _check_bus_budget(cfg) -> None:
+    load = bus_load(cfg)
+    if load.worst > cfg.bus.load_limit:
+        fail_usage(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz need {load.worst * 100:.1f} % of the "
+                   f"{cfg.bus.bitrate / 1e6:g} Mbit/s bus (worst-case stuffing), over bus.load_limit "
+                   f"{cfg.bus.load_limit * 100:.0f} %: lower cycle_hz to {load.max_rate(cfg.bus.load_limit):.0f} Hz "
+                   "or fewer axes fit")
+
+
 @click.command(short_help="Run the gateway in real time (default: 3-axis machine, built-in emulator).")
 @config_option
-@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=10.0, show_default=True,
-              help="Seconds to run; 0 runs until Ctrl-C.")
+@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=None,
+              help="Seconds to run; 0 runs until stopped. Default: 10 s on the built-in cue, until stopped "
+                   "as a service (with a motion input).")
+@click.option("--input-port", type=click.IntRange(0, 65535), default=None,
+              help="Run as the service: take setpoints on this UDP port (overrides input.port; 0: the "
+                   "built-in cue). The cabin parks on start and follows motion only after `lashgate arm`.")
+@click.option("--status-socket", metavar="PATH", default=None,
+              help="Service: the Unix socket `lashgate status/arm/park/estop/reset` talk to "
+                   "(default: input.status_socket).")
+@click.option("--log-max-bytes", type=click.IntRange(min=0), default=0,
+              help="With --log: rotate the recording when a file reaches this size (0: one file).")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
               callback=_check_log_path,
               help="Record every frame to this file (.log candump, .asc, .blf, .csv: by its extension).")
@@ -137,7 +171,8 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
 @click.option("--reset-faults", is_flag=True,
               help="Clear faults the drives report (e.g. a watchdog trip left by a killed session) before enabling.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")
-def run(config: str | None, duration: float, log_path: Path | None, emulator: bool | None, reset_faults: bool,
+def run(config: str | None, duration: float | None, input_port: int | None, status_socket: str | None,
+        log_max_bytes: int, log_path: Path | None, emulator: bool | None, reset_faults: bool,
         as_json: bool) -> None:
     """Run the gateway in real time: enable every axis, follow the built-in motion cue, and
     print a per-axis summary (tracking error, peak torque, frames, late cycles).
@@ -147,7 +182,18 @@ def run(config: str | None, duration: float, log_path: Path | None, emulator: bo
     Exits 1 if an axis ended in fault.
     """
     cfg = resolve_config(config)
+    _check_bus_budget(cfg)
+    if input_port is not None:
+        cfg = dataclasses.replace(cfg, input=dataclasses.replace(cfg.input, port=input_port))
     with_emulator = cfg.bus.interface == "virtual" if emulator is None else emulator
+    if cfg.input.port:
+        from gateway.cli.service import run_service
+
+        run_service(cfg, duration or None, with_emulator=with_emulator, as_json=as_json, log_path=log_path,
+                    log_max_bytes=log_max_bytes, status_socket=status_socket if status_socket is not None
+                    else cfg.input.status_socket or None)
+        return
+    duration = 10.0 if duration is None else duration
     progress = _Progress(duration or None)
     click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on "
                f"{cfg.bus.interface}:{cfg.bus.channel}" + (" with the built-in emulator" if with_emulator else ""),
@@ -155,18 +201,12 @@ def run(config: str | None, duration: float, log_path: Path | None, emulator: bo
     started = time.monotonic()
     stop = threading.Event()
 
-    def request_stop(signum, frame):  # SIGINT, SIGTERM: leave the drives disabled, then report
-        stop.set()
-
-    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        result = run_session(cfg, duration or None, with_emulator=with_emulator, log_path=log_path,
-                             progress=None if as_json else progress, stop=stop, reset_faults=reset_faults)
-    except (BusOpenError, LogOpenError) as exc:
-        fail_runtime(str(exc))
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    with stop_on_signals(stop):
+        try:
+            result = run_session(cfg, duration or None, with_emulator=with_emulator, log_path=log_path,
+                                 progress=None if as_json else progress, stop=stop, reset_faults=reset_faults)
+        except (BusOpenError, LogOpenError) as exc:
+            fail_runtime(str(exc))
     if not as_json:
         progress.done()
     summary = _summary(result, cfg)

@@ -2,8 +2,9 @@
 
 The loop waits on bus.recv until the next deadline, feeds every frame to the core and sends what
 it returns; at each deadline it calls on_tick. It measures its own lateness (how long after its
-deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer full) instead of
-dying on them. Core time starts at 0 when run() starts; frames written to the log carry
+deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer full), receive failures (an
+interface that went down) and error frames (bus-off) instead of dying on them; the cores'
+watchdogs turn a lasting loss into a fault at zero torque. Core time starts at 0 when run() starts; frames written to the log carry
 wall-clock time (epoch seconds), so a recording lines up with the rest of the machine's logs.
 """
 
@@ -29,16 +30,42 @@ class RunnerStats:
     frames_received: int = 0
     send_errors: int = 0
     last_send_error: str = ""
+    receive_errors: int = 0  # bus.recv failures (interface down, ...)
+    last_receive_error: str = ""
+    error_frames: int = 0  # CAN error frames the interface reported
+    bus_off: int = 0  # of them, the controller went bus-off
+    last_bus_error: str = ""
     lateness: array = field(default_factory=lambda: array("d"))  # s, one per tick (bounded)
+    latency: array = field(default_factory=lambda: array("d"))  # s, frame in (its timestamp) to reply sent
 
     MAX_SAMPLES = 2_000_000
 
     def lateness_percentiles(self, *ps: float) -> list[float]:
         """Lateness (s) at each percentile p, from one sort of the samples."""
-        if not self.lateness:
-            return [0.0 for _ in ps]
-        s = sorted(self.lateness)
-        return [s[min(len(s) - 1, int(p / 100.0 * len(s)))] for p in ps]
+        return percentiles(self.lateness, *ps)
+
+    def latency_percentiles(self, *ps: float) -> list[float]:
+        """Frame-in to frame-out latency (s) at each percentile p."""
+        return percentiles(self.latency, *ps)
+
+
+def percentiles(samples, *ps: float) -> list[float]:
+    if not samples:
+        return [0.0 for _ in ps]
+    s = sorted(samples)
+    return [s[min(len(s) - 1, int(p / 100.0 * len(s)))] for p in ps]
+
+
+# SocketCAN error classes (linux/can/error.h), in an error frame's arbitration id
+CAN_ERR_TX_TIMEOUT, CAN_ERR_CRTL, CAN_ERR_BUSOFF, CAN_ERR_RESTARTED = 0x001, 0x004, 0x040, 0x100
+
+
+def describe_error_frame(frame: can.Message) -> str:
+    cls = frame.arbitration_id
+    parts = [name for bit, name in ((CAN_ERR_BUSOFF, "bus-off"), (CAN_ERR_RESTARTED, "controller restarted"),
+                                    (CAN_ERR_CRTL, "controller problem"), (CAN_ERR_TX_TIMEOUT, "tx timeout"))
+             if cls & bit]
+    return ", ".join(parts) or f"error class 0x{cls:X}"
 
 
 class RealTimeRunner:
@@ -58,6 +85,10 @@ class RealTimeRunner:
     def now(self) -> float:
         """Core time: seconds since the first run() started (0 before it)."""
         return 0.0 if self._t0 is None else self.clock() - self._t0
+
+    def send(self, frames: list[can.Message]) -> None:
+        """Send frames a core produced outside its tick (e.g. an injected fault's EMCY) now."""
+        self._send(frames, self.now())
 
     def _send(self, frames: list[can.Message], t: float) -> None:
         for f in frames:
@@ -106,14 +137,31 @@ class RealTimeRunner:
                     st.skipped_ticks += missed
                     next_tick += missed * self.period
                 continue
-            frame = self.bus.recv(timeout=max(0.0, next_tick - now))
+            try:
+                frame = self.bus.recv(timeout=max(0.0, next_tick - now))
+            except (can.CanError, OSError) as exc:  # e.g. the interface went down: count, wait, go on
+                st.receive_errors += 1
+                st.last_receive_error = str(exc)
+                time.sleep(max(0.0, min(self.period, next_tick - self.now())))
+                continue
             if frame is None:
                 continue
             t = self.now()
             st.frames_received += 1
+            if frame.is_error_frame:  # the interface's report of a bus problem: counted, said, not fed to the core
+                st.error_frames += 1
+                st.last_bus_error = describe_error_frame(frame)
+                if frame.arbitration_id & CAN_ERR_BUSOFF:
+                    st.bus_off += 1
+                continue
+            stamp = frame.timestamp
             if self.log is not None:
                 frame.timestamp, frame.is_rx, frame.channel = self._epoch + t, True, self.channel
                 self.log(frame)
-            self._send(self.core.on_frame(frame, t), t)
+            out = self.core.on_frame(frame, t)
+            if out:
+                self._send(out, t)
+                if stamp and len(st.latency) < st.MAX_SAMPLES:
+                    st.latency.append(time.time() - stamp)
         self._next_tick = next_tick
         return st

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import threading
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -30,9 +31,12 @@ class LogOpenError(RuntimeError):
     pass
 
 
-def open_log(path: Path) -> can.Listener:
-    """python-can's writer for the file's extension (.log candump, .asc, .blf, .csv, ...)."""
+def open_log(path: Path, max_bytes: int = 0) -> can.Listener:
+    """python-can's writer for the file's extension (.log candump, .asc, .blf, .csv, ...); with
+    max_bytes > 0 a rotating one (the full file is renamed with a timestamp and a count)."""
     try:
+        if max_bytes > 0:
+            return can.SizedRotatingLogger(str(path), max_bytes=max_bytes)
         return can.Logger(str(path))
     except (OSError, ImportError, ValueError, NotImplementedError) as exc:
         raise LogOpenError(f"cannot write the log {path}: {exc}") from exc
@@ -46,52 +50,59 @@ class SessionResult:
     interrupted: bool = False
 
 
+@contextmanager
+def emulated(cfg: MachineConfig, with_emulator: bool):
+    """The built-in emulator in its own thread on its own Bus (yields it, or None)."""
+    if not with_emulator:
+        yield None
+        return
+    period = 1.0 / cfg.cycle_hz
+    switch_interval = sys.getswitchinterval()
+    # two real-time loops share one interpreter: hand the GIL over well within a cycle
+    # (CPython's default switch interval, 5 ms, is longer than a 2 ms cycle)
+    sys.setswitchinterval(min(switch_interval, period / 10))
+    emu_stop = threading.Event()
+    emu_bus = open_bus(cfg.bus)
+    emulator = EmulatorCore(cfg)
+    thread = threading.Thread(target=RealTimeRunner(emulator, emu_bus, period).run, kwargs={"stop": emu_stop},
+                              name="lashgate-emulator", daemon=True)
+    thread.start()
+    try:
+        yield emulator
+    finally:
+        emu_stop.set()
+        thread.join(timeout=2.0)
+        emu_bus.shutdown()
+        sys.setswitchinterval(switch_interval)
+
+
 def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bool,
                 log_path: Path | None = None, progress: Callable[[float, GatewayCore], None] | None = None,
                 stop: threading.Event | None = None, reset_faults: bool = False) -> SessionResult:
     stop = stop or threading.Event()
     gateway = GatewayCore(cfg, MotionCue(cfg))
     period = 1.0 / cfg.cycle_hz
-    emulator = emu_runner = emu_thread = None
-    emu_stop = threading.Event()
     log = open_log(log_path) if log_path else None
     gw_bus = open_bus(cfg.bus)
-    emu_bus = None
-    switch_interval = sys.getswitchinterval()
     try:
-        if with_emulator:
-            # two real-time loops share one interpreter: hand the GIL over well within a cycle
-            # (CPython's default switch interval, 5 ms, is longer than a 2 ms cycle)
-            sys.setswitchinterval(min(sys.getswitchinterval(), period / 10))
-            emu_bus = open_bus(cfg.bus)
-            emulator = EmulatorCore(cfg)
-            emu_runner = RealTimeRunner(emulator, emu_bus, period)
-            emu_thread = threading.Thread(target=emu_runner.run, kwargs={"stop": emu_stop},
-                                          name="lashgate-emulator", daemon=True)
-            emu_thread.start()
-        runner = RealTimeRunner(gateway, gw_bus, period, log=log, channel=cfg.bus.channel)
-        if reset_faults:  # listen first, then clear the faults the drives report, then enable
-            runner.run(RESET_CYCLES * period)
-            gateway.reset()
-            runner.run(2 * RESET_CYCLES * period)
-        start = runner.now()
-        gateway.enable(start)
-        on_tick = (lambda t: progress(t, gateway)) if progress is not None else None
-        try:
-            runner.run(None if duration is None else start + duration, stop, on_tick)
-        except KeyboardInterrupt:
-            stop.set()
-        interrupted = stop.is_set()
-        gateway.disable()
-        runner.run(runner.now() + STOP_CYCLES * period)
-        return SessionResult(gateway, runner.stats, emulator, interrupted)
+        with emulated(cfg, with_emulator) as emulator:
+            runner = RealTimeRunner(gateway, gw_bus, period, log=log, channel=cfg.bus.channel)
+            if reset_faults:  # listen first, then clear the faults the drives report, then enable
+                runner.run(RESET_CYCLES * period)
+                gateway.reset()
+                runner.run(2 * RESET_CYCLES * period)
+            start = runner.now()
+            gateway.enable(start)
+            on_tick = (lambda t: progress(t, gateway)) if progress is not None else None
+            try:
+                runner.run(None if duration is None else start + duration, stop, on_tick)
+            except KeyboardInterrupt:
+                stop.set()
+            interrupted = stop.is_set()
+            gateway.disable()
+            runner.run(runner.now() + STOP_CYCLES * period)
+            return SessionResult(gateway, runner.stats, emulator, interrupted)
     finally:
-        sys.setswitchinterval(switch_interval)
-        emu_stop.set()
-        if emu_thread is not None:
-            emu_thread.join(timeout=2.0)
         if log is not None:
             log.stop()
         gw_bus.shutdown()
-        if emu_bus is not None:
-            emu_bus.shutdown()

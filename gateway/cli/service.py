@@ -1,0 +1,71 @@
+"""`lashgate run` as the service: supervised, with motion input and the status socket."""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+
+import click
+
+from gateway.axis import AxisState
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, fail_runtime, stop_on_signals
+from gateway.machine import MachineState
+from gateway.runners.bus import BusOpenError
+from gateway.runners.control_socket import ControlSocketError
+from gateway.runners.daemon import run_daemon
+from gateway.runners.session import LogOpenError
+from gateway.runners.udp_input import UdpInputError
+
+
+class _StateLine:
+    """A status line when the machine state changes, and every 10 s."""
+
+    def __init__(self):
+        self.last = None
+        self.next = 0.0
+
+    def __call__(self, t: float, core) -> None:
+        sup = core.supervisor
+        if sup.state == self.last and t < self.next:
+            return
+        self.last, self.next = sup.state, t + 10.0
+        inp = core.input
+        click.echo(f"t={t:7.1f} s machine {sup.state.value}: {sup.reason} | setpoints {inp.accepted} taken, "
+                   f"{inp.dropped_total} dropped", err=True)
+
+
+def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bool, log_path: Path | None,
+                log_max_bytes: int, status_socket: str | None) -> None:
+    from gateway.cli.run import _print_table, _summary
+
+    click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on {cfg.bus.interface}:"
+               f"{cfg.bus.channel}" + (" with the built-in emulator" if with_emulator else "")
+               + f"; setpoints on udp {cfg.input.host}:{cfg.input.port}"
+               + (f"; status socket {status_socket}" if status_socket else ""), err=True)
+    stop = threading.Event()
+    started = time.monotonic()
+    with stop_on_signals(stop):
+        try:
+            result = run_daemon(cfg, duration, with_emulator=with_emulator, status_socket=status_socket,
+                                log_path=log_path, log_max_bytes=log_max_bytes, stop=stop,
+                                progress=None if as_json else _StateLine())
+        except (BusOpenError, LogOpenError, UdpInputError, ControlSocketError) as exc:
+            fail_runtime(str(exc))
+    sup, inp = result.core.supervisor, result.core.input
+    summary = _summary(result, cfg)
+    summary.update({"wall_s": time.monotonic() - started, "machine_state": sup.state.value,
+                    "machine_reason": sup.reason, "parked_on_stop": result.parked_on_stop,
+                    "events": [f"{t:.3f} {e}" for t, e in sup.events],
+                    "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped}})
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        _print_table(summary, result.gateway)
+        click.echo(f"machine: {sup.state.value} ({sup.reason}); parked on stop: "
+                   f"{'yes' if result.parked_on_stop else 'no'}; setpoints {inp.accepted} taken, "
+                   f"{inp.dropped_total} dropped {dict(inp.dropped) or ''}, {inp.clipped} clipped to the soft limits")
+    faulted = sup.state in (MachineState.FAULT,) or any(a.state == AxisState.FAULT for a in result.gateway.axes.values())
+    sys.exit(EXIT_FAILURE if faulted else EXIT_OK)

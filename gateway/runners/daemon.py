@@ -1,0 +1,142 @@
+"""The service: the supervised gateway on its bus in real time, with the motion input, the status
+socket and systemd's notify protocol. The only I/O around the sans-I/O SupervisedGateway.
+
+Start: the axes are enabled once every drive has answered and the cabin is brought to its park
+position at park speed. Motion follows only after an explicit `arm`. Stop (SIGTERM, SIGINT, the
+duration, or a bus that died): park first (bounded in time), then Enable=0 and zero torque for a
+few cycles, then exit. A killed daemon sends nothing more, and every drive's own command
+watchdog takes it to zero torque within drive.command_timeout.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from gateway.config import MachineConfig
+from gateway.machine import CommandRefused, MachineState, SupervisedGateway
+from gateway.runners.bus import open_bus
+from gateway.runners.control_socket import ControlServer
+from gateway.runners.realtime import RealTimeRunner, RunnerStats
+from gateway.runners.sd_notify import Notifier
+from gateway.runners.session import STOP_CYCLES, emulated, open_log
+from gateway.runners.udp_input import UdpListener
+
+PARK_TIMEOUT_MAX = 30.0  # s: the longest a stop waits for the cabin to park
+
+
+@dataclass
+class DaemonResult:
+    core: SupervisedGateway
+    stats: RunnerStats
+    emulator: object
+    interrupted: bool
+    parked_on_stop: bool
+
+    @property
+    def gateway(self):
+        return self.core.gateway
+
+
+def park_timeout(cfg: MachineConfig) -> float:
+    stroke = max((a.motion.soft_max - a.motion.soft_min) / a.motion.park_speed for a in cfg.axes.values())
+    return min(PARK_TIMEOUT_MAX, stroke + 2.0)
+
+
+def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: bool, status_socket: str | None,
+               log_path: Path | None = None, log_max_bytes: int = 0, stop: threading.Event | None = None,
+               progress: Callable[[float, SupervisedGateway], None] | None = None) -> DaemonResult:
+    stop = stop or threading.Event()
+    core = SupervisedGateway(cfg)
+    sup = core.supervisor
+    period = 1.0 / cfg.cycle_hz
+    notifier = Notifier()
+    resources = []
+    try:
+        udp = UdpListener(cfg.input.host, cfg.input.port)
+        resources.append(udp)
+        log = open_log(log_path, log_max_bytes) if log_path else None
+        if log is not None:
+            resources.append(log)
+        bus = open_bus(cfg.bus)
+        resources.append(bus)
+        runner = RealTimeRunner(core, bus, period, log=log, channel=cfg.bus.channel)
+
+        def handle(request: dict) -> dict:
+            t = runner.now()
+            cmd = request["cmd"]
+            actions = {"arm": sup.arm, "park": sup.park, "estop": sup.estop, "reset": sup.reset}
+            if cmd == "status":
+                return {"ok": True, **status(t)}
+            if cmd not in actions:
+                return {"ok": False, "error": f"unknown command {cmd!r} (status, arm, park, estop, reset)"}
+            try:
+                actions[cmd](t)
+            except CommandRefused as exc:
+                return {"ok": False, "error": str(exc), "state": sup.state.value}
+            return {"ok": True, "state": sup.state.value, "reason": sup.reason}
+
+        def status(t: float) -> dict:
+            doc = sup.status(t)
+            st = runner.stats
+            lat50, lat99 = st.latency_percentiles(50, 99)
+            late50, late99 = st.lateness_percentiles(50, 99)
+            doc["timing"] = {"cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
+                             "lateness_p50_s": late50, "lateness_p99_s": late99,
+                             "latency_p50_s": lat50, "latency_p99_s": lat99}
+            doc["bus"] = {"frames_sent": st.frames_sent, "frames_received": st.frames_received,
+                          "send_errors": st.send_errors, "last_send_error": st.last_send_error,
+                          "receive_errors": st.receive_errors, "last_receive_error": st.last_receive_error,
+                          "error_frames": st.error_frames, "bus_off": st.bus_off,
+                          "last_bus_error": st.last_bus_error, "bad_frames": core.gateway.port.bad_frames}
+            doc["udp"] = {"address": f"{udp.address[0]}:{udp.address[1]}"}
+            return doc
+
+        server = ControlServer(status_socket, handle) if status_socket else None
+        if server is not None:
+            resources.append(server)
+
+        def on_tick(t: float) -> None:
+            udp.poll(core.input, t)
+            if server is not None:
+                server.poll()
+            notifier.tick(t, lambda: f"{sup.state.value}: {sup.reason}")
+            if progress is not None:
+                progress(t, core)
+
+        with emulated(cfg, with_emulator) as emulator:
+            notifier.ready(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, setpoints on udp "
+                           f"{udp.address[0]}:{udp.address[1]}")
+            try:
+                runner.run(duration, stop, on_tick)
+            except KeyboardInterrupt:
+                stop.set()
+            interrupted = stop.is_set()
+            notifier.stopping()
+            parked = _park_before_exit(runner, core, cfg, on_tick)
+            core.gateway.disable()
+            runner.run(runner.now() + STOP_CYCLES * period)
+            return DaemonResult(core, runner.stats, emulator, interrupted, parked)
+    finally:
+        for r in reversed(resources):
+            (r.shutdown if hasattr(r, "shutdown") else r.stop if hasattr(r, "stop") else r.close)()
+        notifier.close()
+
+
+def _park_before_exit(runner: RealTimeRunner, core: SupervisedGateway, cfg: MachineConfig, on_tick) -> bool:
+    sup = core.supervisor
+    if sup.state == MachineState.RUNNING:
+        sup.park(runner.now())
+    if sup.state != MachineState.PARKING:
+        return sup.state == MachineState.PARKED
+    done = threading.Event()
+
+    def watch(t: float) -> None:
+        on_tick(t)
+        if sup.state != MachineState.PARKING:
+            done.set()
+
+    runner.run(runner.now() + park_timeout(cfg), done, watch)
+    return sup.state == MachineState.PARKED

@@ -1,0 +1,303 @@
+"""Cross-process sessions: `lashgate emulate` and `lashgate run` (the service) as two processes on
+a real bus, a motion sender on UDP, and `lashgate status/arm/park` as a third party.
+
+    python tests/crossproc/driver.py SCENARIO WORKDIR --interface udp_multicast|socketcan [--netns]
+
+Prints one JSON document with what it observed. With --netns it first sets up the private
+network namespace it was started in (`unshare --net`): loopback up, multicast on, a route for
+224.0.0.0/4, so udp_multicast never leaves the namespace. The tests (tests/test_crossproc.py)
+judge the documents; this script only runs the processes and records.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from gateway.motion.setpoints import encode_native  # noqa: E402
+from gateway.runners.control_socket import ControlSocketError, request  # noqa: E402
+
+CHANNELS = {"udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
+UDP_PORT = 47310
+
+
+def setup_netns() -> None:
+    for cmd in (["ip", "link", "set", "lo", "multicast", "on"], ["ip", "link", "set", "lo", "up"],
+                ["ip", "route", "add", "224.0.0.0/4", "dev", "lo"]):
+        subprocess.run(cmd, check=True)
+
+
+def write_config(work: Path, interface: str, slow: bool) -> Path:
+    text = (ROOT / "config" / "motion-base-3dof.toml").read_text()
+    text = text.replace('interface = "virtual"', f'interface = "{interface}"')
+    text = text.replace('channel = "lashgate"', f'channel = "{CHANNELS[interface]}"')
+    if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 10 kHz in real time
+        text = text.replace("cycle_hz = 500.0", "cycle_hz = 200.0").replace("physics_hz = 10000.0",
+                                                                            "physics_hz = 2000.0")
+    text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n'
+    path = work / "machine.toml"
+    path.write_text(text)
+    return path
+
+
+class Sender(threading.Thread):
+    """Motion software: native datagrams at 60 Hz, a slow sine on every axis, a bad one now and then."""
+
+    def __init__(self, amplitude=0.04, hz=0.3):
+        super().__init__(daemon=True)
+        self.amplitude, self.hz = amplitude, hz
+        self.running = threading.Event()
+        self.running.set()
+        self.sent = self.bad = 0
+
+    def run(self) -> None:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        t0, seq = time.monotonic(), 0
+        while self.running.is_set():
+            t = time.monotonic() - t0
+            v = self.amplitude * math.sin(2 * math.pi * self.hz * t)
+            s.sendto(encode_native([v, -v, 0.5 * v], seq), ("127.0.0.1", UDP_PORT))
+            seq += 1
+            self.sent += 1
+            if seq % 97 == 0:
+                s.sendto(b"\x00garbage", ("127.0.0.1", UDP_PORT))
+                self.bad += 1
+            time.sleep(1 / 60)
+
+    def stop(self) -> None:
+        self.running.clear()
+
+
+class Session:
+    def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True):
+        self.work = work
+        self.cfg = write_config(work, interface, slow)
+        self.sock = work / "lashgate.sock"
+        self.log = work / "session.log" if log else None
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        py = [sys.executable, "-m", "gateway"]
+        self.emulator = subprocess.Popen(py + ["emulate", "--config", str(self.cfg), "--json", *emulate_args],
+                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        time.sleep(0.5)
+        gw = py + ["run", "--config", str(self.cfg), "--json"]
+        if self.log:
+            gw += ["--log", str(self.log)]
+        self.gateway = subprocess.Popen(gw, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        self.timeline: list[tuple[float, str]] = []
+        self.t0 = time.monotonic()
+
+    def note(self, text: str) -> None:
+        self.timeline.append((round(time.monotonic() - self.t0, 3), text))
+
+    def status(self) -> dict | None:
+        try:
+            return request(self.sock, "status")
+        except ControlSocketError:
+            return None
+
+    def command(self, cmd: str) -> dict:
+        reply = request(self.sock, cmd)
+        self.note(f"{cmd}: {reply.get('ok')} {reply.get('state', '')} {reply.get('error', '')}")
+        return reply
+
+    def wait_state(self, states, timeout: float) -> dict | None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            st = self.status()
+            if st is not None and st["state"] in states:
+                self.note(f"state {st['state']}")
+                return st
+            if self.gateway.poll() is not None:
+                return None
+            time.sleep(0.1)
+        return None
+
+    def stop_gateway(self, sig=signal.SIGTERM, timeout: float = 60.0) -> dict:
+        self.gateway.send_signal(sig)
+        out, err = self.gateway.communicate(timeout=timeout)
+        self.note(f"gateway exited {self.gateway.returncode}")
+        try:
+            summary = json.loads(out) if out.strip() else None
+        except ValueError:
+            summary = None
+        return {"returncode": self.gateway.returncode, "summary": summary, "stderr": err[-3000:]}
+
+    def stop_emulator(self, timeout: float = 30.0) -> dict:
+        if self.emulator.poll() is None:
+            self.emulator.send_signal(signal.SIGTERM)
+        out, err = self.emulator.communicate(timeout=timeout)
+        try:
+            summary = json.loads(out) if out.strip() else None
+        except ValueError:
+            summary = None
+        return {"returncode": self.emulator.returncode, "summary": summary, "stderr": err[-2000:]}
+
+    def kill_all(self) -> None:
+        for p in (self.gateway, self.emulator):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
+def decode_log(path: Path) -> dict:
+    import can
+    import cantools
+
+    db = cantools.database.load_file(str(ROOT / "dbc" / "lashgate.dbc"))
+    names, unknown, total = set(), 0, 0
+    for msg in can.LogReader(str(path)):
+        total += 1
+        try:
+            names.add(db.get_message_by_frame_id(msg.arbitration_id).name)
+            db.decode_message(msg.arbitration_id, msg.data)
+        except (KeyError, ValueError):
+            unknown += 1
+    return {"frames": total, "undecoded": unknown, "messages": sorted(names)}
+
+
+# ------------------------------------------------------------------ scenarios
+def full(s: Session, args) -> dict:
+    """Start, park, arm with motion coming over UDP, park, SIGTERM."""
+    doc = {"parked_at_start": s.wait_state({"parked"}, args.timeout) is not None}
+    sender = Sender()
+    sender.start()
+    time.sleep(1.0)
+    doc["arm"] = s.command("arm")
+    time.sleep(args.motion)
+    running = s.status()
+    doc["running"] = running
+    doc["park"] = s.command("park")
+    doc["parked_after_park"] = s.wait_state({"parked"}, args.timeout) is not None
+    doc["rearm"] = s.command("arm")
+    time.sleep(1.0)
+    sender.stop()
+    doc["sender"] = {"sent": sender.sent, "bad": sender.bad}
+    doc["gateway"] = s.stop_gateway()  # SIGTERM while running: parks, then zero torque, then exits
+    doc["emulator"] = s.stop_emulator()
+    doc["log"] = decode_log(s.log) if s.log and s.log.exists() else None
+    return doc
+
+
+def kill9(s: Session, args) -> dict:
+    """The gateway killed (-9) while holding the parked cabin: the drives' own watchdogs act."""
+    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+    before = s.status()
+    doc["torques_before"] = {n: a["torque"] for n, a in before["axes"].items()} if before else None
+    s.gateway.kill()
+    s.gateway.wait()
+    s.note("gateway killed")
+    time.sleep(1.0)
+    doc["emulator"] = s.stop_emulator()
+    return doc
+
+
+def silent_drive(s: Session, args) -> dict:
+    """The emulator stops (SIGSTOP: every drive silent at once) while the cabin moves."""
+    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+    sender = Sender()
+    sender.start()
+    time.sleep(1.0)
+    doc["arm"] = s.command("arm")
+    time.sleep(1.0)
+    s.emulator.send_signal(signal.SIGSTOP)
+    s.note("emulator stopped")
+    doc["fault"] = s.wait_state({"fault"}, args.timeout)
+    s.emulator.send_signal(signal.SIGCONT)
+    sender.stop()
+    doc["gateway"] = s.stop_gateway()
+    doc["emulator"] = s.stop_emulator()
+    return doc
+
+
+def faulty_drive(s: Session, args) -> dict:
+    """One drive latches a fault (EMCY) while the cabin moves; the others stop and hold."""
+    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+    sender = Sender()
+    sender.start()
+    time.sleep(1.0)
+    doc["arm"] = s.command("arm")
+    doc["fault"] = s.wait_state({"fault"}, args.timeout + args.fault_at)
+    time.sleep(0.5)
+    doc["after"] = s.status()
+    sender.stop()
+    doc["gateway"] = s.stop_gateway()
+    doc["emulator"] = s.stop_emulator()
+    return doc
+
+
+def input_loss(s: Session, args) -> dict:
+    """The motion software stops sending while the cabin runs: the machine parks."""
+    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+    sender = Sender()
+    sender.start()
+    time.sleep(1.0)
+    doc["arm"] = s.command("arm")
+    time.sleep(2.0)
+    sender.stop()
+    s.note("sender stopped")
+    doc["parking"] = s.wait_state({"parking", "parked"}, args.timeout)
+    doc["parked_after_loss"] = s.wait_state({"parked"}, args.timeout)
+    doc["gateway"] = s.stop_gateway()
+    doc["emulator"] = s.stop_emulator()
+    return doc
+
+
+def link_down(s: Session, args) -> dict:
+    """SocketCAN only: the interface goes down under the running gateway, then up again."""
+    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+    subprocess.run(["ip", "link", "set", CHANNELS["socketcan"], "down"], check=True)
+    s.note("vcan0 down")
+    doc["fault"] = s.wait_state({"fault"}, args.timeout)
+    subprocess.run(["ip", "link", "set", CHANNELS["socketcan"], "up"], check=True)
+    s.note("vcan0 up")
+    time.sleep(1.0)
+    doc["after_up"] = s.status()
+    doc["reset"] = s.command("reset")
+    doc["parked_after_reset"] = s.wait_state({"parked"}, args.timeout) is not None
+    doc["gateway"] = s.stop_gateway()
+    doc["emulator"] = s.stop_emulator()
+    return doc
+
+
+SCENARIOS = {f.__name__: f for f in (full, kill9, silent_drive, faulty_drive, input_loss, link_down)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenario", choices=sorted(SCENARIOS))
+    ap.add_argument("work", type=Path)
+    ap.add_argument("--interface", choices=sorted(CHANNELS), required=True)
+    ap.add_argument("--netns", action="store_true", help="set up the private namespace's loopback first")
+    ap.add_argument("--slow", action="store_true", help="200 Hz cycle, 2 kHz physics (the UML guest)")
+    ap.add_argument("--timeout", type=float, default=20.0)
+    ap.add_argument("--motion", type=float, default=3.0)
+    ap.add_argument("--fault-at", type=float, default=4.0)
+    args = ap.parse_args()
+    if args.netns:
+        setup_netns()
+    args.work.mkdir(parents=True, exist_ok=True)
+    emulate_args = ("--fault", f"rear_left@{args.fault_at}") if args.scenario == "faulty_drive" else ()
+    s = Session(args.work, args.interface, args.slow, emulate_args)
+    try:
+        doc = SCENARIOS[args.scenario](s, args)
+    finally:
+        s.kill_all()
+    doc["timeline"] = s.timeline
+    print(json.dumps(doc, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
