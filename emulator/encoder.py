@@ -14,9 +14,11 @@ class Encoder:
         self._last_pos: float | None = None
         self._last_t = 0.0
         self.velocity = 0.0
+        self.offset = 0.0  # rad added to what it reads: a fault injection (a slipped or jumping encoder)
 
     def quantise(self, angle: float) -> float:
-        return math.floor(angle / self.q) * self.q
+        """What the encoder reads at this true angle (its offset, a fault injection, included)."""
+        return math.floor((angle + self.offset) / self.q) * self.q
 
     def sample(self, angle: float, t: float) -> tuple[float, float]:
         """The quantised position and the filtered velocity estimate at time t."""

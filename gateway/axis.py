@@ -6,7 +6,8 @@ torque, latched until an explicit reset). Every path to FAULT ends in zero torqu
 feedback silence longer than watchdog.feedback_timeout, a drive that reports Fault or sends an
 EMCY, a drive that leaves Enabled on its own, a drive that does not enable in time, a following
 error beyond watchdog.max_position_error (position loops) or watchdog.max_speed_error (speed
-loops), and a controller output that is not a finite number.
+loops), an encoder that jumps (a position step its reported speed does not explain), and a
+controller output that is not a finite number.
 """
 
 from __future__ import annotations
@@ -80,6 +81,8 @@ class Axis:
         self.drive_state: DriveState | None = None
         self.motor_position = self.motor_velocity = 0.0
         self.load_position: float | None = None
+        self._last_load_t: float | None = None
+        self._last_load_speed: float | None = None
         self.last_feedback_t: float | None = None
         self.reference = Reference()  # the reference the controller followed last cycle
         self.approach = 0.0  # offset from the commanded reference still to be closed (rad or rad/s)
@@ -136,7 +139,11 @@ class Axis:
         if self._fb_alive is not None and fb.alive != (self._fb_alive + 1) % 256:
             s.feedback_alive_gaps += 1
         self._fb_alive = fb.alive
-        self.motor_position = self._unwrap_motor(fb.position)
+        position = self._unwrap_motor(fb.position)
+        if self.last_feedback_t is not None:
+            dt = t - self.last_feedback_t
+            self._check_encoder_step("motor", position - self.motor_position, 0.5 * (fb.velocity + self.motor_velocity), dt)
+        self.motor_position = position
         self.motor_velocity = fb.velocity
         self.drive_state = fb.state
         self.last_feedback_t = t
@@ -151,7 +158,16 @@ class Axis:
 
     def on_load_feedback(self, lf: LoadFeedback, t: float) -> None:
         self.stats.load_feedback += 1
-        self.load_position = self._unwrap_load(lf.position)
+        position = self._unwrap_load(lf.position)
+        if self.load_position is not None and self._last_load_t is not None:
+            # no speed is reported for the load: its last step, at constant speed, is what it explains
+            dt = t - self._last_load_t
+            step = position - self.load_position
+            if self._last_load_speed is not None:
+                self._check_encoder_step("load", step, self._last_load_speed, dt)
+            self._last_load_speed = step / dt if dt > 0.0 else None
+        self.load_position = position
+        self._last_load_t = t
         self.load_fresh = True
 
     @property
@@ -235,6 +251,13 @@ class Axis:
         if self.speed_loop:
             return Reference(ref.position, ref.velocity + self.approach, ref.acceleration + closing)
         return Reference(ref.position + self.approach, ref.velocity + closing, ref.acceleration)
+
+    def _check_encoder_step(self, which: str, step: float, speed: float, dt: float) -> None:
+        """A position step the reported speed cannot explain is an encoder fault, not motion."""
+        unexplained = step - speed * max(dt, 0.0)
+        if self.active and abs(unexplained) > self.cfg.watchdog.max_encoder_step:
+            self.fault(f"{which} encoder jumped {unexplained:+.4f} rad in {dt * 1e3:.1f} ms (beyond "
+                       f"watchdog.max_encoder_step {self.cfg.watchdog.max_encoder_step:g} rad)")
 
     def _check_following_error(self, ref: Reference) -> None:
         wd = self.cfg.watchdog

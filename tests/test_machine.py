@@ -169,3 +169,17 @@ def test_any_native_datagram_is_taken_within_limits_or_counted(values, seq):
         assert all(CFG.axes[n].motion.soft_min <= v <= CFG.axes[n].motion.soft_max for n, v in inp.targets.items())
     else:
         assert inp.dropped_total == 1
+
+
+@pytest.mark.parametrize("encoder", ["motor_encoder", "load_encoder"])
+def test_a_jumping_encoder_faults_its_axis_at_zero_torque(encoder):
+    m, send = started()
+    sup = m.supervised.supervisor
+    sup.arm(m.runner.t)
+    m.run(2.5, send)
+    getattr(m.emulator.by_name["rear_right"], encoder).offset += 0.03  # a slipped encoder: 30 mrad at once
+    m.run(2.6, send)
+    a = m.gateway.axes["rear_right"]
+    assert a.state == AxisState.FAULT and "encoder jumped" in a.fault_reason and a.torque == 0.0
+    assert sup.state == MachineState.FAULT
+    assert all(x.state == AxisState.ENABLED for n, x in m.gateway.axes.items() if n != "rear_right")

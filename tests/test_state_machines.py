@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import pytest
@@ -189,8 +191,15 @@ def test_unwrapper_follows_a_32_bit_wrap():
     assert [u(x) for x in seq] == [40.0, 49.0, 51.0, 60.0, 49.0]
 
 
+def _without_encoder_check(cfg):
+    """A teleported plant is also an encoder fault; with that check out of the way, the loop's own
+    error check decides."""
+    from gateway.bench.variants import map_axes
+    return map_axes(cfg, lambda a: dataclasses.replace(a, watchdog=dataclasses.replace(a.watchdog, max_encoder_step=10.0)))
+
+
 def test_a_runaway_axis_faults_on_its_following_error(default_cfg):
-    m = Machine(default_cfg)
+    m = Machine(_without_encoder_check(default_cfg))
     m.gateway.enable(0.0)
     m.run(0.5)
     drive = m.emulator.by_name["front"]
@@ -203,7 +212,7 @@ def test_a_runaway_axis_faults_on_its_following_error(default_cfg):
 
 
 def test_a_speed_loop_faults_on_its_speed_error(tue_cfg):
-    m = Machine(tue_cfg)
+    m = Machine(_without_encoder_check(tue_cfg))
     m.gateway.enable(0.0)
     m.run(0.3)
     m.emulator.by_name["motor"].plant.omega_m += 150.0

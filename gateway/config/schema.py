@@ -312,6 +312,8 @@ class WatchdogConfig:
                                   default=0.1, gt=0.0)
     max_speed_error: float = q("rad/s", "speed loops: fault if |reference − motor speed| exceeds this",
                                default=100.0, gt=0.0)
+    max_encoder_step: float = q("rad", "fault if an encoder moves between two feedbacks by more than this beyond "
+                                "what the reported speed explains (a jumping or slipping encoder)", default=0.01, gt=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
