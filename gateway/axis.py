@@ -69,8 +69,9 @@ class AxisStats:
 
 class Axis:
     def __init__(self, name: str, cfg: AxisConfig, controller: Controller,
-                 position_span: float = 0.0, load_position_span: float = 0.0):
+                 position_span: float = 0.0, load_position_span: float = 0.0, period: float | None = None):
         self.name, self.cfg, self.node = name, cfg, cfg.node
+        self.period = period  # the cycle: feedback is sampled once a cycle, counted by its alive counter
         self.controller = controller
         self.limiter = TorqueLimiter(cfg.limits)
         self.speed_loop = cfg.controller.type in SPEED_CONTROLLERS
@@ -83,6 +84,7 @@ class Axis:
         self.load_position: float | None = None
         self._last_load_t: float | None = None
         self._last_load_speed: float | None = None
+        self._load_alive: int | None = None
         self.last_feedback_t: float | None = None
         self.reference = Reference()  # the reference the controller followed last cycle
         self.approach = 0.0  # offset from the commanded reference still to be closed (rad or rad/s)
@@ -136,12 +138,13 @@ class Axis:
     def on_feedback(self, fb: DriveFeedback, t: float) -> None:
         s = self.stats
         s.feedback += 1
-        if self._fb_alive is not None and fb.alive != (self._fb_alive + 1) % 256:
+        previous_alive = self._fb_alive
+        if previous_alive is not None and fb.alive != (previous_alive + 1) % 256:
             s.feedback_alive_gaps += 1
         self._fb_alive = fb.alive
         position = self._unwrap_motor(fb.position)
         if self.last_feedback_t is not None:
-            dt = t - self.last_feedback_t
+            dt = self._sample_interval(previous_alive, fb.alive, t - self.last_feedback_t)
             self._check_encoder_step("motor", position - self.motor_position, 0.5 * (fb.velocity + self.motor_velocity), dt)
         self.motor_position = position
         self.motor_velocity = fb.velocity
@@ -161,13 +164,13 @@ class Axis:
         position = self._unwrap_load(lf.position)
         if self.load_position is not None and self._last_load_t is not None:
             # no speed is reported for the load: its last step, at constant speed, is what it explains
-            dt = t - self._last_load_t
+            dt = self._sample_interval(self._load_alive, lf.alive, t - self._last_load_t)
             step = position - self.load_position
             if self._last_load_speed is not None:
                 self._check_encoder_step("load", step, self._last_load_speed, dt)
             self._last_load_speed = step / dt if dt > 0.0 else None
         self.load_position = position
-        self._last_load_t = t
+        self._last_load_t, self._load_alive = t, lf.alive
         self.load_fresh = True
 
     @property
@@ -251,6 +254,14 @@ class Axis:
         if self.speed_loop:
             return Reference(ref.position, ref.velocity + self.approach, ref.acceleration + closing)
         return Reference(ref.position + self.approach, ref.velocity + closing, ref.acceleration)
+
+    def _sample_interval(self, previous_alive: int | None, alive: int, received_apart: float) -> float:
+        """How far apart two feedbacks were sampled: whole cycles by their alive counters (arrival
+        times jitter with the bus and the host), the arrival times when the cycle is unknown."""
+        if self.period is None or previous_alive is None:
+            return received_apart
+        cycles = (alive - previous_alive) % 256 or 256
+        return cycles * self.period
 
     def _check_encoder_step(self, which: str, step: float, speed: float, dt: float) -> None:
         """A position step the reported speed cannot explain is an encoder fault, not motion."""

@@ -42,7 +42,7 @@ class GatewayCore:
         self.period = 1.0 / cfg.cycle_hz
         self.axes = {
             name: Axis(name, ax, make_controller(ax, self.period), self.codec.position_span(ax.node),
-                       self.codec.load_position_span(ax.node))
+                       self.codec.load_position_span(ax.node), self.period)
             for name, ax in cfg.axes.items()
         }
         self.by_node = {a.node: a for a in self.axes.values()}

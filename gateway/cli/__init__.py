@@ -11,6 +11,7 @@ from gateway.cli.config_cmd import config
 from gateway.cli.emulate import emulate
 from gateway.cli.operate import arm, estop, park, reset, status
 from gateway.cli.run import run
+from gateway.cli.send_motion import send_motion
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -36,5 +37,5 @@ main.add_command(emulate)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)
-for _cmd in (status, arm, park, estop, reset):
+for _cmd in (status, arm, park, estop, reset, send_motion):
     main.add_command(_cmd)
