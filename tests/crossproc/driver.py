@@ -28,15 +28,10 @@ sys.path.insert(0, str(ROOT))
 
 from gateway.motion.setpoints import encode_native  # noqa: E402
 from gateway.runners.control_socket import ControlSocketError, request  # noqa: E402
+from gateway.runners.netns import prepare_loopback  # noqa: E402
 
 CHANNELS = {"udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
 UDP_PORT = 47310
-
-
-def setup_netns() -> None:
-    for cmd in (["ip", "link", "set", "lo", "multicast", "on"], ["ip", "link", "set", "lo", "up"],
-                ["ip", "route", "add", "224.0.0.0/4", "dev", "lo"]):
-        subprocess.run(cmd, check=True)
 
 
 def write_config(work: Path, interface: str, slow: bool) -> Path:
@@ -286,7 +281,7 @@ def main() -> int:
     ap.add_argument("--fault-at", type=float, default=4.0)
     args = ap.parse_args()
     if args.netns:
-        setup_netns()
+        prepare_loopback()
     args.work.mkdir(parents=True, exist_ok=True)
     emulate_args = ("--fault", f"rear_left@{args.fault_at}") if args.scenario == "faulty_drive" else ()
     s = Session(args.work, args.interface, args.slow, emulate_args)
