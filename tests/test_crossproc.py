@@ -66,7 +66,7 @@ TRANSPORTS = [pytest.param("udp_multicast", id="udp_multicast-netns"),
 @pytest.mark.parametrize("transport", TRANSPORTS)
 def test_full_session_parks_arms_follows_udp_motion_parks_and_stops_on_sigterm(tmp_path, transport):
     d = drive("full", tmp_path, transport)
-    assert d["parked_at_start"]
+    assert d["parked"]
     assert d["arm"]["ok"] and d["arm"]["state"] == "running"
     running = d["running"]
     assert running["state"] == "running" and running["input"]["fresh"]

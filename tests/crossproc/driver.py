@@ -163,13 +163,29 @@ def decode_log(path: Path) -> dict:
 
 
 # ------------------------------------------------------------------ scenarios
-def full(s: Session, args) -> dict:
-    """Start, park, arm with motion coming over UDP, park, SIGTERM."""
-    doc = {"parked_at_start": s.wait_state({"parked"}, args.timeout) is not None}
+def armed(s: Session, args) -> tuple[dict, Sender]:
+    """Wait for the start's park, start the motion software, arm."""
+    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
     sender = Sender()
     sender.start()
     time.sleep(1.0)
     doc["arm"] = s.command("arm")
+    return doc, sender
+
+
+def finish(s: Session, doc: dict, sender: Sender | None = None) -> dict:
+    """Stop the motion software, then the service (SIGTERM), then the emulator; record their ends."""
+    if sender is not None:
+        sender.stop()
+        doc["sender"] = {"sent": sender.sent, "bad": sender.bad}
+    doc["gateway"] = s.stop_gateway()
+    doc["emulator"] = s.stop_emulator()
+    return doc
+
+
+def full(s: Session, args) -> dict:
+    """Start, park, arm with motion coming over UDP, park, SIGTERM."""
+    doc, sender = armed(s, args)
     time.sleep(args.motion)
     running = s.status()
     doc["running"] = running
@@ -177,10 +193,7 @@ def full(s: Session, args) -> dict:
     doc["parked_after_park"] = s.wait_state({"parked"}, args.timeout) is not None
     doc["rearm"] = s.command("arm")
     time.sleep(1.0)
-    sender.stop()
-    doc["sender"] = {"sent": sender.sent, "bad": sender.bad}
-    doc["gateway"] = s.stop_gateway()  # SIGTERM while running: parks, then zero torque, then exits
-    doc["emulator"] = s.stop_emulator()
+    finish(s, doc, sender)  # SIGTERM while running: parks, then zero torque, then exits
     doc["log"] = decode_log(s.log) if s.log and s.log.exists() else None
     return doc
 
@@ -200,53 +213,33 @@ def kill9(s: Session, args) -> dict:
 
 def silent_drive(s: Session, args) -> dict:
     """The emulator stops (SIGSTOP: every drive silent at once) while the cabin moves."""
-    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
-    sender = Sender()
-    sender.start()
-    time.sleep(1.0)
-    doc["arm"] = s.command("arm")
+    doc, sender = armed(s, args)
     time.sleep(1.0)
     s.emulator.send_signal(signal.SIGSTOP)
     s.note("emulator stopped")
     doc["fault"] = s.wait_state({"fault"}, args.timeout)
     s.emulator.send_signal(signal.SIGCONT)
-    sender.stop()
-    doc["gateway"] = s.stop_gateway()
-    doc["emulator"] = s.stop_emulator()
-    return doc
+    return finish(s, doc, sender)
 
 
 def faulty_drive(s: Session, args) -> dict:
     """One drive latches a fault (EMCY) while the cabin moves; the others stop and hold."""
-    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
-    sender = Sender()
-    sender.start()
-    time.sleep(1.0)
-    doc["arm"] = s.command("arm")
+    doc, sender = armed(s, args)
     doc["fault"] = s.wait_state({"fault"}, args.timeout + args.fault_at)
     time.sleep(0.5)
     doc["after"] = s.status()
-    sender.stop()
-    doc["gateway"] = s.stop_gateway()
-    doc["emulator"] = s.stop_emulator()
-    return doc
+    return finish(s, doc, sender)
 
 
 def input_loss(s: Session, args) -> dict:
     """The motion software stops sending while the cabin runs: the machine parks."""
-    doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
-    sender = Sender()
-    sender.start()
-    time.sleep(1.0)
-    doc["arm"] = s.command("arm")
+    doc, sender = armed(s, args)
     time.sleep(2.0)
     sender.stop()
     s.note("sender stopped")
     doc["parking"] = s.wait_state({"parking", "parked"}, args.timeout)
     doc["parked_after_loss"] = s.wait_state({"parked"}, args.timeout)
-    doc["gateway"] = s.stop_gateway()
-    doc["emulator"] = s.stop_emulator()
-    return doc
+    return finish(s, doc)
 
 
 def link_down(s: Session, args) -> dict:
@@ -261,9 +254,7 @@ def link_down(s: Session, args) -> dict:
     doc["after_up"] = s.status()
     doc["reset"] = s.command("reset")
     doc["parked_after_reset"] = s.wait_state({"parked"}, args.timeout) is not None
-    doc["gateway"] = s.stop_gateway()
-    doc["emulator"] = s.stop_emulator()
-    return doc
+    return finish(s, doc)
 
 
 SCENARIOS = {f.__name__: f for f in (full, kill9, silent_drive, faulty_drive, input_loss, link_down)}
