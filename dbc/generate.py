@@ -118,7 +118,19 @@ HEARTBEAT = Msg(
     ),
 )
 
-PER_NODE = (FEEDBACK, LOAD_FEEDBACK, COMMAND, EMCY, HEARTBEAT)
+SETPOINT = Msg(
+    "SETPOINT", 0x300, 5, "MOTION",
+    "Motion setpoint for axis n (RPDO2 range) from the motion software to the gateway: the CAN "
+    "alternative to the UDP input (input.source = can). The gateway soft-limits and rate-limits it.",
+    (
+        Sig("TargetPosition", 0, 32, True, 1e-6, "rad",
+            "Load-side target position of axis n from its zero, 1 microradian steps, range +-2147 rad."),
+        Sig("SetpointCounter", 32, 8, False, 1, "",
+            "Increments by one (mod 256) with every setpoint of this axis; an older or repeated one is dropped."),
+    ),
+)
+
+PER_NODE = (FEEDBACK, LOAD_FEEDBACK, COMMAND, EMCY, HEARTBEAT, SETPOINT)
 
 SYNC = Msg(
     "SYNC", 0x080, 1, "GATEWAY",
@@ -154,7 +166,7 @@ def render() -> str:
         "",
         "BS_:",
         "",
-        "BU_: GATEWAY " + " ".join(drives),
+        "BU_: GATEWAY MOTION " + " ".join(drives),
         "",
     ]
     comments: list[str] = [
@@ -185,7 +197,7 @@ def render() -> str:
     emit(GATEWAY_HEARTBEAT, GATEWAY_HEARTBEAT.base_id, GATEWAY_HEARTBEAT.name, "GATEWAY", ",".join(drives))
     for n in NODES:
         for msg in PER_NODE:
-            sender = "GATEWAY" if msg.sender == "GATEWAY" else f"DRIVE{n}"
+            sender = msg.sender if msg.sender in ("GATEWAY", "MOTION") else f"DRIVE{n}"
             receiver = f"DRIVE{n}" if msg.sender == "GATEWAY" else "GATEWAY"
             emit(msg, msg.base_id + n, f"{msg.name}_{n}", sender, receiver)
     return "\n".join(lines + comments + [""] + values) + "\n"

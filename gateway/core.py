@@ -8,7 +8,7 @@ enabled; an enabled axis without feedback sends nothing and its feedback watchdo
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Callable, Protocol
 
 import can
 
@@ -16,6 +16,7 @@ from gateway.axis import Axis, AxisState
 from gateway.config import MachineConfig
 from gateway.control import Reference, make_controller
 from gateway.protocol import (
+    AxisSetpoint,
     Codec,
     DriveFeedback,
     Emergency,
@@ -51,6 +52,7 @@ class GatewayCore:
         self._next_heartbeat = 0.0
         self.port = Port(self.codec)
         self.drive_heartbeats: dict[int, NmtState] = {}
+        self.on_setpoint: Callable[[str, AxisSetpoint, float], None] | None = None  # CAN setpoints go here
 
     # -------------------------------------------------------------- requests
     def enable(self, t: float) -> None:
@@ -106,6 +108,8 @@ class GatewayCore:
             self.by_node[msg.node].on_emergency(msg, t)
         elif isinstance(msg, Heartbeat):
             self.drive_heartbeats[msg.node] = msg.state
+        elif isinstance(msg, AxisSetpoint) and self.on_setpoint is not None:
+            self.on_setpoint(self.by_node[msg.node].name, msg, t)
         return []
 
     def _command(self, a: Axis):

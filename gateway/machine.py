@@ -149,6 +149,8 @@ class SupervisedGateway:
         self.supervisor = Supervisor(cfg, self.input)
         self.gateway = GatewayCore(cfg, self.supervisor)
         self.supervisor.bind(self.gateway)
+        if cfg.input.source == "can":
+            self.gateway.on_setpoint = lambda name, sp, t: self.input.on_axis_setpoint(name, sp.position, sp.counter, t)
 
     def on_tick(self, t: float):
         self.supervisor.on_tick(t)

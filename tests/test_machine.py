@@ -183,3 +183,43 @@ def test_a_jumping_encoder_faults_its_axis_at_zero_torque(encoder):
     assert a.state == AxisState.FAULT and "encoder jumped" in a.fault_reason and a.torque == 0.0
     assert sup.state == MachineState.FAULT
     assert all(x.state == AxisState.ENABLED for n, x in m.gateway.axes.items() if n != "rear_right")
+
+
+def test_setpoint_frames_on_can_drive_the_machine_like_datagrams():
+    """input.source = can: SETPOINT frames from the motion software (checked against the DBC)."""
+    import cantools
+    import dataclasses
+
+    from gateway.protocol import AxisSetpoint
+    from gateway.resources import dbc_path
+
+    cfg = dataclasses.replace(CFG, input=dataclasses.replace(CFG.input, source="can"))
+    m = Machine(cfg, supervised=True)
+    db = cantools.database.load_file(str(dbc_path()))
+    codec = m.gateway.codec
+    state = {"next": 0.0, "n": 0}
+
+    def send(idx, t):
+        if idx == 0 and t >= state["next"]:
+            v = 0.04 * math.sin(2 * math.pi * 0.5 * t)
+            frames = [codec.encode(AxisSetpoint(a.node, p, state["n"] % 256))
+                      for a, p in zip(cfg.axes.values(), (v, -v, 0.0))]
+            for f in frames:  # what goes on the wire is the DBC's SETPOINT_n
+                assert db.get_message_by_frame_id(f.arbitration_id).name.startswith("SETPOINT_")
+            m.runner.send(1, frames, t)
+            state["n"] += 1
+            state["next"] += 0.01
+
+    m.run(1.5, send)
+    sup = m.supervised.supervisor
+    assert sup.state == MachineState.PARKED
+    sup.arm(m.runner.t)
+    m.run(4.0, send)
+    assert sup.state == MachineState.RUNNING
+    front = m.gateway.axes["front"]
+    assert abs(front.reference.position - m.supervised.input.targets["front"]) < 0.01
+    assert abs(front.load_position - front.reference.position) < 0.005
+    stale = m.supervised.input.dropped["stale"]
+    m.runner.send(1, [codec.encode(AxisSetpoint(1, 0.1, (state["n"] - 1) % 256))], m.runner.t)  # a repeat
+    m.run(4.01)
+    assert m.supervised.input.dropped["stale"] == stale + 1

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import cantools
@@ -123,3 +125,51 @@ def test_log_files_python_can_cannot_write_are_refused_clearly(tmp_path):
     nowhere = lashgate("run", "--duration", "0.2", "--log", str(tmp_path / "no" / "such" / "dir.log"))
     assert nowhere.returncode == 1 and "cannot write the log" in nowhere.stderr
     assert "Traceback" not in unknown.stderr + nowhere.stderr
+
+
+def test_run_refuses_a_configuration_over_the_bus_budget_and_says_what_fits(tmp_path):
+    text = (ROOT / "config" / "motion-base-3dof.toml").read_text().replace("cycle_hz = 500.0", "cycle_hz = 1000.0")
+    path = tmp_path / "fast.toml"
+    path.write_text(text)
+    proc = subprocess.run([sys.executable, "-m", "gateway", "run", "--config", str(path), "-d", "1"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "over bus.load_limit 70 %" in proc.stderr and "lower cycle_hz to 652 Hz" in proc.stderr
+
+
+def test_the_service_notifies_systemd_and_rotates_its_recording_without_losing_frames(tmp_path):
+    """Type=notify: READY=1, WATCHDOG=1 pings, STOPPING=1 on a real notify socket; --log-max-bytes
+    rotates the candump recording and every frame sent or received is in one of the files."""
+    import socket as so
+
+    import can
+
+    notify = so.socket(so.AF_UNIX, so.SOCK_DGRAM)
+    notify.bind(str(tmp_path / "notify.sock"))
+    notify.settimeout(0.5)
+    messages, done = [], threading.Event()
+
+    def systemd():  # reads the socket as systemd would
+        while not done.is_set():
+            try:
+                messages.append(notify.recv(4096).decode())
+            except OSError:
+                continue
+
+    reader = threading.Thread(target=systemd, daemon=True)
+    reader.start()
+    env = dict(os.environ, NOTIFY_SOCKET=str(tmp_path / "notify.sock"), WATCHDOG_USEC="400000")
+    log = tmp_path / "rec.log"
+    proc = subprocess.run([sys.executable, "-m", "gateway", "run", "--input-port", "47399", "--status-socket",
+                           str(tmp_path / "s.sock"), "-d", "3", "--json", "--log", str(log),
+                           "--log-max-bytes", "200000"], capture_output=True, text=True, timeout=120, env=env)
+    done.set()
+    reader.join()
+    assert proc.returncode == 0, proc.stderr
+    assert messages[0].startswith("READY=1") and messages[-1] == "STOPPING=1", messages
+    assert sum(m.startswith("WATCHDOG=1") for m in messages) >= 10  # every 0.2 s for 3 s
+    files = sorted(tmp_path.glob("rec*.log"))
+    assert len(files) >= 2  # rotated
+    frames = sum(1 for f in files for _ in can.LogReader(str(f)))
+    summary = json.loads(proc.stdout)
+    assert frames == summary["bus"]["frames_sent"] + summary["bus"]["frames_received"]

@@ -40,7 +40,8 @@ def _print_status(doc: dict) -> None:
                       "missed", "alive gaps", "fault"], rows))
     i, tm, b = doc["input"], doc["timing"], doc["bus"]
     age = "never" if i["age"] is None else f"{i['age'] * 1e3:.0f} ms ago"
-    click.echo(f"setpoints on udp {doc['udp']['address']}: {i['accepted']} taken, dropped {i['dropped'] or 0}, "
+    where = f"udp {doc['udp']['address']}" if doc["udp"]["address"] else "the bus"
+    click.echo(f"setpoints on {where}: {i['accepted']} taken, dropped {i['dropped'] or 0}, "
                f"{i['clipped']} clipped; last {age} ({'live' if i['fresh'] else 'not live'})")
     click.echo(f"timing: {tm['cycles']} cycles, {tm['late_cycles']} late, lateness p99 {tm['lateness_p99_s'] * 1e6:.0f} µs, "
                f"frame in to out p50 {tm['latency_p50_s'] * 1e6:.0f} µs p99 {tm['latency_p99_s'] * 1e6:.0f} µs")

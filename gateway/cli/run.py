@@ -186,7 +186,7 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
     if input_port is not None:
         cfg = dataclasses.replace(cfg, input=dataclasses.replace(cfg.input, port=input_port))
     with_emulator = cfg.bus.interface == "virtual" if emulator is None else emulator
-    if cfg.input.port:
+    if cfg.input.port or cfg.input.source == "can":
         from gateway.cli.service import run_service
 
         run_service(cfg, duration or None, with_emulator=with_emulator, as_json=as_json, log_path=log_path,

@@ -43,7 +43,8 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
 
     click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on {cfg.bus.interface}:"
                f"{cfg.bus.channel}" + (" with the built-in emulator" if with_emulator else "")
-               + f"; setpoints on udp {cfg.input.host}:{cfg.input.port}"
+               + (f"; setpoints on udp {cfg.input.host}:{cfg.input.port}" if cfg.input.port else
+                  "; setpoints from SETPOINT frames on the bus")
                + (f"; status socket {status_socket}" if status_socket else ""), err=True)
     stop = threading.Event()
     started = time.monotonic()

@@ -331,8 +331,13 @@ class MotionConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class InputConfig:
-    """Motion setpoints from the motion software over UDP (absent port: the built-in cue)."""
+    """Motion setpoints from the motion software: over UDP (absent port: the built-in cue), or as
+    SETPOINT frames on the bus (source = can)."""
 
+    source: Literal["udp", "can"] = q("", "where setpoints come from: UDP datagrams, or SETPOINT frames on the bus",
+                                      default="udp")
+    can_rate: float = q("Hz", "source = can: the rate of each axis' SETPOINT frames (for the bus budget)",
+                        default=100.0, gt=0.0, le=4000.0)
     host: str = q("", "address the listener binds to (keep 127.0.0.1 unless the motion PC is remote)",
                   default="127.0.0.1")
     port: int = q("", "UDP port (0: no listener; the built-in cue drives the axes)", default=0, ge=0, le=65535)

@@ -1,4 +1,5 @@
-"""The motion software's stream of targets, checked and scaled. Sans-I/O: datagrams and times in.
+"""The motion software's stream of targets, checked and scaled. Sans-I/O: datagrams (or CAN
+SETPOINT messages) and times in.
 
 Every datagram is either taken or counted under the reason it was dropped (malformed,
 wrong_axis_count, not_finite, out_of_range, unsupported_version, stale). A taken target is
@@ -26,6 +27,8 @@ class SetpointInput:
         self.motion = {n: a.motion for n, a in cfg.axes.items()}
         self.targets: dict[str, float] | None = None
         self.velocities: dict[str, float] = {n: 0.0 for n in self.names}  # rad/s, from the last two targets
+        self._axis_t: dict[str, float] = {}  # when each axis' target last came
+        self._counters: dict[str, int] = {}  # CAN setpoints: the last counter per axis
         self.last_t: float | None = None
         self.last_sequence: int | None = None
         self.accepted = 0
@@ -33,6 +36,7 @@ class SetpointInput:
         self.dropped: Counter[str] = Counter()
 
     def on_datagram(self, data: bytes, t: float) -> bool:
+        """A UDP datagram with every axis' target."""
         try:
             sp = decode(data, len(self.names), self.cfg.format)
         except SetpointError as exc:
@@ -43,25 +47,46 @@ class SetpointInput:
                 self.dropped["stale"] += 1
                 return False
             self.last_sequence = sp.sequence
-        targets = {}
         for name, value in zip(self.names, sp.targets):
             m = self.motion[name]
             if sp.kind == "text":
                 value = m.soft_min + (value + 1.0) * 0.5 * (m.soft_max - m.soft_min)
-            value = m.park_position + self.cfg.intensity * (value - m.park_position)
-            clipped = min(m.soft_max, max(m.soft_min, value))
-            self.clipped += clipped != value
-            targets[name] = clipped
-        if self.targets is not None and self.last_t is not None and t > self.last_t:
-            gap = t - self.last_t
-            self.velocities = {n: (targets[n] - self.targets[n]) / gap if gap <= self.cfg.timeout else 0.0
-                               for n in self.names}
-        self.targets, self.last_t = targets, t
+            self._take(name, value, t)
+        self.last_t = t
         self.accepted += 1
         return True
 
+    def on_axis_setpoint(self, name: str, position: float, counter: int, t: float) -> bool:
+        """One axis' SETPOINT frame from the bus (input.source = can); counters are per axis, mod 256."""
+        last = self._counters.get(name)
+        if last is not None and not 0 < (counter - last) % 256 < 128:
+            self.dropped["stale"] += 1
+            return False
+        self._counters[name] = counter
+        self._take(name, position, t)
+        self.last_t = min(self._axis_t.values()) if len(self._axis_t) == len(self.names) else None
+        self.accepted += 1
+        return True
+
+    def _take(self, name: str, value: float, t: float) -> None:
+        """Scale by the intensity about the park position, clip to the soft limits, keep with its speed."""
+        m = self.motion[name]
+        value = m.park_position + self.cfg.intensity * (value - m.park_position)
+        clipped = min(m.soft_max, max(m.soft_min, value))
+        self.clipped += clipped != value
+        last_t = self._axis_t.get(name)
+        if self.targets is not None and name in self.targets and last_t is not None and t > last_t:
+            gap = t - last_t
+            self.velocities[name] = (clipped - self.targets[name]) / gap if gap <= self.cfg.timeout else 0.0
+        if self.targets is None:
+            self.targets = {n: m.park_position for n, m in self.motion.items()}
+        self.targets[name] = clipped
+        self._axis_t[name] = t
+
     def fresh(self, t: float) -> bool:
-        return self.last_t is not None and t - self.last_t <= self.cfg.timeout
+        """Every axis has a target younger than the timeout."""
+        return (len(self._axis_t) == len(self.names)
+                and all(t - at <= self.cfg.timeout for at in self._axis_t.values()))
 
     @property
     def dropped_total(self) -> int:

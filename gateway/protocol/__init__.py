@@ -2,6 +2,7 @@
 
 from gateway.protocol.codec import Codec, CodecError, NodeScaling, signal_range
 from gateway.protocol.messages import (
+    AxisSetpoint,
     DriveFeedback,
     DriveState,
     Emergency,
@@ -17,6 +18,7 @@ from gateway.protocol.messages import (
 )
 
 __all__ = [
+    "AxisSetpoint",
     "Codec", "CodecError", "NodeScaling", "signal_range", "DriveFeedback", "DriveState", "Emergency", "ErrorCode",
     "GatewayHeartbeat", "GatewayState", "Heartbeat", "LoadFeedback", "Message", "NmtState", "Sync",
     "TorqueCommand",

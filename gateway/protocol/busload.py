@@ -60,4 +60,6 @@ def bus_load(cfg: MachineConfig) -> BusLoad:
     typical = sum(frame_bits(dlc[k], False) for k in kinds)
     hb = frame_bits(dlc["GATEWAY_HEARTBEAT"]) / cfg.heartbeat_period + sum(
         frame_bits(dlc["HEARTBEAT"]) / ax.drive.heartbeat_period for ax in cfg.axes.values())
+    if cfg.input.source == "can":  # the motion software's SETPOINT frames, at their own rate
+        hb += len(cfg.axes) * frame_bits(dlc["SETPOINT"]) * cfg.input.can_rate
     return BusLoad(worst, typical, len(kinds), cfg.cycle_hz, cfg.bus.bitrate, hb)

@@ -18,6 +18,7 @@ import can
 import cantools
 
 from gateway.protocol.messages import (
+    AxisSetpoint,
     DriveFeedback,
     DriveState,
     Emergency,
@@ -104,6 +105,7 @@ class Codec:
             "COMMAND": self._dec_command,
             "EMCY": self._dec_emcy,
             "HEARTBEAT": self._dec_heartbeat,
+            "SETPOINT": self._dec_setpoint,
         }
 
     # ------------------------------------------------------------------ spans
@@ -188,6 +190,9 @@ class Codec:
         except ValueError as exc:
             raise CodecError(f"HEARTBEAT_{node}: {exc}") from None
 
+    def _dec_setpoint(self, node: int, v: dict) -> AxisSetpoint:
+        return AxisSetpoint(node, float(v["TargetPosition"]), int(v["SetpointCounter"]))
+
     # ----------------------------------------------------------------- encode
     def encode(self, msg: Message, timestamp: float = 0.0) -> can.Message:
         """The frame of a typed message. Raises CodecError if a value does not fit its signal."""
@@ -232,6 +237,10 @@ class Codec:
         elif isinstance(msg, Heartbeat):
             self._scaling(msg.node)
             kind, node, values = "HEARTBEAT", msg.node, {"NmtState": int(msg.state)}
+        elif isinstance(msg, AxisSetpoint):
+            self._scaling(msg.node)
+            kind, node = "SETPOINT", msg.node
+            values = {"TargetPosition": _on_step(msg.position, 1e-6), "SetpointCounter": msg.counter}
         else:
             raise CodecError(f"not a lashgate message: {msg!r}")
         m = self._by_kind.get((kind, node))

@@ -90,4 +90,14 @@ class GatewayHeartbeat:
     state: GatewayState
 
 
-Message = Union[Sync, DriveFeedback, LoadFeedback, TorqueCommand, Emergency, Heartbeat, GatewayHeartbeat]
+@dataclass(frozen=True, slots=True)
+class AxisSetpoint:
+    """A motion setpoint for the axis on this node, from the motion software over CAN."""
+
+    node: int
+    position: float  # rad, load side, from the axis' zero
+    counter: int
+
+
+Message = Union[Sync, DriveFeedback, LoadFeedback, TorqueCommand, Emergency, Heartbeat, GatewayHeartbeat,
+                AxisSetpoint]

@@ -55,8 +55,9 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
     notifier = Notifier()
     resources = []
     try:
-        udp = UdpListener(cfg.input.host, cfg.input.port)
-        resources.append(udp)
+        udp = UdpListener(cfg.input.host, cfg.input.port) if cfg.input.port else None
+        if udp is not None:
+            resources.append(udp)
         log = open_log(log_path, log_max_bytes) if log_path else None
         if log is not None:
             resources.append(log)
@@ -91,7 +92,8 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
                           "receive_errors": st.receive_errors, "last_receive_error": st.last_receive_error,
                           "error_frames": st.error_frames, "bus_off": st.bus_off,
                           "last_bus_error": st.last_bus_error, "bad_frames": core.gateway.port.bad_frames}
-            doc["udp"] = {"address": f"{udp.address[0]}:{udp.address[1]}"}
+            doc["udp"] = {"address": f"{udp.address[0]}:{udp.address[1]}" if udp is not None else None,
+                          "source": cfg.input.source}
             return doc
 
         server = ControlServer(status_socket, handle) if status_socket else None
@@ -99,7 +101,8 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             resources.append(server)
 
         def on_tick(t: float) -> None:
-            udp.poll(core.input, t)
+            if udp is not None:
+                udp.poll(core.input, t)
             if server is not None:
                 server.poll()
             notifier.tick(t, lambda: f"{sup.state.value}: {sup.reason}")
@@ -107,8 +110,8 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
                 progress(t, core)
 
         with emulated(cfg, with_emulator) as emulator:
-            notifier.ready(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, setpoints on udp "
-                           f"{udp.address[0]}:{udp.address[1]}")
+            where = f"udp {udp.address[0]}:{udp.address[1]}" if udp is not None else "the bus (SETPOINT frames)"
+            notifier.ready(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, setpoints on {where}")
             try:
                 runner.run(duration, stop, on_tick)
             except KeyboardInterrupt:

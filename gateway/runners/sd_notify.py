@@ -19,10 +19,11 @@ class Notifier:
                 address = "\0" + address[1:]
             self.address = address
             self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+            self.sock.setblocking(False)  # never stall the real-time loop on a full notify queue
         usec = environ.get("WATCHDOG_USEC", "")
         self.watchdog_interval = int(usec) / 2e6 if usec.isdigit() and int(usec) > 0 else None
         self._next_ping = 0.0
-        self.sent = 0
+        self.sent = self.dropped = 0
 
     def send(self, text: str) -> None:
         if self.sock is None:
@@ -31,7 +32,7 @@ class Notifier:
             self.sock.sendto(text.encode(), self.address)
             self.sent += 1
         except OSError:
-            pass  # systemd gone or not listening: the unit's watchdog will say so
+            self.dropped += 1  # queue full, or systemd gone: the unit's watchdog will say so
 
     def ready(self, status: str) -> None:
         self.send(f"READY=1\nSTATUS={status}")
