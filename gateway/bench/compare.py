@@ -40,7 +40,7 @@ def sensor_of(controller: ControllerConfig, has_load_encoder: bool) -> str | Non
     if adaptation is None:
         return None
     if adaptation.sensor == "auto":
-        return "load" if has_load_encoder else "motor"
+        return "load" if has_load_encoder else "none"
     return adaptation.sensor
 
 

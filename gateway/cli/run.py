@@ -180,6 +180,11 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
     With no options it runs the default 3-axis motion base against the built-in emulator on an
     in-process virtual bus, for 10 s. With --config naming a SocketCAN bus it drives that bus.
     Exits 1 if an axis ended in fault.
+
+    With a motion input (--input-port, or [input] in the config) it is the service: it parks
+    the cabin, follows the motion software only after `lashgate arm`, parks on input loss and
+    on SIGTERM, and answers `lashgate status/arm/park/estop/reset` on its status socket
+    (faults are cleared there with `lashgate reset`; --reset-faults is for the built-in cue).
     """
     cfg = resolve_config(config)
     _check_bus_budget(cfg)

@@ -195,8 +195,9 @@ class PlayAdaptationConfig:
     toward the configured play and a dead band, from the load encoder or from the motor side."""
 
     sensor: Literal["auto", "load", "motor", "none"] = q(
-        "", "error source: load encoder, motor side (gap crossings through the torque estimate), "
-        "auto (load when the axis has a load encoder), none (fixed play)", default="auto")
+        "", "error source: load encoder, motor side (gap crossings through the torque estimate; "
+        "experimental: 7-240 % off on the identify bench), auto (load with a load encoder, else none), "
+        "none (the configured play, fixed)", default="auto")
     error: Literal["model", "tracking"] = q(
         "", "load sensor only: model (twist − d̂ − T̂/ks, the backlash model's output error) or tracking "
         "(yd − y, seed 000's literal law, which also learns the loop's lag)", default="model")

@@ -45,8 +45,8 @@ class PlayEstimate:
         self._twist_primed = False
         self.nominal = play
         sensor = cfg.sensor
-        if sensor == "auto":
-            sensor = "load" if has_load_encoder else "motor"
+        if sensor == "auto":  # the motor-side estimate is not trusted by default (see the identify scenario)
+            sensor = "load" if has_load_encoder else "none"
         if sensor == "load" and not has_load_encoder:
             raise ValueError("adaptation.sensor is 'load' but the axis has no load encoder")
         self.sensor = sensor
