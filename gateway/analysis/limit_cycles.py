@@ -93,6 +93,13 @@ def dead_zone_cycles(loop: Loop, half_gap: float, stiffness: float, omega_max: f
     return out
 
 
+def play_loop_response(loop: Loop, omega) -> np.ndarray:
+    """L(jω) = A(jω)·G(jω)/(Jm·jω + cm), exact delay: the linear part the play-type backlash sees."""
+    en, ed = loop.actuated_controller((np.array([1.0]), np.array([1.0])))
+    s = 1j * np.asarray(omega, float)
+    return P.polyval(s, en) / P.polyval(s, ed) * np.exp(-loop.delay * s) / (loop.jm * s + loop.cm)
+
+
 def play_cycles(loop: Loop, play: float, omega_max: float) -> list[Intersection]:
     """Play-type backlash in a position loop closed on the load: the load follows the motor
     through the play (light load, friction-dominated), L(s) = A(s)·G(s)/(Jm·s + cm) from load
@@ -106,11 +113,9 @@ def play_cycles(loop: Loop, play: float, omega_max: float) -> list[Intersection]
     nl = control.friction_backlash_nonlinearity(play)
     agn, agd = loop.actuated_controller(pade(loop.delay))
     num, den = agn, P.polymul(agd, np.array([loop.cm, loop.jm]))
-    en, ed = loop.actuated_controller((np.array([1.0]), np.array([1.0])))
 
     def response(w):
-        s = 1j * np.asarray(w, float)
-        return P.polyval(s, en) / P.polyval(s, ed) * np.exp(-loop.delay * s) / (loop.jm * s + loop.cm)
+        return play_loop_response(loop, w)
 
     grid_w = np.geomspace(OMEGA_MIN, omega_max, 3000)
     grid_a = np.geomspace(play / 2 * 1.001, play * 1e3, 200)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gateway.analysis.limit_cycles import OMEGA_MIN, dead_zone_gain
+from gateway.analysis.limit_cycles import OMEGA_MIN, dead_zone_gain, play_loop_response
 from gateway.analysis.loop import Loop
 
 
@@ -24,11 +24,7 @@ def plot_loci(loop: Loop, doc: dict, omega_max: float, path: str) -> None:
     else:
         import control
 
-        from gateway.analysis.limit_cycles import play_cycles  # noqa: F401  (same linear part)
-        en, ed = loop.actuated_controller((np.array([1.0]), np.array([1.0])))
-        s = 1j * w
-        P = np.polynomial.polynomial
-        h = P.polyval(s, en) / P.polyval(s, ed) * np.exp(-loop.delay * s) / (loop.jm * s + loop.cm)
+        h = play_loop_response(loop, w)
         nl = control.friction_backlash_nonlinearity(2 * alpha)
         amps = np.geomspace(alpha * 1.001, alpha * 1e3, 500)
         locus = np.array([-1.0 / nl.describing_function(a) for a in amps])

@@ -13,7 +13,6 @@ def plot_runs(result: dict, path: str, *, title: str, window: tuple[float, float
 
     traces = result["_traces"]
     labels = list(traces)
-    first = traces[labels[0]][0]
     rows = ["motion", "gap", "torque"]
     if any(np.isfinite(tr["weight"]).any() for tr, _ in traces.values()):
         rows.append("weight")
@@ -60,7 +59,6 @@ def plot_runs(result: dict, path: str, *, title: str, window: tuple[float, float
             if col == 0 and kind in ("motion", "torque", "estimate"):
                 ax.legend(fontsize=7)
         axes[-1, col].set_xlabel("time (s)")
-    del first
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=80)

@@ -30,11 +30,3 @@ class CompensatedPosition:
         self.motor_reference, feedforward = self.shape(reference, feedback, dt)
         return self.loop.step(self.motor_reference, feedback, dt) + feedforward
 
-
-def smooth_step(x: float) -> tuple[float, float]:
-    """S(x) = (3x − x³)/2 on [−1, 1], ±1 outside, and dS/dx: C¹, zero slope at both ends."""
-    if x >= 1.0:
-        return 1.0, 0.0
-    if x <= -1.0:
-        return -1.0, 0.0
-    return 0.5 * x * (3.0 - x * x), 1.5 * (1.0 - x * x)

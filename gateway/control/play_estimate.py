@@ -54,7 +54,7 @@ class PlayEstimate:
         self.crossings = 0  # complete gap crossings seen (motor side)
         self.rejected = 0  # crossings whose measurement was implausible and ignored
         self._held: _Contact | None = None  # the last sample in contact on the current flank
-        self._arrival: tuple[_Contact, float] | None = None  # first sample on the new flank, not yet confirmed
+        self._arrival: _Contact | None = None  # the first sample on the new flank, not yet confirmed
         self._t = 0.0
 
     @property
@@ -112,10 +112,10 @@ class PlayEstimate:
         held = self._held
         if held is not None and contact != held.side:
             # a new flank counts once the contact has lasted (an impact rings through T̂ for a while)
-            if self._arrival is None or self._arrival[0].side != contact:
-                self._arrival = (_Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque), 0.0)
+            if self._arrival is None or self._arrival.side != contact:
+                self._arrival = _Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque)
                 return
-            first, _ = self._arrival
+            first = self._arrival
             if self._t - first.t < self.cfg.contact_time:
                 return
             self._arrival = None

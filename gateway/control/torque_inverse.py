@@ -23,11 +23,20 @@ import math
 
 from gateway.config.schema import TorqueInverseConfig
 from gateway.control.base import AxisFeedback, Reference
-from gateway.control.compensated import CompensatedPosition, smooth_step
+from gateway.control.compensated import CompensatedPosition
 from gateway.control.load_model import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
 from gateway.control.torque_observer import observer_for
+
+
+def smooth_step(x: float) -> float:
+    """S(x) = (3x − x³)/2 on [−1, 1], ±1 outside: C¹, zero slope at both ends."""
+    if x >= 1.0:
+        return 1.0
+    if x <= -1.0:
+        return -1.0
+    return 0.5 * x * (3.0 - x * x)
 
 
 class TorqueInverse(CompensatedPosition):
@@ -42,11 +51,9 @@ class TorqueInverse(CompensatedPosition):
     def reset_shaper(self) -> None:
         self.observer.reset()
         self._last_ts: float | None = None
-        self._last_offset_rate: float | None = None
         self.offset_ramp = RampFollower()
+        self._primed = False  # the offset ramp starts where the first offset is
         self._band: float | None = None  # frozen while crossing
-        self.predicted_torque = 0.0
-        self.crossing = 0.0  # S: −1 and +1 on the flanks, between while crossing
 
     def predicted_shaft_torque(self, ref: Reference) -> float:
         m = self.m
@@ -62,15 +69,14 @@ class TorqueInverse(CompensatedPosition):
         band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
         x = ahead / band
         self._band = band if abs(x) < 1.0 else None
-        s, ds = smooth_step(x)
-        self.predicted_torque, self.crossing = ts, s
+        s = smooth_step(x)
         half = 0.5 * est.play
         offset = est.centre + half * s + ts / m.stiffness
         ramp = self.offset_ramp
-        if self._last_offset_rate is None:
+        if not self._primed:
             ramp.reset(offset)
+            self._primed = True
         ramp.step(offset, c.max_offset_speed, c.max_offset_acceleration, dt)
-        self._last_offset_rate = ramp.velocity
         motor = Reference(reference.position + ramp.position, reference.velocity + ramp.velocity,
                           reference.acceleration + ramp.acceleration)
         shaft = self.observer.step(feedback.last_torque, feedback.motor_velocity)

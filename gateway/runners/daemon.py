@@ -11,6 +11,7 @@ watchdog takes it to zero torque within drive.command_timeout.
 from __future__ import annotations
 
 import threading
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -53,16 +54,16 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
     sup = core.supervisor
     period = 1.0 / cfg.cycle_hz
     notifier = Notifier()
-    resources = []
-    try:
+    with ExitStack() as stack:
+        stack.callback(notifier.close)
         udp = UdpListener(cfg.input.host, cfg.input.port) if cfg.input.port else None
         if udp is not None:
-            resources.append(udp)
+            stack.callback(udp.close)
         log = open_log(log_path, log_max_bytes) if log_path else None
         if log is not None:
-            resources.append(log)
+            stack.callback(log.stop)  # flushes: nothing recorded is lost on any stop
         bus = open_bus(cfg.bus)
-        resources.append(bus)
+        stack.callback(bus.shutdown)
         runner = RealTimeRunner(core, bus, period, log=log, channel=cfg.bus.channel)
 
         def handle(request: dict) -> dict:
@@ -98,7 +99,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
 
         server = ControlServer(status_socket, handle) if status_socket else None
         if server is not None:
-            resources.append(server)
+            stack.callback(server.close)
 
         def on_tick(t: float) -> None:
             if udp is not None:
@@ -122,10 +123,6 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             core.gateway.disable()
             runner.run(runner.now() + STOP_CYCLES * period)
             return DaemonResult(core, runner.stats, emulator, interrupted, parked)
-    finally:
-        for r in reversed(resources):
-            (r.shutdown if hasattr(r, "shutdown") else r.stop if hasattr(r, "stop") else r.close)()
-        notifier.close()
 
 
 def _park_before_exit(runner: RealTimeRunner, core: SupervisedGateway, cfg: MachineConfig, on_tick) -> bool:
