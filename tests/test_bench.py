@@ -68,3 +68,10 @@ def test_bench_lists_scenarios_and_refuses_unknown_ones():
     assert listed.exit_code == 0 and "tue-models" in listed.output
     unknown = runner.invoke(main, ["bench", "no-such"])
     assert unknown.exit_code == 2
+
+
+def test_bench_plot_of_a_position_scenario_is_a_png(tmp_path):
+    out = tmp_path / "sine.png"
+    r = CliRunner().invoke(main, ["bench", "tue-sine", "--plot", str(out)])
+    assert r.exit_code == 0, r.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -6,6 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 
+def first_speed_loop(traces: dict) -> bool:
+    return next(iter(traces.values()))[0].speed_loop
+
+
 def plot_runs(result: dict, path: str, *, title: str, window: tuple[float, float] | None = None) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -13,12 +17,12 @@ def plot_runs(result: dict, path: str, *, title: str, window: tuple[float, float
 
     traces = result["_traces"]
     labels = list(traces)
-    rows = ["motion", "gap", "torque"]
+    rows = ["motion", "gap", "torque"] if first_speed_loop(traces) else ["motion", "speed", "gap", "torque"]
     if any(np.isfinite(tr["weight"]).any() for tr, _ in traces.values()):
         rows.append("weight")
     if any(np.isfinite(tr["play_plus"]).any() for tr, _ in traces.values()):
         rows.append("estimate")
-    fig, axes = plt.subplots(len(rows), len(labels), figsize=(4.2 * len(labels), 2.6 * len(rows)),
+    fig, axes = plt.subplots(len(rows), len(labels), figsize=(max(6.0, 4.2 * len(labels)), 2.6 * len(rows)),
                              sharex=True, squeeze=False)
     for col, label in enumerate(labels):
         tr, twin = traces[label]
@@ -36,6 +40,10 @@ def plot_runs(result: dict, path: str, *, title: str, window: tuple[float, float
                     ax.plot(t[sel], 1e3 * (twin["theta_l"] - twin["ref_position"])[sel], label="twin", alpha=0.7)
                     ax.set_ylabel("load error (mrad)")
                 ax.set_title(label)
+            elif kind == "speed":  # position loops: the speeds, as seed 000 Fig. 9 and 11
+                ax.plot(t[sel], tr["omega_m"][sel], label="motor")
+                ax.plot(t[sel], tr["omega_l"][sel], label="load", alpha=0.7)
+                ax.set_ylabel("speed (rad/s)")
             elif kind == "gap":
                 ax.plot(t[sel], tr["twist"][sel], label="twist θd")
                 for s in (-1, 1):
@@ -56,7 +64,7 @@ def plot_runs(result: dict, path: str, *, title: str, window: tuple[float, float
                     ax.axhline(s * 1e3 * tr.alpha, color="grey", lw=0.5, ls="--")
                 ax.set_ylabel("estimate (mrad)")
             ax.grid(True, alpha=0.3)
-            if col == 0 and kind in ("motion", "torque", "estimate"):
+            if col == 0 and kind in ("motion", "speed", "torque", "estimate"):
                 ax.legend(fontsize=7)
         axes[-1, col].set_xlabel("time (s)")
     fig.suptitle(title)
