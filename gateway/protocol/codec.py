@@ -1,7 +1,8 @@
 """Codec: CAN frames to typed messages in SI units and back, built from dbc/lashgate.dbc.
 
 This is the only module that knows frame IDs, bit layouts and wire scalings. cantools reads the
-DBC and packs the bits; this module adds the per-node physical scaling (encoder counts per
+DBC; the bits are packed by layouts compiled from it (gateway.protocol.layout, bit-identical to
+cantools and faster than its generic path); this module adds the per-node physical scaling (encoder counts per
 revolution, gear ratio, rated torque) that the DBC cannot hold, and refers every quantity to the
 gearbox output.
 """
@@ -10,13 +11,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Callable, Mapping
 
 import can
 import cantools
 
+from gateway.protocol.layout import BitLayout, LayoutError
 from gateway.protocol.messages import (
     AxisSetpoint,
     DriveFeedback,
@@ -50,11 +52,11 @@ class NodeScaling:
     rated_torque: float  # N·m at the output; TargetTorque is in per mille of it
     load_counts_per_rev: int = 0  # load encoder counts per output revolution (0: none)
 
-    @property
+    @cached_property
     def motor_rad_per_count(self) -> float:
         return _TWO_PI / (self.motor_counts_per_rev * self.gear_ratio)
 
-    @property
+    @cached_property
     def load_rad_per_count(self) -> float:
         return _TWO_PI / self.load_counts_per_rev if self.load_counts_per_rev else 0.0
 
@@ -78,6 +80,9 @@ def _wrap_int32(counts: int) -> int:
     return (counts + (1 << 31)) % _INT32_SPAN - (1 << 31)
 
 
+_DRIVE_STATES = tuple(DriveState(v) for v in range(3))
+
+
 class Codec:
     """Encode and decode lashgate frames for the configured nodes."""
 
@@ -95,8 +100,9 @@ class Codec:
                 node = int(suffix)
             else:
                 kind, node = m.name, 0
-            self._by_id[m.frame_id] = (kind, node, m)
-            self._by_kind[(kind, node)] = m
+            layout = BitLayout(m)
+            self._by_id[m.frame_id] = (kind, node, layout)
+            self._by_kind[(kind, node)] = layout
         self._decoders: dict[str, Callable[[int, dict], Message]] = {
             "SYNC": self._dec_sync,
             "GATEWAY_HEARTBEAT": self._dec_gateway_heartbeat,
@@ -138,7 +144,7 @@ class Codec:
             raise CodecError(f"{m.name}: error or remote frame")
         if len(frame.data) != m.length:
             raise CodecError(f"{m.name}: DLC {len(frame.data)}, expected {m.length}")
-        values = m.decode(bytes(frame.data), decode_choices=False, scaling=True)
+        values = m.decode(frame.data)
         return self._decoders[kind](node, values)
 
     def _dec_sync(self, node: int, v: dict) -> Sync:
@@ -159,7 +165,7 @@ class Codec:
             node=node,
             position=int(v["MotorPosition"]) * s.motor_rad_per_count,
             velocity=float(v["MotorVelocity"]) / s.gear_ratio,
-            state=DriveState(raw_state),
+            state=_DRIVE_STATES[raw_state],
             torque_saturated=bool(v["TorqueSaturated"]),
             watchdog_tripped=bool(v["WatchdogTripped"]),
             alive=int(v["AliveCounter"]),
@@ -247,8 +253,8 @@ class Codec:
         if m is None:
             raise CodecError(f"no {kind} message for node {node} in the DBC")
         try:
-            data = m.encode(values, scaling=True, strict=True)
-        except (cantools.database.EncodeError, ValueError, KeyError) as exc:
+            data = m.encode(values)
+        except (LayoutError, ValueError, KeyError, TypeError) as exc:
             raise CodecError(f"{m.name}: {exc}") from None
         return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False,
                            timestamp=timestamp, dlc=m.length)
