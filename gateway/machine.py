@@ -88,7 +88,8 @@ class Supervisor:
     def on_tick(self, t: float) -> None:
         """Call once per cycle, before the gateway's own tick."""
         gw = self.gateway
-        dt = 0.0 if self._last_t is None else t - self._last_t
+        # a late tick (a stalled host) does not let the references leap: they advance two cycles at most
+        dt = 0.0 if self._last_t is None else min(t - self._last_t, 2.0 / self.cfg.cycle_hz)
         self._last_t = t
         axes = gw.axes
         faulted = [n for n, a in axes.items() if a.state == AxisState.FAULT]

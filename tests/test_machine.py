@@ -223,3 +223,16 @@ def test_setpoint_frames_on_can_drive_the_machine_like_datagrams():
     m.runner.send(1, [codec.encode(AxisSetpoint(1, 0.1, (state["n"] - 1) % 256))], m.runner.t)  # a repeat
     m.run(4.01)
     assert m.supervised.input.dropped["stale"] == stale + 1
+
+
+def test_a_stalled_host_does_not_make_the_references_leap():
+    m, send = started()
+    sup = m.supervised.supervisor
+    sup.arm(m.runner.t)
+    m.run(2.0, send)
+    before = {n: r.position for n, r in sup.ramps.items()}
+    m.supervised.input.on_datagram(encode_native([0.15, -0.15, 0.15], 10 ** 6), m.runner.t)
+    sup.on_tick(m.runner.t + 1.0)  # the next tick comes a whole second late
+    period = 1.0 / CFG.cycle_hz
+    for n, r in sup.ramps.items():
+        assert abs(r.position - before[n]) <= CFG.axes[n].motion.max_velocity * 2 * period + 1e-12
