@@ -204,7 +204,9 @@ class Axis:
     # ------------------------------------------------------------ output
     def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
         """The command for this cycle (call after this cycle's feedback, or when it is missing)."""
-        dt = nominal_dt if self._last_control_cycle is None else max(cycle_t - self._last_control_cycle, 0.0)
+        # a late cycle must not widen the slew limit or the integrators' step: two cycles at most
+        dt = nominal_dt if self._last_control_cycle is None else min(max(cycle_t - self._last_control_cycle, 0.0),
+                                                                      2.0 * nominal_dt)
         self._last_control_cycle = cycle_t
         self.reference = reference
         self.commanded = True
