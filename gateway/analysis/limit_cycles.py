@@ -75,9 +75,11 @@ def _root_near(num, den, gain: complex, omega: float) -> complex:
 
 
 def _stable(num, den, gain_of, amplitude: float, omega: float) -> bool:
+    """Loeb: the cycle is stable when the closed-loop root at jω moves left as the amplitude grows
+    (a larger oscillation decays, a smaller one grows back)."""
     above = _root_near(num, den, gain_of(amplitude * 1.02), omega)
     below = _root_near(num, den, gain_of(amplitude * 0.98), omega)
-    return above.real < 0.0 <= below.real or (above.real < below.real and above.real < 0.0)
+    return above.real < below.real
 
 
 def dead_zone_cycles(loop: Loop, half_gap: float, stiffness: float, omega_max: float) -> list[Intersection]:
