@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -99,3 +100,16 @@ def test_config_check_cli_exit_codes(tmp_path):
 def test_usage_errors_exit_2():
     proc = subprocess.run([sys.executable, "-m", "gateway", "run", "--duration", "-1"], capture_output=True, text=True)
     assert proc.returncode == 2 and "--duration" in proc.stderr
+
+
+def test_busload_shows_the_frames_of_a_cycle_and_the_rate_that_fits(tmp_path):
+    runner = CliRunner()
+    r = runner.invoke(main, ["busload", "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert len(doc["per_cycle"]) == 1 + 3 * 3  # SYNC, and COMMAND, FEEDBACK, LOAD_FEEDBACK per axis
+    assert doc["bits_per_cycle_worst"] == sum(f["bits_worst"] for f in doc["per_cycle"]) == 1070
+    assert round(doc["load_worst"] * 100, 1) == 53.8 and round(doc["max_cycle_hz_within_limit"]) == 652
+    over = runner.invoke(main, ["busload", "--config", str(write(tmp_path, PRESET.replace(
+        "cycle_hz = 500.0", "cycle_hz = 1000.0")))])
+    assert over.exit_code == 1 and "OVER the limit" in over.output

@@ -7,6 +7,7 @@ import click
 from gateway import __version__
 from gateway.cli.analyze import analyze
 from gateway.cli.bench import bench
+from gateway.cli.busload import busload
 from gateway.cli.config_cmd import config
 from gateway.cli.emulate import emulate
 from gateway.cli.operate import arm, estop, park, reset, status
@@ -37,5 +38,5 @@ main.add_command(emulate)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)
-for _cmd in (status, arm, park, estop, reset, send_motion):
+for _cmd in (status, arm, park, estop, reset, send_motion, busload):
     main.add_command(_cmd)

@@ -17,7 +17,7 @@ from gateway.resources import dbc_path
 
 
 @lru_cache(maxsize=1)
-def _dlc() -> dict[str, int]:
+def message_lengths() -> dict[str, int]:
     """Payload length of each message kind, read from the DBC (node 1 stands for every node)."""
     db = cantools.database.load_file(str(dbc_path()))
     return {m.name.removesuffix("_1"): m.length for m in db.messages}
@@ -51,11 +51,19 @@ class BusLoad:
         return max(0.0, (limit * self.bitrate - self.heartbeat_bits_per_s) / self.bits_per_cycle_worst)
 
 
+def cycle_frames(cfg: MachineConfig) -> list[tuple[str, int, str]]:
+    """The frames of one cycle: (message kind, node, axis name); SYNC has node 0 and no axis."""
+    frames = [("SYNC", 0, "")]
+    for name, ax in cfg.axes.items():
+        frames += [("COMMAND", ax.node, name), ("FEEDBACK", ax.node, name)]
+        if ax.encoder.load_counts_per_rev:
+            frames.append(("LOAD_FEEDBACK", ax.node, name))
+    return frames
+
+
 def bus_load(cfg: MachineConfig) -> BusLoad:
-    dlc = _dlc()
-    kinds = ["SYNC"]
-    for ax in cfg.axes.values():
-        kinds += ["COMMAND", "FEEDBACK"] + (["LOAD_FEEDBACK"] if ax.encoder.load_counts_per_rev else [])
+    dlc = message_lengths()
+    kinds = [kind for kind, _, _ in cycle_frames(cfg)]
     worst = sum(frame_bits(dlc[k], True) for k in kinds)
     typical = sum(frame_bits(dlc[k], False) for k in kinds)
     hb = frame_bits(dlc["GATEWAY_HEARTBEAT"]) / cfg.heartbeat_period + sum(
