@@ -10,6 +10,7 @@ from gateway.cli.bench import bench
 from gateway.cli.busload import busload
 from gateway.cli.config_cmd import config
 from gateway.cli.emulate import emulate
+from gateway.cli.monitor import monitor, record
 from gateway.cli.operate import arm, estop, park, reset, status
 from gateway.cli.run import run
 from gateway.cli.send_motion import send_motion
@@ -38,5 +39,5 @@ main.add_command(emulate)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)
-for _cmd in (status, arm, park, estop, reset, send_motion, busload):
+for _cmd in (status, arm, park, estop, reset, send_motion, busload, monitor, record):
     main.add_command(_cmd)

@@ -1,0 +1,1 @@
+"""Watching a bus: what the frames say, per axis (sans-I/O)."""

@@ -1,0 +1,54 @@
+"""lashgate monitor and record, watching a real session on the in-process virtual bus."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import can
+import cantools
+from click.testing import CliRunner
+
+from gateway.cli import main
+from gateway.config import load_preset
+from gateway.resources import dbc_path
+from gateway.runners.session import run_session
+
+
+def _session(seconds: float) -> threading.Thread:
+    cfg = load_preset("motion-base-3dof")
+    th = threading.Thread(target=run_session, args=(cfg, seconds), kwargs={"with_emulator": True}, daemon=True)
+    th.start()
+    return th
+
+
+def test_monitor_decodes_every_axis_of_a_running_session():
+    th = _session(3.0)
+    r = CliRunner().invoke(main, ["monitor", "-d", "2", "--json"])
+    th.join()
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["bad"] == 0 and doc["foreign"] == 0 and doc["frames"] > 1000
+    assert 0.3 < doc["bus_load"] < 0.6  # 46 % typical at 500 Hz
+    for a in doc["axes"].values():
+        assert a["state"] == "enabled" and a["enable"] is True
+        assert 400 < a["feedback_rate"] < 600 and 400 < a["command_rate"] < 600
+        assert a["position"] is not None and a["load_position"] is not None
+
+
+def test_record_writes_every_frame_in_a_format_cantools_decodes(tmp_path):
+    out = tmp_path / "bus.log"
+    th = _session(2.5)
+    r = CliRunner().invoke(main, ["record", str(out), "-d", "1.5"])
+    th.join()
+    assert r.exit_code == 0, r.output
+    db = cantools.database.load_file(str(dbc_path()))
+    frames = list(can.LogReader(str(out)))
+    assert len(frames) > 500
+    assert all(db.get_message_by_frame_id(f.arbitration_id) for f in frames)
+    assert f"{len(frames)} frames" in r.stderr
+
+
+def test_record_refuses_a_format_python_can_cannot_write(tmp_path):
+    r = CliRunner().invoke(main, ["record", str(tmp_path / "bus.xyz"), "-d", "0.1"])
+    assert r.exit_code == 2 and "python-can writes no .xyz logs" in r.output
