@@ -32,7 +32,7 @@ def replay(file: Path, config: str | None, controller_name: str | None, as_json:
             fail_usage(f"no [controllers.{controller_name}] (named controllers: {', '.join(cfg.controllers) or 'none'})")
         cfg = with_controller(cfg, controller_name)
     try:
-        frames = sorted(can.LogReader(str(file)), key=lambda m: m.timestamp)
+        frames = list(can.LogReader(str(file)))  # in the order they were logged: the order they were handled
     except (OSError, ValueError, NotImplementedError) as exc:
         fail_runtime(f"cannot read {file}: {exc}")
     if not frames:

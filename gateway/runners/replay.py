@@ -2,6 +2,8 @@
 their recorded times, each recorded SYNC ticks the core, and what the core would have commanded
 is compared with what was commanded. The feedback is the recording's (open loop): this shows
 what another controller would have asked of the same motion, not how the cabin would have moved.
+With the session's own controller the commands come back to the wire's quantum (0.03 N·m RMS),
+unless the log's microsecond timestamps move a gap crossing by a cycle.
 """
 
 from __future__ import annotations
@@ -20,17 +22,17 @@ from gateway.protocol.scaling import codec_for
 
 @dataclass
 class AxisReplay:
-    recorded: list[tuple[float, float]] = field(default_factory=list)  # (t, N·m) the session commanded
-    replayed: list[tuple[float, float]] = field(default_factory=list)  # (t, N·m) the replayed core commanded
+    recorded: dict[int, float] = field(default_factory=dict)  # cycle -> N·m the session commanded
+    replayed: dict[int, float] = field(default_factory=dict)  # cycle -> N·m the replayed core commanded
 
     def difference(self) -> dict:
-        """RMS and peak of replayed − recorded torque, cycle by cycle (pairs in order)."""
-        pairs = list(zip(self.recorded, self.replayed))
-        if not pairs:
-            return {"cycles": 0, "rms_difference": None, "peak_difference": None}
-        d = [b[1] - a[1] for a, b in pairs]
-        rec = [a[1] for a, _ in pairs]
-        return {"cycles": len(pairs), "rms_difference": math.sqrt(sum(x * x for x in d) / len(d)),
+        """RMS and peak of replayed − recorded torque over the cycles both commanded in."""
+        cycles = sorted(self.recorded.keys() & self.replayed.keys())
+        if not cycles:
+            return {"cycles": 0, "rms_difference": None, "peak_difference": None, "recorded_torque_rms": None}
+        d = [self.replayed[c] - self.recorded[c] for c in cycles]
+        rec = [self.recorded[c] for c in cycles]
+        return {"cycles": len(cycles), "rms_difference": math.sqrt(sum(x * x for x in d) / len(d)),
                 "peak_difference": max(abs(x) for x in d),
                 "recorded_torque_rms": math.sqrt(sum(x * x for x in rec) / len(rec))}
 
@@ -43,6 +45,7 @@ def replay(cfg: MachineConfig, frames, references=None) -> dict[str, AxisReplay]
     out = {n: AxisReplay() for n in cfg.axes}
     t0 = None
     enabled = False
+    cycle = -1  # the recorded SYNC the frames that follow belong to
     for f in frames:
         t0 = f.timestamp if t0 is None else t0
         t = f.timestamp - t0
@@ -51,12 +54,14 @@ def replay(cfg: MachineConfig, frames, references=None) -> dict[str, AxisReplay]
         except CodecError:
             continue
         if isinstance(msg, Sync):
+            cycle += 1
             if not enabled:
                 core.enable(t)
                 enabled = True
             produced = core.on_tick(t)
         elif isinstance(msg, TorqueCommand):
-            out[names[msg.node]].recorded.append((t, msg.torque))
+            if msg.enable:
+                out[names[msg.node]].recorded[cycle] = msg.torque
             continue
         elif msg is None:
             continue
@@ -65,5 +70,5 @@ def replay(cfg: MachineConfig, frames, references=None) -> dict[str, AxisReplay]
         for p in produced:
             m = codec.decode(p)
             if isinstance(m, TorqueCommand) and m.enable:
-                out[names[m.node]].replayed.append((t, m.torque))
+                out[names[m.node]].replayed[cycle] = m.torque
     return out
