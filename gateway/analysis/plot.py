@@ -31,12 +31,12 @@ def plot_loci(loop: Loop, doc: dict, omega_max: float, path: str) -> None:
         label = "L(jω), motor per load position"
     ax.plot(h.real, h.imag, label=label)
     ax.plot(locus.real, locus.imag, "--", label="−1/N(A)")
+    linear = loop.response if doc["nonlinearity"] == "dead_zone" else (lambda w: play_loop_response(loop, w))
     for i in doc["intersections"]:
-        hw = loop.response(np.array([i["omega"]]))[0] if doc["nonlinearity"] == "dead_zone" else None
-        if hw is not None:
-            ax.plot(hw.real, hw.imag, "o", color="red")
+        hw = linear(np.array([i["omega"]]))[0]
+        ax.plot(hw.real, hw.imag, "o", color="red")
         ax.annotate(f"{i['hz']:.1f} Hz, A {i['amplitude']:.3g} rad, {'stable' if i['stable'] else 'unstable'}",
-                    (hw.real if hw is not None else 0, hw.imag if hw is not None else 0), fontsize=8)
+                    (hw.real, hw.imag), fontsize=8)
     span = max(abs(locus.real).min() * 20, 1e-9)
     ax.set_xlim(-span, span / 4)
     ax.set_ylim(-span / 2, span / 2)

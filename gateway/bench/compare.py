@@ -7,10 +7,11 @@ import math
 
 import numpy as np
 
-from gateway.bench.metrics import score
+from gateway.bench.metrics import controlled, score
 from gateway.bench.simulate import AxisTrace, simulate, zero_play
 from gateway.bench.variants import with_controller
 from gateway.config import ControllerConfig, MachineConfig
+from gateway.control.play_estimate import resolve_sensor
 
 
 def estimate_metrics(tr: AxisTrace, true_play: float, tolerance: float) -> dict:
@@ -39,9 +40,7 @@ def sensor_of(controller: ControllerConfig, has_load_encoder: bool) -> str | Non
     adaptation = getattr(controller, "adaptation", None)
     if adaptation is None:
         return None
-    if adaptation.sensor == "auto":
-        return "load" if has_load_encoder else "none"
-    return adaptation.sensor
+    return resolve_sensor(adaptation.sensor, has_load_encoder)
 
 
 def compare(cfg: MachineConfig, axis: str, controllers: dict[str, ControllerConfig], duration: float, *,
@@ -72,8 +71,6 @@ def compare(cfg: MachineConfig, axis: str, controllers: dict[str, ControllerConf
 
 
 def loaded_error(tr: AxisTrace, t0: float, t1: float) -> float:
-    from gateway.bench.metrics import controlled
-
     y, r = controlled(tr)
     sel = (tr["t"] >= t0) & (tr["t"] < t1)
     return float(np.sqrt(np.mean((y - r)[sel] ** 2))) if sel.any() else math.nan

@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -77,3 +78,25 @@ def stop_on_signals(stop: threading.Event):
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+def check_log_path(ctx, param, value: Path | None) -> Path | None:
+    """Click callback: a log file python-can can write, judged by its extension (also e.g. .asc.gz)."""
+    if value is None:
+        return None
+    from can.io.logger import MESSAGE_WRITERS
+
+    suffixes = value.suffixes[-2:] if value.suffix == ".gz" else value.suffixes[-1:]
+    suffix = suffixes[0].lower() if suffixes else ""
+    if suffix not in MESSAGE_WRITERS:
+        known = ", ".join(sorted(k for k in MESSAGE_WRITERS if k))
+        raise click.BadParameter(f"python-can writes no {suffix or 'extension-less'!s} logs; use one of {known}")
+    return value
+
+
+def frames_for(bus, duration: float, stop: threading.Event):
+    """The frames a bus delivers until `duration` s have passed (0: no limit) or `stop` is set;
+    None for a quiet 50 ms, so the caller can refresh."""
+    t0 = time.monotonic()
+    while not stop.is_set() and (not duration or time.monotonic() - t0 < duration):
+        yield bus.recv(timeout=0.05)

@@ -10,7 +10,9 @@ from pathlib import Path
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, resolve_config, stop_on_signals, table
+from gateway.cli.common import (
+    EXIT_OK, check_log_path, config_option, fail_runtime, frames_for, resolve_config, stop_on_signals, table,
+)
 from gateway.runners.bus import BusOpenError, open_bus
 
 
@@ -54,8 +56,7 @@ def monitor(config: str | None, duration: float, every: float, as_json: bool) ->
     next_show = t0 + every
     with stop_on_signals(stop):
         try:
-            while not stop.is_set() and (not duration or time.monotonic() - t0 < duration):
-                frame = bus.recv(timeout=0.05)
+            for frame in frames_for(bus, duration, stop):
                 now = time.monotonic()
                 if frame is not None:
                     view.on_frame(frame, now - t0)
@@ -71,7 +72,7 @@ def monitor(config: str | None, duration: float, every: float, as_json: bool) ->
 
 
 @click.command(short_help="Record every frame of the bus to a file (.log, .asc, .blf, .csv, ...).")
-@click.argument("file", type=click.Path(dir_okay=False, writable=True, path_type=Path))
+@click.argument("file", type=click.Path(dir_okay=False, writable=True, path_type=Path), callback=check_log_path)
 @config_option
 @click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=0.0, show_default=True,
               help="Seconds to record; 0 records until Ctrl-C.")
@@ -79,10 +80,8 @@ def monitor(config: str | None, duration: float, every: float, as_json: bool) ->
 def record(file: Path, config: str | None, duration: float, max_bytes: int) -> None:
     """Record every frame on the configured bus to FILE, in the format its extension names (any
     that python-can writes). The file is flushed and closed on Ctrl-C or SIGTERM: nothing is lost."""
-    from gateway.cli.run import _check_log_path
     from gateway.runners.session import LogOpenError, open_log
 
-    _check_log_path(None, None, file)
     cfg = resolve_config(config)
     try:
         log = open_log(file, max_bytes)
@@ -93,11 +92,10 @@ def record(file: Path, config: str | None, duration: float, max_bytes: int) -> N
     except BusOpenError as exc:
         log.stop()
         fail_runtime(str(exc))
-    count, stop, t0 = 0, threading.Event(), time.monotonic()
+    count, stop = 0, threading.Event()
     with stop_on_signals(stop):
         try:
-            while not stop.is_set() and (not duration or time.monotonic() - t0 < duration):
-                frame = bus.recv(timeout=0.05)
+            for frame in frames_for(bus, duration, stop):
                 if frame is not None:
                     frame.channel = cfg.bus.channel
                     log(frame)

@@ -13,26 +13,13 @@ import click
 
 from gateway.axis import AxisState
 from gateway.cli.common import (
-    EXIT_FAILURE, EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals, table,
+    EXIT_FAILURE, EXIT_OK, check_log_path, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals,
+    table,
 )
 from gateway.core import GatewayCore
 from gateway.protocol.busload import bus_load
 from gateway.runners.bus import BusOpenError
 from gateway.runners.session import LogOpenError, SessionResult, run_session
-
-
-def _check_log_path(ctx, param, value: Path | None) -> Path | None:
-    """A log file python-can can write, judged by its extension (also e.g. .asc.gz)."""
-    if value is None:
-        return None
-    from can.io.logger import MESSAGE_WRITERS
-
-    suffixes = value.suffixes[-2:] if value.suffix == ".gz" else value.suffixes[-1:]
-    suffix = suffixes[0].lower() if suffixes else ""
-    if suffix not in MESSAGE_WRITERS:
-        known = ", ".join(sorted(k for k in MESSAGE_WRITERS if k))
-        raise click.BadParameter(f"python-can writes no {suffix or 'extension-less'!s} logs; use one of {known}")
-    return value
 
 
 def _error_text(axis, value: float) -> str:
@@ -91,12 +78,8 @@ def _summary(result: SessionResult, cfg) -> dict:
     return {
         "machine": cfg.name,
         "cycle_hz": cfg.cycle_hz,
-        "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel,
-                "load_worst": bus_load(cfg).worst, "frames_sent": st.frames_sent,
-                "frames_received": st.frames_received, "send_errors": st.send_errors,
-                "last_send_error": st.last_send_error, "receive_errors": st.receive_errors,
-                "last_receive_error": st.last_receive_error, "error_frames": st.error_frames, "bus_off": st.bus_off,
-                "last_bus_error": st.last_bus_error, "bad_frames": gw.port.bad_frames},
+        "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel, "load_worst": bus_load(cfg).worst,
+                **st.bus_counters(), "bad_frames": gw.port.bad_frames},
         "cycles": st.ticks,
         "late_cycles": st.late_ticks + st.skipped_ticks,
         **dict(zip(("lateness_p50_s", "lateness_p99_s"), st.lateness_percentiles(50, 99))),
@@ -164,7 +147,7 @@ def _check_bus_budget(cfg) -> None:
 @click.option("--log-max-bytes", type=click.IntRange(min=0), default=0,
               help="With --log: rotate the recording when a file reaches this size (0: one file).")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
-              callback=_check_log_path,
+              callback=check_log_path,
               help="Record every frame to this file (.log candump, .asc, .blf, .csv: by its extension).")
 @click.option("--emulator/--no-emulator", default=None,
               help="Run the built-in emulator in this process. Default: on for the virtual bus, off otherwise.")

@@ -68,5 +68,5 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
         click.echo(f"machine: {sup.state.value} ({sup.reason}); parked on stop: "
                    f"{'yes' if result.parked_on_stop else 'no'}; setpoints {inp.accepted} taken, "
                    f"{inp.dropped_total} dropped {dict(inp.dropped) or ''}, {inp.clipped} clipped to the soft limits")
-    faulted = sup.state in (MachineState.FAULT,) or any(a.state == AxisState.FAULT for a in result.gateway.axes.values())
+    faulted = sup.state == MachineState.FAULT or any(a.state == AxisState.FAULT for a in result.gateway.axes.values())
     sys.exit(EXIT_FAILURE if faulted else EXIT_OK)

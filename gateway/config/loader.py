@@ -14,7 +14,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
-from gateway.config.schema import SPEED_CONTROLLERS, AxisConfig, ControllerConfig, MachineConfig
+from gateway.config.schema import SPEED_CONTROLLERS, AxisConfig, MachineConfig
 from gateway.protocol.codec import signal_range
 from gateway.resources import preset_path
 

@@ -37,6 +37,14 @@ class _Contact:
     torque: float
 
 
+def resolve_sensor(sensor: str, has_load_encoder: bool) -> str:
+    """What `auto` means: the load encoder when there is one, else the configured play, fixed (the
+    motor-side estimate is not trusted by default: see the identify scenario)."""
+    if sensor == "auto":
+        return "load" if has_load_encoder else "none"
+    return sensor
+
+
 class PlayEstimate:
     def __init__(self, play: float, cfg: PlayAdaptationConfig, model: DriveModelConfig | None,
                  has_load_encoder: bool, dt: float):
@@ -44,15 +52,11 @@ class PlayEstimate:
         self._twist_filter = lag(cfg.filter_time, dt)
         self._twist_primed = False
         self.nominal = play
-        sensor = cfg.sensor
-        if sensor == "auto":  # the motor-side estimate is not trusted by default (see the identify scenario)
-            sensor = "load" if has_load_encoder else "none"
+        sensor = resolve_sensor(cfg.sensor, has_load_encoder)
         if sensor == "load" and not has_load_encoder:
             raise ValueError("adaptation.sensor is 'load' but the axis has no load encoder")
         self.sensor = sensor
         self.plus, self.minus = play / 2.0, -play / 2.0
-        self.crossings = 0  # complete gap crossings seen (motor side)
-        self.rejected = 0  # crossings whose measurement was implausible and ignored
         self._held: _Contact | None = None  # the last sample in contact on the current flank
         self._arrival: _Contact | None = None  # the first sample on the new flank, not yet confirmed
         self._t = 0.0
@@ -125,15 +129,12 @@ class PlayEstimate:
             motor_travel = fb_position - held.motor_position
             elastic = (abs(held.torque) + abs(torque)) / self.model.stiffness
             measured = held.side * (load_travel - motor_travel) - elastic
-            self.crossings += 1
             if 0.0 <= measured <= self.cfg.max_play and dt < 1.0:
                 err = measured - self.play
                 if abs(err) > self.cfg.dead_band:
                     half = 0.5 * self.cfg.gain * err
                     self.plus += half
                     self.minus -= half
-            else:
-                self.rejected += 1
             self._held = _Contact(contact, self._t, fb.motor_position, fb.motor_velocity, torque)
             return
         if held is None or contact == held.side:

@@ -48,7 +48,6 @@ class BitLayout:
                                  None if s.maximum is None else s.maximum + slack,
                                  frozenset(s.choices or ())))
         self.name, self.length, self.frame_id = message.name, message.length, message.frame_id
-        self._fields = tuple(fields)
         # per field: (name, start, mask, sign bit or 0, scale, offset) for decoding, and
         # (name, start, mask, scale, offset, low, high, choices) for encoding
         self._plan = tuple((f.name, f.start, f.mask, (1 << (f.length - 1)) if f.signed else 0, f.scale, f.offset)

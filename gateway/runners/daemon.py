@@ -88,11 +88,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             doc["timing"] = {"cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
                              "lateness_p50_s": late50, "lateness_p99_s": late99,
                              "latency_p50_s": lat50, "latency_p99_s": lat99}
-            doc["bus"] = {"frames_sent": st.frames_sent, "frames_received": st.frames_received,
-                          "send_errors": st.send_errors, "last_send_error": st.last_send_error,
-                          "receive_errors": st.receive_errors, "last_receive_error": st.last_receive_error,
-                          "error_frames": st.error_frames, "bus_off": st.bus_off,
-                          "last_bus_error": st.last_bus_error, "bad_frames": core.gateway.port.bad_frames}
+            doc["bus"] = {**st.bus_counters(), "bad_frames": core.gateway.port.bad_frames}
             doc["udp"] = {"address": f"{udp.address[0]}:{udp.address[1]}" if udp is not None else None,
                           "source": cfg.input.source}
             return doc

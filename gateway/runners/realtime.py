@@ -40,6 +40,13 @@ class RunnerStats:
 
     MAX_SAMPLES = 2_000_000
 
+    def bus_counters(self) -> dict:
+        """Frames and every kind of bus trouble counted, for summaries and the status socket."""
+        return {"frames_sent": self.frames_sent, "frames_received": self.frames_received,
+                "send_errors": self.send_errors, "last_send_error": self.last_send_error,
+                "receive_errors": self.receive_errors, "last_receive_error": self.last_receive_error,
+                "error_frames": self.error_frames, "bus_off": self.bus_off, "last_bus_error": self.last_bus_error}
+
     def lateness_percentiles(self, *ps: float) -> list[float]:
         """Lateness (s) at each percentile p, from one sort of the samples."""
         return percentiles(self.lateness, *ps)

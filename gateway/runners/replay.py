@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import can
 
 from gateway.config import MachineConfig
 from gateway.core import GatewayCore

@@ -26,26 +26,27 @@ def machine():
     return map_axes(balanced_axis(), change)
 
 
-def told(controller):
-    """The compensator with its model of the load changed to this axis'."""
+def told(controller, plant):
+    """The compensator with its model of the load, and its loop's feed-forwards, changed to this
+    axis' plant."""
     if hasattr(controller, "model"):
         controller = dataclasses.replace(controller, model=dataclasses.replace(controller.model, **LOAD))
     if hasattr(controller, "gravity"):
         controller = dataclasses.replace(controller, gravity=dataclasses.replace(controller.gravity, weight_torque=0.0))
     if controller.type in ("pid", "fuzzy_inverse", "linuxcnc"):
         loop = controller if controller.type == "pid" else controller.loop
-        loop = dataclasses.replace(loop, acceleration_ff=41.6 + LOAD["load_inertia"],
-                                   velocity_ff=4.0 + LOAD["load_viscous"])
+        loop = dataclasses.replace(loop, acceleration_ff=plant.motor_inertia + plant.load_inertia,
+                                   velocity_ff=plant.motor_viscous + plant.load_viscous)
         controller = loop if controller.type == "pid" else dataclasses.replace(controller, loop=loop)
     return controller
 
 
 def _run(progress) -> dict:
     cfg = machine()
-    lib = cfg.controllers
-    controllers = {"pid": told(lib["pid"]), "linuxcnc": told(lib["linuxcnc"]),
-                   "fuzzy_inverse": told(with_sensor(lib["fuzzy_inverse"], "load")),
-                   "torque_inverse": told(with_sensor(lib["torque_inverse"], "load"))}
+    lib, plant = cfg.controllers, cfg.axes[AXIS].plant
+    controllers = {"pid": told(lib["pid"], plant), "linuxcnc": told(lib["linuxcnc"], plant),
+                   "fuzzy_inverse": told(with_sensor(lib["fuzzy_inverse"], "load"), plant),
+                   "torque_inverse": told(with_sensor(lib["torque_inverse"], "load"), plant)}
     runs, traces = compare(cfg, AXIS, controllers, DURATION, start=START, progress=progress)
     return {
         "scenario": "friction-axis",
