@@ -87,6 +87,7 @@ def emulate(config: str | None, duration: float, faults: list[tuple[str, float]]
                                "late": st.late_ticks + st.skipped_ticks,
                                "drives": {d.name: {"state": d.state.name.lower(), "commands": d.counters.commands,
                                                    "watchdog_trips": d.counters.watchdog_trips,
+                                                   "command_alive_gaps": d.counters.command_alive_gaps,
                                                    "motor_torque": d.motor_torque,
                                                    "load_position": d.plant.theta_l}
                                           for d in core.drives.values()}}))
