@@ -41,6 +41,8 @@ def sample(session, t0: float) -> dict:
             "missed_cycles": sum(a["missed_cycles"] for a in axes.values()),
             "alive_gaps": sum(a["alive_gaps"] for a in axes.values()),
             "latency_p99_s": timing.get("latency_p99_s"),
+            "faults": {n: a["fault"] for n, a in axes.items() if a.get("fault")},
+            "reason": st.get("reason"), "events": st.get("events", []),
             "bus": st.get("bus", {})}
 
 
@@ -77,6 +79,8 @@ def main() -> int:
                       f"late {x['late_cycles']}  missed {x['missed_cycles']}  alive gaps {x['alive_gaps']}",
                       file=sys.stderr, flush=True)
                 if time.monotonic() >= end or x["state"] not in ("running", "parking", "parked"):
+                    if x["state"] not in ("running", "parking", "parked"):
+                        print(f"soak: the machine left running: {x['reason']}; {x['faults']}", file=sys.stderr)
                     break
                 time.sleep(min(args.every, max(0.0, end - time.monotonic())))
             sender.stop()
@@ -88,6 +92,7 @@ def main() -> int:
     first, last = samples[0], samples[-1]
     totals = {
         "minutes": args.minutes, "samples": len(samples), "final_state": last["state"],
+        "faults": last["faults"], "reason": last["reason"],
         "gateway_rss_mib": {"first": first["gateway_rss_kib"] / 1024, "last": last["gateway_rss_kib"] / 1024,
                             "max": max(x["gateway_rss_kib"] for x in samples) / 1024},
         "emulator_rss_mib": {"first": first["emulator_rss_kib"] / 1024, "last": last["emulator_rss_kib"] / 1024,

@@ -45,6 +45,7 @@ class DriveModel:
         self.safe_torque_off = False  # STO input active: the power stage cannot be enabled
         self._last_cmd_alive: int | None = None
         self._alive = 0  # FEEDBACK and LOAD_FEEDBACK go out together and share it
+        self.alive_frozen = False  # a fault injection: the counter stops advancing (a hung firmware task)
         self.motor_torque = 0.0  # Tm applied in the last physics step
         self.counters = DriveCounters()
 
@@ -119,7 +120,8 @@ class DriveModel:
                                    self.watchdog_tripped, self._alive)]
         if self.load_encoder is not None:
             out.append(LoadFeedback(self.node, self.load_encoder.quantise(p.theta_l), self._alive))
-        self._alive = (self._alive + 1) % 256
+        if not self.alive_frozen:
+            self._alive = (self._alive + 1) % 256
         self.counters.feedback_sent += 1
         return out
 

@@ -15,9 +15,12 @@ class Encoder:
         self._last_t = 0.0
         self.velocity = 0.0
         self.offset = 0.0  # rad added to what it reads: a fault injection (a slipped or jumping encoder)
+        self.stuck_at: float | None = None  # a fault injection: the reading frozen at this value
 
     def quantise(self, angle: float) -> float:
         """What the encoder reads at this true angle (its offset, a fault injection, included)."""
+        if self.stuck_at is not None:
+            return self.stuck_at
         return math.floor((angle + self.offset) / self.q) * self.q
 
     def sample(self, angle: float, t: float) -> tuple[float, float]:

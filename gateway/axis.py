@@ -6,8 +6,8 @@ torque, latched until an explicit reset). Every path to FAULT ends in zero torqu
 feedback silence longer than watchdog.feedback_timeout, a drive that reports Fault or sends an
 EMCY, a drive that leaves Enabled on its own, a drive that does not enable in time, a following
 error beyond watchdog.max_position_error (position loops) or watchdog.max_speed_error (speed
-loops), an encoder that jumps (a position step its reported speed does not explain), and a
-controller output that is not a finite number.
+loops), an encoder that jumps (a position step its reported speed does not explain), motor and load
+encoders that disagree (one stuck or slipping), and a controller output that is not a finite number.
 """
 
 from __future__ import annotations
@@ -54,6 +54,8 @@ class AxisStats:
     load_feedback: int = 0
     commands: int = 0
     feedback_alive_gaps: int = 0
+    feedback_lost: int = 0  # FEEDBACK frames missing, by the alive counter (a gap of k counts k − 1)
+    stale_feedback: int = 0  # frames dropped because their alive counter did not advance (duplicates, late, hung)
     missed_cycles: int = 0
     emergencies: int = 0
     peak_torque: float = 0.0
@@ -96,6 +98,9 @@ class Axis:
         self._alive = 0
         self._fb_alive: int | None = None
         self._last_control_cycle: float | None = None
+        self._twist0: float | None = None  # motor − load angle when the axis enabled
+        self._torques = (0.0, 0.0)
+        self._last_velocity = 0.0
         self.has_load_encoder = cfg.encoder.load_counts_per_rev > 0
         self.fresh = False  # FEEDBACK received since the last SYNC
         self.load_fresh = False  # LOAD_FEEDBACK received since the last SYNC
@@ -122,6 +127,7 @@ class Axis:
         self.controller.reset(torque)
         self.limiter.reset(torque)
         self.torque = torque
+        self._mark_twist()
 
     def fault(self, reason: str) -> None:
         if self.state != AxisState.FAULT:
@@ -139,8 +145,11 @@ class Axis:
         s = self.stats
         s.feedback += 1
         previous_alive = self._fb_alive
+        if self._stale(previous_alive, fb.alive):
+            return
         if previous_alive is not None and fb.alive != (previous_alive + 1) % 256:
             s.feedback_alive_gaps += 1
+            s.feedback_lost += (fb.alive - previous_alive - 1) % 256
         self._fb_alive = fb.alive
         position = self._unwrap_motor(fb.position)
         if self.last_feedback_t is not None:
@@ -161,6 +170,8 @@ class Axis:
 
     def on_load_feedback(self, lf: LoadFeedback, t: float) -> None:
         self.stats.load_feedback += 1
+        if self._stale(self._load_alive, lf.alive):
+            return
         position = self._unwrap_load(lf.position)
         if self.load_position is not None and self._last_load_t is not None:
             # no speed is reported for the load: its last step, at constant speed, is what it explains
@@ -172,6 +183,19 @@ class Axis:
         self.load_position = position
         self._last_load_t, self._load_alive = t, lf.alive
         self.load_fresh = True
+
+    def _stale(self, previous: int | None, alive: int) -> bool:
+        """A frame whose alive counter did not advance (a duplicate, one overtaken by a newer one, or
+        a drive whose counter stopped) carries nothing new: counted and dropped. An axis that is not
+        controlling takes any counter (a drive restarted); one that is must see it advance, or its
+        feedback watchdog faults it."""
+        if previous is None or not self.active:
+            return False
+        step = (alive - previous) % 256
+        if step == 0 or step > 127:
+            self.stats.stale_feedback += 1
+            return True
+        return False
 
     @property
     def ready(self) -> bool:
@@ -216,6 +240,7 @@ class Axis:
             self.limiter.reset(0.0)
             self.approach = (self.motor_velocity - reference.velocity if self.speed_loop
                              else self.motor_position - reference.position)
+            self._mark_twist()
         if self.approach:
             reference = self._approached(reference, dt)
             self.reference = reference
@@ -223,6 +248,7 @@ class Axis:
         torque = 0.0
         if self.state == AxisState.ENABLED:
             self._check_following_error(reference)
+            self._check_encoders_agree(dt)
         if self.state == AxisState.ENABLED:
             fb = AxisFeedback(self.motor_position, self.motor_velocity, self.load_position, self.torque)
             try:
@@ -271,6 +297,41 @@ class Axis:
         if self.active and abs(unexplained) > self.cfg.watchdog.max_encoder_step:
             self.fault(f"{which} encoder jumped {unexplained:+.4f} rad in {dt * 1e3:.1f} ms (beyond "
                        f"watchdog.max_encoder_step {self.cfg.watchdog.max_encoder_step:g} rad)")
+
+    def _mark_twist(self) -> None:
+        """Motor minus load angle at enabling: the encoders' relative zero (both are incremental)."""
+        self._torques = (self.torque, self.torque)  # the commands of the last two cycles
+        self._last_velocity = self.motor_velocity
+        self._twist0 = (self.motor_position - self.load_position - self.torque / self.cfg.plant.shaft.stiffness
+                        if self.has_load_encoder and self.load_position is not None else None)
+
+    def _check_encoders_agree(self, dt: float) -> None:
+        """With a load encoder, motor minus load angle (from its value at enabling) is the gap
+        position plus the gear's twist, and the twist is the shaft torque over the stiffness: the
+        torque commanded two cycles ago (the drive's delay) less what accelerated the motor. What
+        that does not explain must stay within the play and a margin; more is a stuck, slipping
+        or jumping encoder on one side."""
+        plant = self.cfg.plant
+        torque_then, self._torques = self._torques[0], (self._torques[1], self.torque)
+        acceleration = (self.motor_velocity - self._last_velocity) / dt if dt > 0.0 else 0.0
+        self._last_velocity = self.motor_velocity
+        if self._twist0 is None:
+            if self.has_load_encoder and self.load_position is not None:
+                self._mark_twist()
+            return
+        shaft_torque = torque_then - plant.motor_inertia * acceleration
+        residual = self.motor_position - self.load_position - self._twist0 - shaft_torque / plant.shaft.stiffness
+        limit = self.encoder_disagreement_limit
+        if abs(residual) > limit:
+            self.fault(f"motor and load encoders disagree by {residual:+.4f} rad beyond the twist the torque explains "
+                       f"(watchdog.max_encoder_disagreement {limit:g} rad): an encoder is stuck or slipping")
+
+    @property
+    def encoder_disagreement_limit(self) -> float:
+        wd, shaft = self.cfg.watchdog, self.cfg.plant.shaft
+        if wd.max_encoder_disagreement is not None:
+            return wd.max_encoder_disagreement
+        return shaft.backlash + 0.2 * self.cfg.limits.max_torque / shaft.stiffness
 
     def _check_following_error(self, ref: Reference) -> None:
         wd = self.cfg.watchdog

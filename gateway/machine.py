@@ -134,7 +134,8 @@ class Supervisor:
                        "torque": a.torque, "error": a.error,
                        "backlash_estimate": est.play if est is not None else None,
                        "feedback": a.stats.feedback, "commands": a.stats.commands,
-                       "missed_cycles": a.stats.missed_cycles, "alive_gaps": a.stats.feedback_alive_gaps}
+                       "missed_cycles": a.stats.missed_cycles, "alive_gaps": a.stats.feedback_alive_gaps,
+                       "stale_feedback": a.stats.stale_feedback}
         inp = self.input
         return {"state": self.state.value, "reason": self.reason, "time": t, "axes": axes,
                 "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped,

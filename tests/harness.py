@@ -22,7 +22,8 @@ class Silenced:
 class Machine:
     """Gateway and emulator cores of one config in lock-step, with a frame trace."""
 
-    def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None, supervised=False):
+    def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None, supervised=False,
+                 faults=(), seed=0):
         from emulator.core import EmulatorCore
         from gateway.core import GatewayCore
         from gateway.machine import SupervisedGateway
@@ -33,11 +34,18 @@ class Machine:
         self.supervised = SupervisedGateway(cfg) if supervised else None
         self.gateway = self.supervised.gateway if supervised else GatewayCore(cfg, MotionCue(cfg))
         self.emulator = EmulatorCore(cfg)
+        self.injector = None
+        if faults:
+            from emulator.faults import FaultInjector, parse_fault
+
+            self.injector = FaultInjector(self.emulator, [parse_fault(f) if isinstance(f, str) else f for f in faults],
+                                          seed)
         self.runner = LockStep()
         period = 1.0 / cfg.cycle_hz
         core = self.supervised or self.gateway
         gw = core if gateway_silent_after is None else Silenced(core, gateway_silent_after)
-        em = self.emulator if emulator_silent_after is None else Silenced(self.emulator, emulator_silent_after)
+        em = self.injector or self.emulator
+        em = em if emulator_silent_after is None else Silenced(em, emulator_silent_after)
         self.runner.add(gw, period)
         self.runner.add(em, period, phase=period / 2)
         self.frames = []  # (t, sender index, frame)

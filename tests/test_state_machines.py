@@ -192,10 +192,11 @@ def test_unwrapper_follows_a_32_bit_wrap():
 
 
 def _without_encoder_check(cfg):
-    """A teleported plant is also an encoder fault; with that check out of the way, the loop's own
-    error check decides."""
+    """A teleported plant is also an encoder fault (a jump, and motor and load encoders that
+    disagree); with those checks out of the way, the loop's own error check decides."""
     from gateway.bench.variants import map_axes
-    return map_axes(cfg, lambda a: dataclasses.replace(a, watchdog=dataclasses.replace(a.watchdog, max_encoder_step=10.0)))
+    return map_axes(cfg, lambda a: dataclasses.replace(a, watchdog=dataclasses.replace(
+        a.watchdog, max_encoder_step=10.0, max_encoder_disagreement=100.0)))
 
 
 def test_a_runaway_axis_faults_on_its_following_error(default_cfg):

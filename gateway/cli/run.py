@@ -73,6 +73,8 @@ def _summary(result: SessionResult, cfg) -> dict:
             "load_feedback_received": s.load_feedback,
             "missed_cycles": s.missed_cycles,
             "feedback_alive_gaps": s.feedback_alive_gaps,
+            "feedback_lost": s.feedback_lost,
+            "stale_feedback": s.stale_feedback,
             "faults": s.fault_reasons,
         }
     return {

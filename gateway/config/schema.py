@@ -315,6 +315,10 @@ class WatchdogConfig:
                                default=100.0, gt=0.0)
     max_encoder_step: float = q("rad", "fault if an encoder moves between two feedbacks by more than this beyond "
                                 "what the reported speed explains (a jumping or slipping encoder)", default=0.01, gt=0.0)
+    max_encoder_disagreement: float | None = q(
+        "rad", "with a load encoder: fault if motor minus load angle, from its value at enabling and less the "
+        "twist the shaft torque explains (the command less the motor's inertia torque, over the stiffness), "
+        "exceeds this: a stuck or slipping encoder; default play + 0.2 x max_torque / stiffness", default=None, gt=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -128,6 +128,11 @@ class Codec:
         except KeyError:
             raise CodecError(f"node {node} is not configured") from None
 
+    def identify(self, frame_id: int) -> tuple[str, int] | None:
+        """(message kind, node) of a protocol frame ID, e.g. ("FEEDBACK", 2); None outside the protocol."""
+        entry = self._by_id.get(frame_id)
+        return None if entry is None else entry[:2]
+
     # ----------------------------------------------------------------- decode
     def decode(self, frame: can.Message) -> Message | None:
         """The typed message of a frame; None for an ID outside the protocol or an unconfigured node.
