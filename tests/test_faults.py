@@ -266,3 +266,21 @@ def test_feedback_frames_in_a_trace_keep_their_types():
     m = run(["loss:p=0@0-0.001"], seconds=0.5)
     kinds = {type(msg) for t, msg in m.decoded(sender=1)}
     assert DriveFeedback in kinds and LoadFeedback in kinds
+
+
+def test_emulate_takes_fault_specs_and_files_and_refuses_bad_ones_with_exit_2(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from gateway.cli import main
+
+    table = tmp_path / "faults.toml"
+    table.write_text('[[fault]]\nkind = "drive_fault"\naxis = "front"\nstart = 0.1\n')
+    r = CliRunner().invoke(main, ["emulate", "-d", "0.3", "--inject", "loss:p=0.2", "--faults", str(table), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout.strip().splitlines()[-1])
+    assert doc["injected"]["drive_fault"] == 1 and doc["drives"]["front"]["state"] == "fault"
+    for bad in (["--inject", "loss:p=3"], ["--inject", "stale_alive:axis=nose"], ["--faults", str(tmp_path / "none.toml")]):
+        r = CliRunner().invoke(main, ["emulate", "-d", "0.1", *bad])
+        assert r.exit_code == 2 and "fault injection" in r.output, r.output
