@@ -187,6 +187,7 @@ class FaultInjector:
             axis = f.params.get("axis")
             if axis is not None and axis not in core.by_name:
                 raise FaultSpecError(f"{f.kind}: no axis {axis!r} (axes: {', '.join(core.by_name)})")
+        self._frame_faults = any(f.kind in FRAME_FAULTS or f.kind == "bus_off" for f in self.faults)
         self._nodes = [core.by_name[f["axis"]].node if f["axis"] is not None else None for f in self.faults]
         self._rng = random.Random(seed)
         # state per fault, by its index in the schedule (two equal specs are two faults)
@@ -273,6 +274,8 @@ class FaultInjector:
 
     def _filter(self, frame: can.Message, t: float, direction: str) -> list[can.Message]:
         """The frames that get through the active frame faults (and bus-off) in this direction."""
+        if not self._frame_faults:
+            return [frame]
         ident = self.codec.identify(frame.arbitration_id)
         node = ident[1] if ident else None
         frames = [frame]

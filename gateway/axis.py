@@ -99,7 +99,8 @@ class Axis:
         self._fb_alive: int | None = None
         self._last_control_cycle: float | None = None
         self._twist0: float | None = None  # motor − load angle when the axis enabled
-        self._torques = (0.0, 0.0)
+        self._applied_torque = 0.0  # the drive's torque, as the command through its delay and lag
+        self._disagreeing = 0.0  # s the encoders have disagreed for
         self._last_velocity = 0.0
         self.has_load_encoder = cfg.encoder.load_counts_per_rev > 0
         self.fresh = False  # FEEDBACK received since the last SYNC
@@ -300,7 +301,7 @@ class Axis:
 
     def _mark_twist(self) -> None:
         """Motor minus load angle at enabling: the encoders' relative zero (both are incremental)."""
-        self._torques = (self.torque, self.torque)  # the commands of the last two cycles
+        self._applied_torque = self.torque
         self._last_velocity = self.motor_velocity
         self._twist0 = (self.motor_position - self.load_position - self.torque / self.cfg.plant.shaft.stiffness
                         if self.has_load_encoder and self.load_position is not None else None)
@@ -308,21 +309,28 @@ class Axis:
     def _check_encoders_agree(self, dt: float) -> None:
         """With a load encoder, motor minus load angle (from its value at enabling) is the gap
         position plus the gear's twist, and the twist is the shaft torque over the stiffness: the
-        torque commanded two cycles ago (the drive's delay) less what accelerated the motor. What
-        that does not explain must stay within the play and a margin; more is a stuck, slipping
-        or jumping encoder on one side."""
-        plant = self.cfg.plant
-        torque_then, self._torques = self._torques[0], (self._torques[1], self.torque)
+        commanded torque through the drive's delay and lag (a first-order lag of their sum) less
+        what accelerated the motor. What that does not explain must stay within the play and a
+        margin; more, for longer than watchdog.encoder_disagreement_time, is a stuck, slipping or
+        jumping encoder on one side."""
+        plant, drive = self.cfg.plant, self.cfg.drive
         acceleration = (self.motor_velocity - self._last_velocity) / dt if dt > 0.0 else 0.0
         self._last_velocity = self.motor_velocity
+        applied = self._applied_torque
+        tau = drive.delay + drive.lag
+        self._applied_torque += (self.torque - applied) * (1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0)
         if self._twist0 is None:
             if self.has_load_encoder and self.load_position is not None:
                 self._mark_twist()
             return
-        shaft_torque = torque_then - plant.motor_inertia * acceleration
+        shaft_torque = applied - plant.motor_inertia * acceleration
         residual = self.motor_position - self.load_position - self._twist0 - shaft_torque / plant.shaft.stiffness
         limit = self.encoder_disagreement_limit
-        if abs(residual) > limit:
+        if abs(residual) <= limit:
+            self._disagreeing = 0.0
+            return
+        self._disagreeing += dt  # a crossing's transient passes; a stuck or slipped encoder stays
+        if self._disagreeing > self.cfg.watchdog.encoder_disagreement_time + 1e-9:
             self.fault(f"motor and load encoders disagree by {residual:+.4f} rad beyond the twist the torque explains "
                        f"(watchdog.max_encoder_disagreement {limit:g} rad): an encoder is stuck or slipping")
 
@@ -331,7 +339,7 @@ class Axis:
         wd, shaft = self.cfg.watchdog, self.cfg.plant.shaft
         if wd.max_encoder_disagreement is not None:
             return wd.max_encoder_disagreement
-        return shaft.backlash + 0.2 * self.cfg.limits.max_torque / shaft.stiffness
+        return shaft.backlash + 0.3 * self.cfg.limits.max_torque / shaft.stiffness
 
     def _check_following_error(self, ref: Reference) -> None:
         wd = self.cfg.watchdog

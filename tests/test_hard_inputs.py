@@ -99,3 +99,29 @@ def test_after_the_fuzz_every_axis_is_either_still_controlled_or_safely_faulted(
         assert a.state in (AxisState.ENABLED, AxisState.FAULT)
         if a.state == AxisState.FAULT:
             assert a.torque == 0.0
+
+
+@lru_cache(maxsize=1)
+def setpoint_input():
+    from gateway.config import load_preset
+    from gateway.motion.setpoint_input import SetpointInput
+    return SetpointInput(load_preset("motion-base-3dof"))
+
+
+@settings(max_examples=3000, deadline=None)
+@given(data=st.one_of(
+    st.binary(max_size=64),
+    st.builds(lambda body: b"LGSP" + body, st.binary(max_size=40)),
+    st.builds(lambda vals, seq: __import__("gateway.motion.setpoints", fromlist=["x"]).encode_native(vals, seq),
+              st.lists(st.floats(width=32), max_size=6), st.integers(0, 2**32 - 1)),
+    st.text(max_size=40).map(lambda s: s.encode("utf-8", "surrogatepass")),
+))
+def test_any_datagram_is_taken_within_the_soft_limits_or_counted_as_dropped(data):
+    inp = setpoint_input()
+    before = inp.accepted + inp.dropped_total
+    taken = inp.on_datagram(data, 1.0)
+    assert inp.accepted + inp.dropped_total == before + 1
+    if taken:
+        for name, value in inp.targets.items():
+            m = inp.motion[name]
+            assert m.soft_min <= value <= m.soft_max

@@ -11,6 +11,7 @@ from gateway.cli.busload import busload
 from gateway.cli.config_cmd import config
 from gateway.cli.emulate import emulate
 from gateway.cli.monitor import monitor, record
+from gateway.cli.plot import plot
 from gateway.cli.replay import replay
 from gateway.cli.operate import arm, estop, park, reset, status
 from gateway.cli.run import run
@@ -40,5 +41,5 @@ main.add_command(emulate)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)
-for _cmd in (status, arm, park, estop, reset, send_motion, busload, monitor, record, replay):
+for _cmd in (status, arm, park, estop, reset, send_motion, busload, monitor, record, replay, plot):
     main.add_command(_cmd)

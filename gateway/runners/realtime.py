@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import threading
 import time
-from array import array
 from dataclasses import dataclass, field
 from typing import Callable
 
 import can
 
+from gateway.runners.histogram import DurationHistogram
 from gateway.runners.node import Core
 
 
@@ -35,10 +35,8 @@ class RunnerStats:
     error_frames: int = 0  # CAN error frames the interface reported
     bus_off: int = 0  # of them, the controller went bus-off
     last_bus_error: str = ""
-    lateness: array = field(default_factory=lambda: array("d"))  # s, one per tick (bounded)
-    latency: array = field(default_factory=lambda: array("d"))  # s, frame in (its timestamp) to reply sent
-
-    MAX_SAMPLES = 2_000_000
+    lateness: DurationHistogram = field(default_factory=DurationHistogram)  # s, one per tick
+    latency: DurationHistogram = field(default_factory=DurationHistogram)  # s, frame in (its timestamp) to reply sent
 
     def bus_counters(self) -> dict:
         """Frames and every kind of bus trouble counted, for summaries and the status socket."""
@@ -49,11 +47,11 @@ class RunnerStats:
 
     def lateness_percentiles(self, *ps: float) -> list[float]:
         """Lateness (s) at each percentile p, from one sort of the samples."""
-        return percentiles(self.lateness, *ps)
+        return self.lateness.percentiles(*ps)
 
     def latency_percentiles(self, *ps: float) -> list[float]:
         """Frame-in to frame-out latency (s) at each percentile p."""
-        return percentiles(self.latency, *ps)
+        return self.latency.percentiles(*ps)
 
 
 def percentiles(samples, *ps: float) -> list[float]:
@@ -128,9 +126,13 @@ class RealTimeRunner:
             if stop is not None and stop.is_set():
                 break
             if now >= next_tick:
+                if now - next_tick > self.late_threshold:
+                    # the loop itself was held up (the host, a slow request): what arrived meanwhile
+                    # is taken first, so a core does not judge its peers silent for our delay
+                    self._drain()
+                    now = self.now()
                 late = now - next_tick
-                if len(st.lateness) < st.MAX_SAMPLES:
-                    st.lateness.append(late)
+                st.lateness.record(late)
                 if late > self.late_threshold:
                     st.late_ticks += 1
                 if on_tick is not None:
@@ -144,31 +146,43 @@ class RealTimeRunner:
                     st.skipped_ticks += missed
                     next_tick += missed * self.period
                 continue
-            try:
-                frame = self.bus.recv(timeout=max(0.0, next_tick - now))
-            except (can.CanError, OSError) as exc:  # e.g. the interface went down: count, wait, go on
-                st.receive_errors += 1
-                st.last_receive_error = str(exc)
-                time.sleep(max(0.0, min(self.period, next_tick - self.now())))
-                continue
-            if frame is None:
-                continue
-            t = self.now()
-            st.frames_received += 1
-            if frame.is_error_frame:  # the interface's report of a bus problem: counted, said, not fed to the core
-                st.error_frames += 1
-                st.last_bus_error = describe_error_frame(frame)
-                if frame.arbitration_id & CAN_ERR_BUSOFF:
-                    st.bus_off += 1
-                continue
-            stamp = frame.timestamp
-            if self.log is not None:
-                frame.timestamp, frame.is_rx, frame.channel = self._epoch + t, True, self.channel
-                self.log(frame)
-            out = self.core.on_frame(frame, t)
-            if out:
-                self._send(out, t)
-                if stamp and len(st.latency) < st.MAX_SAMPLES:
-                    st.latency.append(time.time() - stamp)
+            self._receive(max(0.0, next_tick - now))
         self._next_tick = next_tick
         return st
+
+    def _drain(self, limit: int = 256) -> None:
+        """Take the frames already waiting (at most `limit`), without blocking."""
+        for _ in range(limit):
+            if not self._receive(0.0):
+                return
+
+    def _receive(self, timeout: float) -> bool:
+        """Wait up to `timeout` for one frame and hand it to the core; False if none came."""
+        st = self.stats
+        try:
+            frame = self.bus.recv(timeout=timeout)
+        except (can.CanError, OSError) as exc:  # e.g. the interface went down: count, wait, go on
+            st.receive_errors += 1
+            st.last_receive_error = str(exc)
+            time.sleep(max(0.0, min(self.period, timeout)))
+            return False
+        if frame is None:
+            return False
+        t = self.now()
+        st.frames_received += 1
+        if frame.is_error_frame:  # the interface's report of a bus problem: counted, said, not fed to the core
+            st.error_frames += 1
+            st.last_bus_error = describe_error_frame(frame)
+            if frame.arbitration_id & CAN_ERR_BUSOFF:
+                st.bus_off += 1
+            return True
+        stamp = frame.timestamp
+        if self.log is not None:
+            frame.timestamp, frame.is_rx, frame.channel = self._epoch + t, True, self.channel
+            self.log(frame)
+        out = self.core.on_frame(frame, t)
+        if out:
+            self._send(out, t)
+            if stamp:
+                st.latency.record(time.time() - stamp)
+        return True
