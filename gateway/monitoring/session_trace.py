@@ -3,9 +3,10 @@
 Every frame is decoded with the protocol's codec (so with the DBC). Per axis: the drive's
 motor position and speed, the load position where there is a load encoder, the commanded
 torque and Enable, and the EMCY times. Positions are unwrapped and the load's is referred to
-the motor's at the first pair, so motor − load shows the gap and the twist. Gap crossings are
-the commanded torque's sign changes (with a hysteresis of 1 % of the rated torque): each one
-takes the gear from one flank across its play to the other.
+the motor's at the first pair, so motor − load shows the gap and the twist. A gap crossing is
+motor − load moving from one flank to the other: past a quarter of the play beyond the middle
+of its range, on the other side (with a load encoder); without one, a sign change of the
+commanded torque beyond 5 % of the rated torque, which is what makes the gear cross.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ class AxisSeries:
     name: str
     node: int
     rated_torque: float
+    play: float  # rad, the configured total play
     feedback_t: list = field(default_factory=list)
     motor: list = field(default_factory=list)  # rad, at the output
     speed: list = field(default_factory=list)  # rad/s
@@ -47,19 +49,13 @@ class AxisSeries:
         return self.arrays("load_t"), d - d[0]
 
     def crossings(self) -> np.ndarray:
-        """Times the commanded torque changed sign (hysteresis 1 % of rated torque)."""
-        band = 0.01 * self.rated_torque
-        out, side = [], 0
-        for t, q, en in zip(self.command_t, self.torque, self.enable):
-            if not en:
-                side = 0
-                continue
-            s = 1 if q > band else -1 if q < -band else 0
-            if s and side and s != side:
-                out.append(t)
-            if s:
-                side = s
-        return np.asarray(out)
+        """Times the gear crossed its play (see the module's docstring)."""
+        t, d = self.gap()
+        if len(d) and self.play > 0.0:
+            middle, band = 0.5 * (d.max() + d.min()), 0.25 * self.play
+            return _sign_changes(t, d - middle, band, np.ones(len(d), dtype=bool))
+        return _sign_changes(self.arrays("command_t"), self.arrays("torque"), 0.05 * self.rated_torque,
+                             np.asarray(self.enable, dtype=bool))
 
     def summary(self) -> dict:
         tq = self.arrays("torque")
@@ -72,10 +68,25 @@ class AxisSeries:
                 "emergencies": len(self.emcy_t)}
 
 
+def _sign_changes(t, x, band: float, valid) -> np.ndarray:
+    """Times x went from beyond +band to beyond −band or back (where valid)."""
+    out, side = [], 0
+    for ti, xi, ok in zip(t, x, valid):
+        if not ok:
+            side = 0
+            continue
+        s = 1 if xi > band else -1 if xi < -band else 0
+        if s and side and s != side:
+            out.append(ti)
+        if s:
+            side = s
+    return np.asarray(out)
+
+
 class SessionTrace:
     def __init__(self, cfg: MachineConfig):
         self.codec = codec_for(cfg)
-        self.axes = {ax.node: AxisSeries(name, ax.node, ax.drive.rated_torque) for name, ax in cfg.axes.items()}
+        self.axes = {ax.node: AxisSeries(name, ax.node, ax.drive.rated_torque, ax.plant.shaft.backlash) for name, ax in cfg.axes.items()}
         self._unwrap = {n: (Unwrapper(self.codec.position_span(n)), Unwrapper(self.codec.load_position_span(n)))
                         for n in self.axes}
         self.t0: float | None = None
