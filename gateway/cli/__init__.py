@@ -11,6 +11,7 @@ from gateway.cli.busload import busload
 from gateway.cli.config_cmd import config
 from gateway.cli.emulate import emulate
 from gateway.cli.monitor import monitor, record
+from gateway.cli.identify import identify
 from gateway.cli.plot import plot
 from gateway.cli.replay import replay
 from gateway.cli.operate import arm, estop, park, reset, status
@@ -41,5 +42,5 @@ main.add_command(emulate)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)
-for _cmd in (status, arm, park, estop, reset, send_motion, busload, monitor, record, replay, plot):
+for _cmd in (status, arm, park, estop, reset, send_motion, busload, monitor, record, replay, plot, identify):
     main.add_command(_cmd)

@@ -1,0 +1,129 @@
+"""lashgate identify: the guarded identification routine on one axis."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+
+import click
+
+from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals
+
+
+@click.command(short_help="Measure an axis' play (and rough stiffness and inertia) with guarded slow reversals.")
+@config_option
+@click.option("--axis", "axis_name", required=True, metavar="NAME", help="The axis to identify.")
+@click.option("--max-torque", type=click.FloatRange(min=0.0, min_open=True), default=None,
+              help="Torque limit during the routine, N·m (default: a quarter of the axis' max_torque).")
+@click.option("--amplitude", type=click.FloatRange(min=0.0, min_open=True, max=0.1), default=0.01, show_default=True,
+              help="Stroke each side of where the axis stands, rad.")
+@click.option("--speed", type=click.FloatRange(min=0.001, max=0.2), default=0.02, show_default=True,
+              help="Stroke speed, rad/s (slow: the load must nearly stop at each reversal).")
+@click.option("--reversals", type=click.IntRange(min=2, max=100), default=6, show_default=True)
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the config fragment here (default: print it).")
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
+def identify(config: str | None, axis_name: str, max_torque: float | None, amplitude: float, speed: float,
+             reversals: int, output: Path | None, as_json: bool) -> None:
+    """Run a guarded identification on one axis and write what it measured as a config fragment.
+
+    The axis runs slow strokes of ±AMPLITUDE about where it stands under the plain PID (no
+    compensator), at most MAX-TORQUE, then a small 4 Hz sine; every watchdog stays armed, any
+    fault aborts at zero torque, and the axis is disabled at the end. From the recording:
+
+    \b
+    - the play from the load encoder: motor − load on the up strokes against the down strokes
+      (within 1 % of the truth on the emulator for 0.5x, 1x and 2x the nominal play);
+    - the play from the motor side only: the motor's travel across each reversal (experimental:
+      18 % to 74 % of the truth on the emulator, the flank held by a few N·m of friction);
+    - rough stiffness and inertias from the sine (see the fragment's comments for their errors).
+
+    With the config's bus on `virtual` it runs against the built-in emulator in simulated time;
+    otherwise on the bus in real time, against the drives. Ctrl-C stops at zero torque.
+    """
+    from gateway.identify.estimate import IdentificationError
+    from gateway.identify.excitation import ExcitationSettings
+    from gateway.identify.fragment import fragment
+    from gateway.identify.routine import Identification, IdentifyRefused, IdentifySettings
+
+    cfg = resolve_config(config)
+    settings = IdentifySettings(dataclasses.replace(ExcitationSettings(), amplitude=amplitude, speed=speed,
+                                                    reversals=reversals), max_torque=max_torque)
+    if output is not None and not output.parent.is_dir():
+        fail_usage(f"--output: no directory {output.parent}")
+    try:
+        idn = Identification(cfg, axis_name, settings)
+    except IdentifyRefused as exc:
+        fail_usage(str(exc))
+    emulated = cfg.bus.interface == "virtual"
+    duration = settings.excitation.duration + 2.0
+    click.echo(f"lashgate identify: axis {axis_name}, ±{amplitude:g} rad at {speed:g} rad/s, {reversals} reversals, "
+               f"then a 4 Hz sine; torque limit {idn.axis.cfg.limits.max_torque:g} N·m; "
+               f"{'the built-in emulator, simulated time' if emulated else f'{cfg.bus.interface}:{cfg.bus.channel}, real time'}"
+               f" (about {duration:.0f} s)", err=True)
+    if emulated:
+        _run_emulated(idn, duration)
+    else:
+        _run_live(idn, cfg, duration)
+    if idn.aborted:
+        fail_runtime(f"identification aborted: {idn.aborted} (the axis is at zero torque)")
+    try:
+        result = idn.result()
+    except IdentificationError as exc:
+        limit = idn.axis.cfg.limits.max_torque
+        held = any(abs(r[4]) >= 0.99 * limit for r in idn.rows)
+        fail_runtime(f"identification failed: {exc}" + (f" (the torque stood at the {limit:g} N·m limit: "
+                                                         "is --max-torque too small?)" if held else ""))
+    text = fragment(axis_name, result, "emulated" if emulated else f"{cfg.bus.interface}:{cfg.bus.channel}",
+                    time.strftime("%Y-%m-%d %H:%M"))
+    if output is not None:
+        output.write_text(text)
+        click.echo(f"lashgate identify: fragment written to {output}", err=True)
+    if as_json:
+        click.echo(json.dumps({"axis": axis_name, "emulated": emulated, **result}, indent=2))
+    elif output is None:
+        click.echo(text, nl=False)
+    sys.exit(EXIT_OK)
+
+
+def _run_emulated(idn, duration: float) -> None:
+    from emulator.core import EmulatorCore
+    from gateway.runners.lockstep import LockStep
+
+    period = 1.0 / idn.cfg.cycle_hz
+    runner = LockStep()
+    runner.add(idn, period)
+    runner.add(EmulatorCore(idn.cfg), period, phase=period / 2)
+    with click.progressbar(length=int(duration), label="identifying", file=sys.stderr) as bar:
+        t = 0.0
+        while t < duration and not idn.done:
+            t += 1.0
+            runner.run_until(t)
+            bar.update(1)
+    runner.run_until(runner.t + 0.05)  # the disabling commands go out
+
+
+def _run_live(idn, cfg, duration: float) -> None:
+    from gateway.runners.bus import BusOpenError, open_bus
+    from gateway.runners.realtime import RealTimeRunner
+
+    try:
+        bus = open_bus(cfg.bus)
+    except BusOpenError as exc:
+        fail_runtime(str(exc))
+    stop = threading.Event()
+    period = 1.0 / cfg.cycle_hz
+    runner = RealTimeRunner(idn, bus, period, channel=cfg.bus.channel)
+    try:
+        with stop_on_signals(stop):
+            runner.run(duration, stop, lambda t: stop.set() if idn.done else None)
+    finally:
+        if not idn.done:
+            idn.aborted = idn.aborted or "stopped before the end"
+        idn.gateway.disable()
+        runner.run(runner.now() + 10 * period)  # zero torque, Enable=0 on the wire
+        bus.shutdown()

@@ -1,0 +1,1 @@
+"""lashgate identify: a guarded identification routine (excitation, recording, estimation)."""

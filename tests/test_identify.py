@@ -1,0 +1,74 @@
+"""lashgate identify: the guarded routine against the emulator with a known play."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+
+import pytest
+from click.testing import CliRunner
+
+from emulator.core import EmulatorCore
+from emulator.faults import FaultInjector, parse_fault
+from gateway.axis import AxisState
+from gateway.bench.variants import with_shaft
+from gateway.cli import main
+from gateway.config import load_preset
+from gateway.identify.routine import Identification, IdentifyRefused, IdentifySettings
+from gateway.protocol import TorqueCommand
+from gateway.runners.lockstep import LockStep
+
+CFG = load_preset("motion-base-3dof")
+NOMINAL = CFG.axes["front"].plant.shaft.backlash
+
+
+def identified(cfg, faults=()):
+    idn = Identification(cfg, "front")
+    em = EmulatorCore(idn.cfg)
+    period = 1.0 / cfg.cycle_hz
+    runner = LockStep()
+    runner.add(idn, period)
+    runner.add(FaultInjector(em, [parse_fault(f) for f in faults]) if faults else em, period, phase=period / 2)
+    commands = []
+    runner.trace = lambda t, s, f: commands.append(idn.gateway.codec.decode(f)) if s == 0 and f.arbitration_id == 0x201 else None
+    runner.run_until(idn.settings.excitation.duration + 2.0)
+    return idn, em, [c for c in commands if isinstance(c, TorqueCommand)]
+
+
+@pytest.mark.parametrize("factor", [0.5, 2.0])
+def test_the_load_encoder_play_comes_within_2_percent_of_a_known_play(factor):
+    idn, em, commands = identified(with_shaft(CFG, backlash=NOMINAL * factor))
+    assert idn.done and idn.aborted is None
+    play = idn.result()["load_encoder"]["play"]
+    assert play == pytest.approx(NOMINAL * factor, rel=0.02)
+    limit = 0.25 * CFG.axes["front"].limits.max_torque
+    assert max(abs(c.torque) for c in commands) <= limit + 0.06
+    assert not commands[-1].enable and commands[-1].torque == 0.0  # disabled at the end
+    assert em.drives[1].motor_torque == 0.0
+
+
+def test_a_fault_during_the_routine_aborts_it_at_zero_torque():
+    idn, em, commands = identified(CFG, faults=["drive_fault:axis=front@3"])
+    assert idn.aborted and "EMCY" in idn.aborted
+    assert idn.axis.state == AxisState.FAULT and commands[-1].torque == 0.0 and not commands[-1].enable
+
+
+def test_the_routine_refuses_what_it_cannot_guard():
+    with pytest.raises(IdentifyRefused, match="no axis"):
+        Identification(CFG, "nose")
+    with pytest.raises(IdentifyRefused, match="max-torque"):
+        Identification(CFG, "front", IdentifySettings(max_torque=1e6))
+    with pytest.raises(IdentifyRefused, match="speed loop"):
+        Identification(load_preset("tue-dct-2006"), "motor")
+
+
+def test_identify_writes_a_fragment_that_reads_as_toml(tmp_path):
+    out = tmp_path / "front.toml"
+    r = CliRunner().invoke(main, ["identify", "--axis", "front", "-o", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    frag = tomllib.loads(out.read_text())
+    assert frag["axis"]["front"]["plant"]["shaft"]["backlash"] == pytest.approx(doc["load_encoder"]["play"], rel=1e-3)
+    assert doc["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
+    r = CliRunner().invoke(main, ["identify", "--axis", "front", "--max-torque", "5"])
+    assert r.exit_code == 1 and "max-torque too small" in r.output
