@@ -82,6 +82,19 @@ def _wrap_int32(counts: int) -> int:
 
 _DRIVE_STATES = tuple(DriveState(v) for v in range(3))
 
+# the signals of each kind, in the order the DBC lists them (checked when a Codec is made: the
+# per-frame code packs and unpacks by position)
+SIGNALS = {
+    "SYNC": ("SyncCounter",),
+    "GATEWAY_HEARTBEAT": ("NmtState", "GatewayState"),
+    "FEEDBACK": ("MotorPosition", "MotorVelocity", "DriveState", "TorqueSaturated", "WatchdogTripped", "AliveCounter"),
+    "LOAD_FEEDBACK": ("LoadPosition", "AliveCounter"),
+    "COMMAND": ("TargetTorque", "Enable", "FaultReset", "AliveCounter"),
+    "EMCY": ("ErrorCode", "ErrorRegister"),
+    "HEARTBEAT": ("NmtState",),
+    "SETPOINT": ("TargetPosition", "SetpointCounter"),
+}
+
 
 class Codec:
     """Encode and decode lashgate frames for the configured nodes."""
@@ -101,6 +114,8 @@ class Codec:
             else:
                 kind, node = m.name, 0
             layout = BitLayout(m)
+            if SIGNALS.get(kind) != layout.names:
+                raise CodecError(f"{m.name}: signals {layout.names}, expected {SIGNALS.get(kind)} in this order")
             self._by_id[m.frame_id] = (kind, node, layout)
             self._by_kind[(kind, node)] = layout
         self._decoders: dict[str, Callable[[int, dict], Message]] = {
@@ -149,116 +164,90 @@ class Codec:
             raise CodecError(f"{m.name}: error or remote frame")
         if len(frame.data) != m.length:
             raise CodecError(f"{m.name}: DLC {len(frame.data)}, expected {m.length}")
-        values = m.decode(frame.data)
-        return self._decoders[kind](node, values)
+        return self._decoders[kind](node, m.unpack(frame.data))
 
-    def _dec_sync(self, node: int, v: dict) -> Sync:
-        return Sync(int(v["SyncCounter"]))
+    # the decoders take the signals in the DBC's order, checked against SIGNALS at start
+    def _dec_sync(self, node: int, v: tuple) -> Sync:
+        return Sync(int(v[0]))
 
-    def _dec_gateway_heartbeat(self, node: int, v: dict) -> GatewayHeartbeat:
+    def _dec_gateway_heartbeat(self, node: int, v: tuple) -> GatewayHeartbeat:
         try:
-            return GatewayHeartbeat(NmtState(int(v["NmtState"])), GatewayState(int(v["GatewayState"])))
+            return GatewayHeartbeat(NmtState(int(v[0])), GatewayState(int(v[1])))
         except ValueError as exc:
             raise CodecError(f"GATEWAY_HEARTBEAT: {exc}") from None
 
-    def _dec_feedback(self, node: int, v: dict) -> DriveFeedback:
+    def _dec_feedback(self, node: int, v: tuple) -> DriveFeedback:
         s = self.scalings[node]
-        raw_state = int(v["DriveState"])
-        if raw_state not in (0, 1, 2):
+        position, velocity, raw_state, saturated, tripped, alive = v
+        if raw_state > 2:
             raise CodecError(f"FEEDBACK_{node}: reserved DriveState {raw_state}")
-        return DriveFeedback(
-            node=node,
-            position=int(v["MotorPosition"]) * s.motor_rad_per_count,
-            velocity=float(v["MotorVelocity"]) / s.gear_ratio,
-            state=_DRIVE_STATES[raw_state],
-            torque_saturated=bool(v["TorqueSaturated"]),
-            watchdog_tripped=bool(v["WatchdogTripped"]),
-            alive=int(v["AliveCounter"]),
-        )
+        return DriveFeedback(node, position * s.motor_rad_per_count, velocity / s.gear_ratio,
+                             _DRIVE_STATES[raw_state], saturated == 1, tripped == 1, alive)
 
-    def _dec_load_feedback(self, node: int, v: dict) -> LoadFeedback:
+    def _dec_load_feedback(self, node: int, v: tuple) -> LoadFeedback:
         s = self.scalings[node]
         if not s.load_counts_per_rev:
             raise CodecError(f"LOAD_FEEDBACK_{node}: node {node} has no load encoder configured")
-        return LoadFeedback(node, int(v["LoadPosition"]) * s.load_rad_per_count, int(v["AliveCounter"]))
+        return LoadFeedback(node, v[0] * s.load_rad_per_count, v[1])
 
-    def _dec_command(self, node: int, v: dict) -> TorqueCommand:
-        s = self.scalings[node]
-        return TorqueCommand(
-            node=node,
-            torque=float(v["TargetTorque"]) * 1e-3 * s.rated_torque,
-            enable=bool(v["Enable"]),
-            fault_reset=bool(v["FaultReset"]),
-            alive=int(v["AliveCounter"]),
-        )
+    def _dec_command(self, node: int, v: tuple) -> TorqueCommand:
+        torque, enable, reset, alive = v
+        return TorqueCommand(node, torque * 1e-3 * self.scalings[node].rated_torque, enable == 1, reset == 1, alive)
 
-    def _dec_emcy(self, node: int, v: dict) -> Emergency:
-        return Emergency(node, int(v["ErrorCode"]), int(v["ErrorRegister"]))
+    def _dec_emcy(self, node: int, v: tuple) -> Emergency:
+        return Emergency(node, int(v[0]), int(v[1]))
 
-    def _dec_heartbeat(self, node: int, v: dict) -> Heartbeat:
+    def _dec_heartbeat(self, node: int, v: tuple) -> Heartbeat:
         try:
-            return Heartbeat(node, NmtState(int(v["NmtState"])))
+            return Heartbeat(node, NmtState(int(v[0])))
         except ValueError as exc:
             raise CodecError(f"HEARTBEAT_{node}: {exc}") from None
 
-    def _dec_setpoint(self, node: int, v: dict) -> AxisSetpoint:
-        return AxisSetpoint(node, float(v["TargetPosition"]), int(v["SetpointCounter"]))
+    def _dec_setpoint(self, node: int, v: tuple) -> AxisSetpoint:
+        return AxisSetpoint(node, float(v[0]), int(v[1]))
 
     # ----------------------------------------------------------------- encode
     def encode(self, msg: Message, timestamp: float = 0.0) -> can.Message:
         """The frame of a typed message. Raises CodecError if a value does not fit its signal."""
-        if isinstance(msg, Sync):
-            kind, node, values = "SYNC", 0, {"SyncCounter": msg.counter}
-        elif isinstance(msg, GatewayHeartbeat):
-            kind, node = "GATEWAY_HEARTBEAT", 0
-            values = {"NmtState": int(msg.nmt_state), "GatewayState": int(msg.state)}
-        elif isinstance(msg, DriveFeedback):
+        # values in the DBC's signal order (SIGNALS)
+        cls = type(msg)
+        if cls is TorqueCommand:
+            s = self._scaling(msg.node)
+            kind, node = "COMMAND", msg.node
+            values = (_on_step(msg.torque / s.rated_torque * 1e3, self._torque_step), int(msg.enable),
+                      int(msg.fault_reset), msg.alive)
+        elif cls is DriveFeedback:
             s = self._scaling(msg.node)
             kind, node = "FEEDBACK", msg.node
-            values = {
-                "MotorPosition": _wrap_int32(round(msg.position / s.motor_rad_per_count)),
-                "MotorVelocity": _on_step(msg.velocity * s.gear_ratio, self._velocity_step),
-                "DriveState": int(msg.state),
-                "TorqueSaturated": int(msg.torque_saturated),
-                "WatchdogTripped": int(msg.watchdog_tripped),
-                "AliveCounter": msg.alive,
-            }
-        elif isinstance(msg, LoadFeedback):
+            values = (_wrap_int32(round(msg.position / s.motor_rad_per_count)),
+                      _on_step(msg.velocity * s.gear_ratio, self._velocity_step), int(msg.state),
+                      int(msg.torque_saturated), int(msg.watchdog_tripped), msg.alive)
+        elif cls is LoadFeedback:
             s = self._scaling(msg.node)
             if not s.load_counts_per_rev:
                 raise CodecError(f"node {msg.node} has no load encoder configured")
             kind, node = "LOAD_FEEDBACK", msg.node
-            values = {
-                "LoadPosition": _wrap_int32(round(msg.position / s.load_rad_per_count)),
-                "AliveCounter": msg.alive,
-            }
-        elif isinstance(msg, TorqueCommand):
-            s = self._scaling(msg.node)
-            kind, node = "COMMAND", msg.node
-            values = {
-                "TargetTorque": _on_step(msg.torque / s.rated_torque * 1e3, self._torque_step),
-                "Enable": int(msg.enable),
-                "FaultReset": int(msg.fault_reset),
-                "AliveCounter": msg.alive,
-            }
-        elif isinstance(msg, Emergency):
+            values = (_wrap_int32(round(msg.position / s.load_rad_per_count)), msg.alive)
+        elif cls is Sync:
+            kind, node, values = "SYNC", 0, (msg.counter,)
+        elif cls is GatewayHeartbeat:
+            kind, node, values = "GATEWAY_HEARTBEAT", 0, (int(msg.nmt_state), int(msg.state))
+        elif cls is Emergency:
             self._scaling(msg.node)
-            kind, node = "EMCY", msg.node
-            values = {"ErrorCode": msg.error_code, "ErrorRegister": msg.error_register}
-        elif isinstance(msg, Heartbeat):
+            kind, node, values = "EMCY", msg.node, (msg.error_code, msg.error_register)
+        elif cls is Heartbeat:
             self._scaling(msg.node)
-            kind, node, values = "HEARTBEAT", msg.node, {"NmtState": int(msg.state)}
-        elif isinstance(msg, AxisSetpoint):
+            kind, node, values = "HEARTBEAT", msg.node, (int(msg.state),)
+        elif cls is AxisSetpoint:
             self._scaling(msg.node)
-            kind, node = "SETPOINT", msg.node
-            values = {"TargetPosition": _on_step(msg.position, 1e-6), "SetpointCounter": msg.counter}
+            kind, node, values = "SETPOINT", msg.node, (_on_step(msg.position, 1e-6), msg.counter)
         else:
             raise CodecError(f"not a lashgate message: {msg!r}")
         m = self._by_kind.get((kind, node))
         if m is None:
             raise CodecError(f"no {kind} message for node {node} in the DBC")
         try:
-            data = m.encode(values)
+            data = m.pack(values)
         except (LayoutError, ValueError, KeyError, TypeError) as exc:
             raise CodecError(f"{m.name}: {exc}") from None
         return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False,

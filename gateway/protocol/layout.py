@@ -57,25 +57,57 @@ class BitLayout:
                                    -inf if f.minimum is None else f.minimum, inf if f.maximum is None else f.maximum,
                                    f.choices) for f in fields)
 
+        self.names = tuple(f.name for f in fields)
+        self._unpack = self._compile_unpack(fields)
+        self._pack = self._compile_pack(fields)
+
+    # Each message gets its own decode and encode function, generated once from its fields: one
+    # expression per field and no loop, which is most of the per-frame cost of a generic packer.
+    def _compile_unpack(self, fields):
+        lines = ["def unpack(data):", "    raw = int.from_bytes(data, 'little')"]
+        out = []
+        for k, f in enumerate(fields):
+            lines.append(f"    v{k} = (raw >> {f.start}) & {f.mask}")
+            if f.signed:
+                lines.append(f"    if v{k} & {1 << (f.length - 1)}: v{k} -= {1 << f.length}")
+            out.append(f"v{k} * {f.scale!r} + {f.offset!r}" if (f.scale, f.offset) != (1, 0) else f"v{k}")
+        lines.append(f"    return ({', '.join(out)},)")
+        return _compiled("\n".join(lines), "unpack", {})
+
+    def _compile_pack(self, fields):
+        env = {"LayoutError": LayoutError}
+        lines = ["def pack(values):", "    raw = 0"]
+        for k, f in enumerate(fields):
+            env[f"choices{k}"] = f.choices
+            low = "-inf" if f.minimum is None else repr(f.minimum)
+            high = "inf" if f.maximum is None else repr(f.maximum)
+            lines += [f"    value = values[{k}]",
+                      "    try:",
+                      f"        r = round((value - {f.offset!r}) / {f.scale!r})",
+                      "    except (ValueError, OverflowError, TypeError):",
+                      f"        raise LayoutError(f'the value {{value!r}} does not fit signal \"{f.name}\"') from None",
+                      f"    if (value < {low} or value > {high}) and r not in choices{k}:",
+                      f"        raise LayoutError(f'the value {{value}} does not fit signal \"{f.name}\"')",
+                      f"    raw |= (r & {f.mask}) << {f.start}"]
+        lines.append(f"    return raw.to_bytes({self.length}, 'little')")
+        env["inf"] = float("inf")
+        return _compiled("\n".join(lines), "pack", env)
+
+    def unpack(self, data) -> tuple:
+        """The signals' physical values, in the DBC's signal order."""
+        return self._unpack(data)
+
+    def pack(self, values) -> bytes:
+        """The payload of the signals' values given in the DBC's signal order."""
+        return self._pack(values)
+
     def decode(self, data) -> dict:
-        raw = int.from_bytes(data, "little")
-        out = {}
-        for name, start, mask, sign, scale, offset in self._plan:
-            v = (raw >> start) & mask
-            if sign and v & sign:
-                v -= sign << 1
-            out[name] = v * scale + offset
-        return out
+        return dict(zip(self.names, self._unpack(data)))
 
     def encode(self, values: dict) -> bytes:
-        raw = 0
-        for name, start, mask, scale, offset, low, high, choices in self._encode_plan:
-            value = values[name]
-            try:
-                r = round((value - offset) / scale)
-            except (ValueError, OverflowError, TypeError):  # NaN, infinity, not a number
-                raise LayoutError(f'the value {value!r} does not fit signal "{name}"') from None
-            if (value < low or value > high) and r not in choices:
-                raise LayoutError(f'the value {value} does not fit signal "{name}"')
-            raw |= (r & mask) << start
-        return raw.to_bytes(self.length, "little")
+        return self._pack(tuple(values[n] for n in self.names))
+
+
+def _compiled(source: str, name: str, env: dict):
+    exec(compile(source, f"<lashgate layout {name}>", "exec"), env)
+    return env[name]
