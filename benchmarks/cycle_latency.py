@@ -62,7 +62,7 @@ def role_pinger(args) -> dict:
                     break
                 bus.recv(timeout=next_tick - now)  # replies drained while waiting, as the gateway does
             lateness.append(now - next_tick)
-            for node in range(3):
+            for node in range(args.axes):
                 bus.send(can.Message(arbitration_id=PING_ID, data=bytes([node]) * 8, is_extended_id=False))
             next_tick += period
     finally:
@@ -72,7 +72,7 @@ def role_pinger(args) -> dict:
 
 def bare(args) -> dict:
     me = [sys.executable, __file__, "--interface", args.interface, "--seconds", str(args.seconds),
-          "--hz", str(args.hz), "--channel", args.channel]
+          "--hz", str(args.hz), "--channel", args.channel, "--axes", str(args.axes)]
     echo = subprocess.Popen(me + ["--role", "echo"], stdout=subprocess.PIPE, text=True)
     time.sleep(0.3 if not args.slow else 3.0)
     pinger = subprocess.run(me + ["--role", "pinger"], stdout=subprocess.PIPE, text=True, check=True)
@@ -83,10 +83,10 @@ def bare(args) -> dict:
 def service(args, work: Path) -> dict:
     from tests.crossproc.driver import Sender, Session
 
-    s = Session(work, args.interface, args.slow, log=False)
+    s = Session(work, args.interface, args.slow, log=False, axes=args.axes, cycle_hz=args.hz)
     try:
         s.wait_state({"parked"}, 60.0)
-        sender = Sender()
+        sender = Sender(axes=args.axes)
         sender.start()
         time.sleep(1.0)
         s.command("arm")
@@ -111,6 +111,7 @@ def main() -> int:
     ap.add_argument("--slow", action="store_true", help="200 Hz cycle (the UML guest)")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--hz", type=float, default=None)
+    ap.add_argument("--axes", type=int, default=3, help="axes (copies of the front axis beyond 3)")
     ap.add_argument("--role", choices=("echo", "pinger"), default=None)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
@@ -130,18 +131,19 @@ def main() -> int:
         g = service(args, Path(work))
     echo50, echo99 = percentiles(b["latency"], 50, 99)
     late50, late99 = percentiles(b["lateness"], 50, 99)
-    doc = {"transport": args.interface, "cycle_hz": args.hz, "seconds": args.seconds, "axes": 3,
+    doc = {"transport": args.interface, "cycle_hz": args.hz, "seconds": args.seconds, "axes": args.axes,
            "bare_echo_latency": {"p50": echo50, "p99": echo99, "max": max(b["latency"], default=0.0),
                                  "samples": len(b["latency"])},
            "bare_loop_lateness": {"p50": late50, "p99": late99, "max": max(b["lateness"], default=0.0)},
            "gateway_latency": {"p50": g["latency_p50_s"], "p99": g["latency_p99_s"], "max": g["latency_max_s"]},
            "gateway_lateness": {"p50": g["lateness_p50_s"], "p99": g["lateness_p99_s"], "max": g["lateness_max_s"]},
            "gateway_late_cycles": g["late_cycles"], "gateway_cycles": g["cycles"],
+           "gateway_cpu_per_cycle_s": g["cpu_per_cycle_s"], "gateway_cpu_share": g["cpu_per_cycle_s"] * args.hz,
            "machine_state": g["machine_state"]}
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
-    print(f"{args.interface}, 3 axes at {args.hz:g} Hz, {args.seconds:g} s each")
+    print(f"{args.interface}, {args.axes} axes at {args.hz:g} Hz, {args.seconds:g} s each")
     for key, label in (("bare_echo_latency", "bare python-can echo: frame in to out"),
                        ("gateway_latency", "gateway: FEEDBACK in to COMMAND out"),
                        ("bare_loop_lateness", "bare python-can loop: cycle lateness"),
@@ -150,7 +152,8 @@ def main() -> int:
         print(row(label, d["p50"], d["p99"], d["max"]))
     ge, be = doc["gateway_latency"], doc["bare_echo_latency"]
     print(f"the gateway adds {(ge['p50'] - be['p50']) * 1e6:.0f} µs at p50 and {(ge['p99'] - be['p99']) * 1e6:.0f} µs "
-          f"at p99 over the bare echo; {doc['gateway_late_cycles']} of {doc['gateway_cycles']} cycles late")
+          f"at p99 over the bare echo; {doc['gateway_late_cycles']} of {doc['gateway_cycles']} cycles late; "
+          f"CPU {doc['gateway_cpu_per_cycle_s'] * 1e6:.0f} µs per cycle = {doc['gateway_cpu_share']:.0%} of the period")
     return 0
 
 

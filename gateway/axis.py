@@ -143,19 +143,31 @@ class Axis:
         return self.state in (AxisState.ENABLING, AxisState.ENABLED)
 
     def on_feedback(self, fb: DriveFeedback, t: float) -> None:
+        # the hottest path of the gateway (every FEEDBACK frame): _stale, _sample_interval and
+        # _check_encoder_step written out, with the same rules
         s = self.stats
         s.feedback += 1
-        previous_alive = self._fb_alive
-        if self._stale(previous_alive, fb.alive):
-            return
-        if previous_alive is not None and fb.alive != (previous_alive + 1) % 256:
-            s.feedback_alive_gaps += 1
-            s.feedback_lost += (fb.alive - previous_alive - 1) % 256
-        self._fb_alive = fb.alive
+        alive, previous = fb.alive, self._fb_alive
+        state = self.state
+        active = state is AxisState.ENABLED or state is AxisState.ENABLING
+        step = 1
+        if previous is not None:
+            step = (alive - previous) % 256
+            if active and (step == 0 or step > 127):
+                s.stale_feedback += 1
+                return
+            if step != 1:
+                s.feedback_alive_gaps += 1
+                s.feedback_lost += (step - 1) % 256
+        self._fb_alive = alive
         position = self._unwrap_motor(fb.position)
-        if self.last_feedback_t is not None:
-            dt = self._sample_interval(previous_alive, fb.alive, t - self.last_feedback_t)
-            self._check_encoder_step("motor", position - self.motor_position, 0.5 * (fb.velocity + self.motor_velocity), dt)
+        last_t = self.last_feedback_t
+        if last_t is not None and active:
+            dt = (step or 256) * self.period if self.period is not None and previous is not None else t - last_t
+            unexplained = position - self.motor_position - 0.5 * (fb.velocity + self.motor_velocity) * max(dt, 0.0)
+            if abs(unexplained) > self.cfg.watchdog.max_encoder_step:
+                self._check_encoder_step("motor", position - self.motor_position,
+                                         0.5 * (fb.velocity + self.motor_velocity), dt)
         self.motor_position = position
         self.motor_velocity = fb.velocity
         self.drive_state = fb.state

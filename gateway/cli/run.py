@@ -83,6 +83,7 @@ def _summary(result: SessionResult, cfg) -> dict:
         "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel, "load_worst": bus_load(cfg).worst,
                 **st.bus_counters(), "bad_frames": gw.port.bad_frames},
         "cycles": st.ticks,
+        "cpu_per_cycle_s": st.cpu_seconds / st.ticks if st.ticks else 0.0,
         "late_cycles": st.late_ticks + st.skipped_ticks,
         **dict(zip(("lateness_p50_s", "lateness_p99_s"), st.lateness_percentiles(50, 99))),
         "lateness_max_s": st.lateness.max,

@@ -34,6 +34,7 @@ class RunnerStats:
     last_receive_error: str = ""
     error_frames: int = 0  # CAN error frames the interface reported
     bus_off: int = 0  # of them, the controller went bus-off
+    cpu_seconds: float = 0.0  # process CPU time (all threads) since the loop started
     last_bus_error: str = ""
     lateness: DurationHistogram = field(default_factory=DurationHistogram)  # s, one per tick
     latency: DurationHistogram = field(default_factory=DurationHistogram)  # s, frame in (its timestamp) to reply sent
@@ -118,6 +119,7 @@ class RealTimeRunner:
         if self._t0 is None:
             self._t0 = self.clock()
             self._epoch = time.time()
+            self._cpu0 = time.process_time()
         next_tick = self._next_tick
         while True:
             now = self.now()
@@ -148,6 +150,7 @@ class RealTimeRunner:
                 continue
             self._receive(max(0.0, next_tick - now))
         self._next_tick = next_tick
+        st.cpu_seconds = time.process_time() - self._cpu0
         return st
 
     def _drain(self, limit: int = 256) -> None:

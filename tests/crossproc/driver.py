@@ -34,8 +34,19 @@ CHANNELS = {"udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
 UDP_PORT = 47310
 
 
-def write_config(work: Path, interface: str, slow: bool) -> Path:
+def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz: float | None = None) -> Path:
+    """The default machine on this transport. axes > 3 adds copies of the front axis (nodes 4..);
+    with more than 3 axes or a faster cycle than 500 Hz the load encoders are left out and the
+    bus budget raised to 0.9, or the frames would not fit a 1 Mbit/s bus (lashgate busload)."""
     text = (ROOT / "config" / "motion-base-3dof.toml").read_text()
+    if axes > 3 or (cycle_hz or 500.0) > 500.0:
+        text = text.replace("load_counts_per_rev = 131072", "load_counts_per_rev = 0").replace(
+            "load_limit = 0.7", "load_limit = 0.9")
+    if cycle_hz:
+        text = text.replace("cycle_hz = 500.0", f"cycle_hz = {cycle_hz!r}")
+    for node in range(4, axes + 1):
+        text += (f"\n[axis.extra_{node}]\nnode = {node}\n[[axis.extra_{node}.cue.sines]]\n"
+                 f"amplitude = 0.08\nfrequency = {0.2 + 0.05 * node:.2f}\n")
     text = text.replace('interface = "virtual"', f'interface = "{interface}"')
     text = text.replace('channel = "lashgate"', f'channel = "{CHANNELS[interface]}"')
     if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 10 kHz in real time
@@ -50,9 +61,9 @@ def write_config(work: Path, interface: str, slow: bool) -> Path:
 class Sender(threading.Thread):
     """Motion software: native datagrams at 60 Hz, a slow sine on every axis, a bad one now and then."""
 
-    def __init__(self, amplitude=0.04, hz=0.3):
+    def __init__(self, amplitude=0.04, hz=0.3, axes=3):
         super().__init__(daemon=True)
-        self.amplitude, self.hz = amplitude, hz
+        self.amplitude, self.hz, self.axes = amplitude, hz, axes
         self.running = threading.Event()
         self.running.set()
         self.sent = self.bad = 0
@@ -63,7 +74,7 @@ class Sender(threading.Thread):
         while self.running.is_set():
             t = time.monotonic() - t0
             v = self.amplitude * math.sin(2 * math.pi * self.hz * t)
-            s.sendto(encode_native([v, -v, 0.5 * v], seq), ("127.0.0.1", UDP_PORT))
+            s.sendto(encode_native(([v, -v, 0.5 * v] * 2)[:self.axes], seq), ("127.0.0.1", UDP_PORT))
             seq += 1
             self.sent += 1
             if seq % 97 == 0:
@@ -76,9 +87,9 @@ class Sender(threading.Thread):
 
 
 class Session:
-    def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True):
+    def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True, axes=3, cycle_hz=None):
         self.work = work
-        self.cfg = write_config(work, interface, slow)
+        self.cfg = write_config(work, interface, slow, axes, cycle_hz)
         self.sock = work / "lashgate.sock"
         self.log = work / "session.log" if log else None
         env = dict(os.environ, PYTHONUNBUFFERED="1")
