@@ -61,12 +61,25 @@ def role_send(args) -> dict:
     return {"sent": sent, "errors": errors}
 
 
+IDLE = 1.5  # s without a frame, after the first, that ends a receiver
+NOTHING = 60.0  # s a receiver waits for the first frame
+
+
+def ready() -> None:
+    print("ready", flush=True)  # the bus is open: the harness starts the sender now
+
+
 def role_bare(args) -> dict:
     bus = can.Bus(interface=args.interface, channel=args.channel)
-    got, end = 0, time.monotonic() + args.seconds + 2.0
-    while time.monotonic() < end:
+    ready()
+    got, start, last = 0, time.monotonic(), None
+    while True:
+        now = time.monotonic()
+        if (last is None and now - start > NOTHING) or (last is not None and now - last > IDLE):
+            break
         if bus.recv(timeout=0.05) is not None:
             got += 1
+            last = time.monotonic()
     bus.shutdown()
     return {"received": got}
 
@@ -85,7 +98,16 @@ def role_gateway(args) -> dict:
     bus = can.Bus(interface=args.interface, channel=args.channel)
     gw = GatewayCore(cfg, MotionCue(cfg))
     runner = RealTimeRunner(gw, bus, 1.0 / cfg.cycle_hz)
-    runner.run(args.seconds + 2.0, threading.Event())
+    stop = threading.Event()
+    seen = {"frames": 0, "t": 0.0}
+
+    def idle(t: float) -> None:  # ends IDLE s after the last frame, as the bare loop does
+        if gw.port.frames_in != seen["frames"]:
+            seen["frames"], seen["t"] = gw.port.frames_in, t
+        elif (seen["frames"] and t - seen["t"] > IDLE) or (not seen["frames"] and t > NOTHING):
+            stop.set()
+    ready()
+    runner.run(None, stop, idle)
     bus.shutdown()
     axes = gw.axes.values()
     return {"received": sum(a.stats.feedback for a in axes),
@@ -97,9 +119,10 @@ def one(args, receiver: str, rate: int) -> dict:
     me = [sys.executable, __file__, "--interface", args.interface, "--channel", args.channel,
           "--seconds", str(args.seconds), "--rate", str(rate)]
     rx = subprocess.Popen(me + ["--role", receiver], stdout=subprocess.PIPE, text=True)
-    time.sleep(1.0 if args.interface == "udp_multicast" else 3.0)
+    if rx.stdout.readline().strip() != "ready":
+        raise RuntimeError(f"the {receiver} receiver did not start")
     tx = subprocess.run(me + ["--role", "send"], stdout=subprocess.PIPE, text=True, check=True)
-    out, _ = rx.communicate(timeout=args.seconds + 60)
+    out, _ = rx.communicate(timeout=args.seconds + 120)
     r, s = json.loads(out), json.loads(tx.stdout)
     lost = s["sent"] - r["received"]
     return {"receiver": receiver, "rate": rate, "sent": s["sent"], "received": r["received"], "lost": lost,
