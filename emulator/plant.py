@@ -11,6 +11,7 @@ bench needs and only it can see: time spent in the gap and the closing speed at 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 from gateway.config import LoadConfig, PlantConfig
 from emulator.load import LoadTorque
@@ -20,6 +21,8 @@ COULOMB_SPEED = 1e-3  # rad/s, ω_ε of the smooth Coulomb sign
 
 
 class TwoMassPlant:
+    MAX_CONTACTS = 100_000
+
     def __init__(self, cfg: PlantConfig, load: LoadConfig):
         self.cfg = cfg
         self.jm, self.jl = cfg.motor_inertia, cfg.load_inertia
@@ -33,7 +36,9 @@ class TwoMassPlant:
         self.load_torque = 0.0
         self.motor_accel = self.load_accel = 0.0
         self.time_in_gap = 0.0
-        self.contacts: list[tuple[float, float]] = []  # (time, closing speed |θ̇d|) at each contact
+        # (time, closing speed |θ̇d|) at each contact, the latest MAX_CONTACTS: a bench run keeps
+        # them all, an emulator running for days does not grow without end
+        self.contacts: deque[tuple[float, float]] = deque(maxlen=self.MAX_CONTACTS)
         self.t = 0.0
         self.shaft.reset(0.0)
 

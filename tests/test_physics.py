@@ -150,3 +150,14 @@ def test_disturbance_profiles_add_up():
     assert load(0.625, 0.0) == pytest.approx(50.0)  # a quarter period after its start
     assert load(1.5, 0.0) == pytest.approx(400.0 + 50.0 * math.sin(2 * math.pi * 2.0 * 1.0), abs=1e-9)
     assert load(2.5, 0.0) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_contact_record_is_bounded_for_an_emulator_that_runs_for_days():
+    from collections import deque
+
+    from emulator.plant import TwoMassPlant
+    from gateway.config import load_preset
+
+    ax = load_preset("motion-base-3dof").axes["front"]
+    p = TwoMassPlant(ax.plant, ax.load)
+    assert isinstance(p.contacts, deque) and p.contacts.maxlen == TwoMassPlant.MAX_CONTACTS
