@@ -101,9 +101,10 @@ def role_gateway(args) -> dict:
     stop = threading.Event()
     seen = {"frames": 0, "t": 0.0}
 
-    def idle(t: float) -> None:  # ends IDLE s after the last frame, as the bare loop does
-        if gw.port.frames_in != seen["frames"]:
-            seen["frames"], seen["t"] = gw.port.frames_in, t
+    def idle(t: float) -> None:  # ends IDLE s after the last FEEDBACK, as the bare loop does
+        n = sum(a.stats.feedback for a in gw.axes.values())
+        if n != seen["frames"]:
+            seen["frames"], seen["t"] = n, t
         elif (seen["frames"] and t - seen["t"] > IDLE) or (not seen["frames"] and t > NOTHING):
             stop.set()
     ready()
