@@ -351,7 +351,7 @@ class Axis:
         wd, shaft = self.cfg.watchdog, self.cfg.plant.shaft
         if wd.max_encoder_disagreement is not None:
             return wd.max_encoder_disagreement
-        return shaft.backlash + 0.3 * self.cfg.limits.max_torque / shaft.stiffness
+        return shaft.backlash + 0.5 * self.cfg.limits.max_torque / shaft.stiffness
 
     def _check_following_error(self, ref: Reference) -> None:
         wd = self.cfg.watchdog

@@ -319,10 +319,10 @@ class WatchdogConfig:
         "rad", "with a load encoder: fault if motor minus load angle, from its value at enabling and less the "
         "twist the shaft torque explains (the command through the drive's delay and lag, less the motor's "
         "inertia torque, over the stiffness), exceeds this: a stuck or slipping encoder; default play + "
-        "0.3 x max_torque / stiffness", default=None, gt=0.0)
+        "0.5 x max_torque / stiffness", default=None, gt=0.0)
     encoder_disagreement_time: float = q("s", "how long the encoders may disagree before the fault (a gap "
                                          "crossing's transient, a late command on a busy host)",
-                                         default=0.01, ge=0.0, le=1.0)
+                                         default=0.02, ge=0.0, le=1.0)
 
 
 @dataclass(frozen=True, kw_only=True)

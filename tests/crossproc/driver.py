@@ -52,6 +52,11 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
     if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 10 kHz in real time
         text = text.replace("cycle_hz = 500.0", "cycle_hz = 200.0").replace("physics_hz = 10000.0",
                                                                             "physics_hz = 2000.0")
+        # there even 2 kHz falls behind (about 40 % of its ticks are late), so its plant takes the
+        # commands in bursts and motor − load no longer follows the torque in time: the encoder
+        # cross-check (tested in lock-step, tests/test_faults.py) would trip on the emulator's
+        # timing, not on an encoder
+        text = text.replace("max_position_error = 0.05", "max_position_error = 0.05\nmax_encoder_disagreement = 1.0")
     text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n'
     path = work / "machine.toml"
     path.write_text(text)
