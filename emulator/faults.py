@@ -81,8 +81,8 @@ class Fault:
 
     def describe(self) -> str:
         window = f"@{self.start:g}" + (f"-{self.end:g}" if self.end is not None else "")
-        args = ",".join(f"{k}={v}" for k, v in self.params.items() if v is not None and k != "dir" or
-                        (k == "dir" and v != "out"))
+        shown = {k: v for k, v in self.params.items() if v is not None and not (k == "dir" and v == "out")}
+        args = ",".join(f"{k}={v}" for k, v in shown.items())
         return f"{self.kind}{':' + args if args else ''}{window}"
 
 

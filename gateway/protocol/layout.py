@@ -48,15 +48,6 @@ class BitLayout:
                                  None if s.maximum is None else s.maximum + slack,
                                  frozenset(s.choices or ())))
         self.name, self.length, self.frame_id = message.name, message.length, message.frame_id
-        # per field: (name, start, mask, sign bit or 0, scale, offset) for decoding, and
-        # (name, start, mask, scale, offset, low, high, choices) for encoding
-        self._plan = tuple((f.name, f.start, f.mask, (1 << (f.length - 1)) if f.signed else 0, f.scale, f.offset)
-                           for f in fields)
-        inf = float("inf")
-        self._encode_plan = tuple((f.name, f.start, f.mask, f.scale, f.offset,
-                                   -inf if f.minimum is None else f.minimum, inf if f.maximum is None else f.maximum,
-                                   f.choices) for f in fields)
-
         self.names = tuple(f.name for f in fields)
         self._unpack = self._compile_unpack(fields)
         self._pack = self._compile_pack(fields)
