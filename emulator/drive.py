@@ -8,12 +8,13 @@ mirror the FEEDBACK frame's DriveState: DISABLED (power stage off, zero torque),
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from gateway.config import AxisConfig
 from gateway.protocol import (
     DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand, signal_range,
 )
+from gateway.protocol.alive import AliveCounter
 from emulator.actuator import TorqueActuator
 from emulator.encoder import Encoder
 from emulator.plant import TwoMassPlant
@@ -22,9 +23,14 @@ from emulator.plant import TwoMassPlant
 @dataclass
 class DriveCounters:
     commands: int = 0
-    command_alive_gaps: int = 0
     feedback_sent: int = 0
     watchdog_trips: int = 0
+    command_alive: AliveCounter = field(default_factory=AliveCounter)  # COMMAND's counter
+
+    @property
+    def command_alive_gaps(self) -> int:
+        """Commands missing or out of order, by their alive counter."""
+        return self.command_alive.gaps + self.command_alive.stale
 
 
 class DriveModel:
@@ -43,7 +49,6 @@ class DriveModel:
         self.watchdog_tripped = False
         self.last_command_t: float | None = None
         self.safe_torque_off = False  # STO input active: the power stage cannot be enabled
-        self._last_cmd_alive: int | None = None
         self._alive = 0  # FEEDBACK and LOAD_FEEDBACK go out together and share it
         self.alive_frozen = False  # a fault injection: the counter stops advancing (a hung firmware task)
         self.motor_torque = 0.0  # Tm applied in the last physics step
@@ -61,9 +66,7 @@ class DriveModel:
         """Apply a command frame. Returns the EMCY messages it causes."""
         c = self.counters
         c.commands += 1
-        if self._last_cmd_alive is not None and cmd.alive != (self._last_cmd_alive + 1) % 256:
-            c.command_alive_gaps += 1
-        self._last_cmd_alive = cmd.alive
+        c.command_alive.take(cmd.alive)
         self.last_command_t = t
         out: list[Emergency] = []
         if self.state == DriveState.FAULT:

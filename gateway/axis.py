@@ -19,6 +19,7 @@ from enum import Enum
 from gateway.config import AxisConfig
 from gateway.config.schema import SPEED_CONTROLLERS
 from gateway.control import AxisFeedback, Controller, Reference, TorqueLimiter
+from gateway.protocol.alive import AliveCounter
 from gateway.protocol import DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand
 
 
@@ -53,9 +54,6 @@ class AxisStats:
     feedback: int = 0
     load_feedback: int = 0
     commands: int = 0
-    feedback_alive_gaps: int = 0
-    feedback_lost: int = 0  # FEEDBACK frames missing, by the alive counter (a gap of k counts k − 1)
-    stale_feedback: int = 0  # frames dropped because their alive counter did not advance (duplicates, late, hung)
     missed_cycles: int = 0
     emergencies: int = 0
     peak_torque: float = 0.0
@@ -63,6 +61,22 @@ class AxisStats:
     error_peak: float = 0.0
     error_samples: int = 0
     fault_reasons: list[str] = field(default_factory=list)
+    feedback_alive: AliveCounter = field(default_factory=AliveCounter)  # FEEDBACK's counter
+    load_alive: AliveCounter = field(default_factory=AliveCounter)  # LOAD_FEEDBACK's counter
+
+    @property
+    def feedback_alive_gaps(self) -> int:
+        return self.feedback_alive.gaps
+
+    @property
+    def feedback_lost(self) -> int:
+        """FEEDBACK frames missing, by the alive counter (a gap of k counts k − 1)."""
+        return self.feedback_alive.lost
+
+    @property
+    def stale_feedback(self) -> int:
+        """Frames dropped because their alive counter did not advance (duplicates, late, hung)."""
+        return self.feedback_alive.stale + self.load_alive.stale
 
     @property
     def rms_error(self) -> float:
@@ -86,7 +100,6 @@ class Axis:
         self.load_position: float | None = None
         self._last_load_t: float | None = None
         self._last_load_speed: float | None = None
-        self._load_alive: int | None = None
         self.last_feedback_t: float | None = None
         self.reference = Reference()  # the reference the controller followed last cycle
         self.approach = 0.0  # offset from the commanded reference still to be closed (rad or rad/s)
@@ -96,7 +109,6 @@ class Axis:
         self._since: float | None = None  # when enabling (or a run already enabled) started
         self._reset_pending = False
         self._alive = 0
-        self._fb_alive: int | None = None
         self._last_control_cycle: float | None = None
         self._twist0: float | None = None  # motor − load angle when the axis enabled
         self._applied_torque = 0.0  # the drive's torque, as the command through its delay and lag
@@ -143,27 +155,23 @@ class Axis:
         return self.state in (AxisState.ENABLING, AxisState.ENABLED)
 
     def on_feedback(self, fb: DriveFeedback, t: float) -> None:
-        # the hottest path of the gateway (every FEEDBACK frame): _stale, _sample_interval and
-        # _check_encoder_step written out, with the same rules
+        # the hottest path of the gateway (every FEEDBACK frame): _check_encoder_step's test written out
         s = self.stats
         s.feedback += 1
-        alive, previous = fb.alive, self._fb_alive
+        counter = s.feedback_alive
+        first = counter.last is None
+        if not counter.take(fb.alive):
+            if counter.two_sources:
+                self._two_sources()
+            return
+        if self.duplicate_node:
+            return
         state = self.state
         active = state is AxisState.ENABLED or state is AxisState.ENABLING
-        step = 1
-        if previous is not None:
-            step = (alive - previous) % 256
-            if active and (step == 0 or step > 127):
-                s.stale_feedback += 1
-                return
-            if step != 1:
-                s.feedback_alive_gaps += 1
-                s.feedback_lost += (step - 1) % 256
-        self._fb_alive = alive
         position = self._unwrap_motor(fb.position)
         last_t = self.last_feedback_t
         if last_t is not None and active:
-            dt = (step or 256) * self.period if self.period is not None and previous is not None else t - last_t
+            dt = counter.step * self.period if self.period is not None and not first else t - last_t
             unexplained = position - self.motor_position - 0.5 * (fb.velocity + self.motor_velocity) * max(dt, 0.0)
             if abs(unexplained) > self.cfg.watchdog.max_encoder_step:
                 self._check_encoder_step("motor", position - self.motor_position,
@@ -183,32 +191,37 @@ class Axis:
 
     def on_load_feedback(self, lf: LoadFeedback, t: float) -> None:
         self.stats.load_feedback += 1
-        if self._stale(self._load_alive, lf.alive):
+        counter = self.stats.load_alive
+        first = counter.last is None
+        if not counter.take(lf.alive):
+            if counter.two_sources:
+                self._two_sources()
+            return
+        if self.duplicate_node:
             return
         position = self._unwrap_load(lf.position)
         if self.load_position is not None and self._last_load_t is not None:
             # no speed is reported for the load: its last step, at constant speed, is what it explains
-            dt = self._sample_interval(self._load_alive, lf.alive, t - self._last_load_t)
+            dt = counter.step * self.period if self.period is not None and not first else t - self._last_load_t
             step = position - self.load_position
             if self._last_load_speed is not None:
                 self._check_encoder_step("load", step, self._last_load_speed, dt)
             self._last_load_speed = step / dt if dt > 0.0 else None
         self.load_position = position
-        self._last_load_t, self._load_alive = t, lf.alive
+        self._last_load_t = t
         self.load_fresh = True
 
-    def _stale(self, previous: int | None, alive: int) -> bool:
-        """A frame whose alive counter did not advance (a duplicate, one overtaken by a newer one, or
-        a drive whose counter stopped) carries nothing new: counted and dropped. An axis that is not
-        controlling takes any counter (a drive restarted); one that is must see it advance, or its
-        feedback watchdog faults it."""
-        if previous is None or not self.active:
-            return False
-        step = (alive - previous) % 256
-        if step == 0 or step > 127:
-            self.stats.stale_feedback += 1
-            return True
-        return False
+    @property
+    def duplicate_node(self) -> bool:
+        """Two senders answer for this node: its values are no longer taken."""
+        return self.stats.feedback_alive.two_sources or self.stats.load_alive.two_sources
+
+    def _two_sources(self) -> None:
+        reason = (f"duplicate node {self.node}: two senders of its feedback (interleaved alive counters); "
+                  "its values are no longer taken")
+        if self.state == AxisState.FAULT and reason not in self.stats.fault_reasons:
+            self.stats.fault_reasons.append(reason)  # said even when another fault came first
+        self.fault(reason)
 
     @property
     def ready(self) -> bool:
@@ -279,9 +292,13 @@ class Axis:
         self.torque = torque
         self.stats.peak_torque = max(self.stats.peak_torque, abs(torque))
         self.stats.commands += 1
-        cmd = TorqueCommand(self.node, torque, enable, fault_reset, self._alive)
-        self._alive = (self._alive + 1) % 256
-        return cmd
+        return TorqueCommand(self.node, torque, enable, fault_reset, self.next_alive())
+
+    def next_alive(self) -> int:
+        """The alive counter for the next COMMAND (advanced by this call)."""
+        alive = self._alive
+        self._alive = (alive + 1) % 256
+        return alive
 
     def _approached(self, ref: Reference, dt: float) -> Reference:
         """Bumpless engagement: the reference shifted by the remaining approach offset, which
@@ -295,14 +312,6 @@ class Axis:
         if self.speed_loop:
             return Reference(ref.position, ref.velocity + self.approach, ref.acceleration + closing)
         return Reference(ref.position + self.approach, ref.velocity + closing, ref.acceleration)
-
-    def _sample_interval(self, previous_alive: int | None, alive: int, received_apart: float) -> float:
-        """How far apart two feedbacks were sampled: whole cycles by their alive counters (arrival
-        times jitter with the bus and the host), the arrival times when the cycle is unknown."""
-        if self.period is None or previous_alive is None:
-            return received_apart
-        cycles = (alive - previous_alive) % 256 or 256
-        return cycles * self.period
 
     def _check_encoder_step(self, which: str, step: float, speed: float, dt: float) -> None:
         """A position step the reported speed cannot explain is an encoder fault, not motion."""

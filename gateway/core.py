@@ -4,10 +4,19 @@ on_tick(t) starts a cycle: watchdogs, SYNC, heartbeat. Every FEEDBACK that answe
 at once into that axis' COMMAND (so the loop delay is one bus round trip, not a cycle). An axis
 whose feedback did not come gets its (zero-torque) command at the next tick unless it is
 enabled; an enabled axis without feedback sends nothing and its feedback watchdog decides.
+
+`stop()` starts the end of a run: every axis disabled, and nothing enables again (the gateway's
+heartbeat says STOPPING). `failsafe()` gives the frames that cut every drive (zero torque,
+Enable=0) without touching the axes' logic, for a runner whose core just raised.
+
+The gateway is the only master of its bus: SYNC and COMMAND frames on its own IDs that it did
+not send (its own frames come back on transports that echo them, and are told apart by content)
+fault every axis with "another master on the bus".
 """
 
 from __future__ import annotations
 
+from collections import Counter, deque
 from typing import Callable, Protocol
 
 import can
@@ -26,6 +35,7 @@ from gateway.protocol import (
     LoadFeedback,
     NmtState,
     Sync,
+    TorqueCommand,
 )
 from gateway.protocol.port import Port
 from gateway.protocol.scaling import codec_for
@@ -53,9 +63,20 @@ class GatewayCore:
         self.port = Port(self.codec)
         self.drive_heartbeats: dict[int, NmtState] = {}
         self.on_setpoint: Callable[[str, AxisSetpoint, float], None] | None = None  # CAN setpoints go here
+        self.stopping = False
+        self.foreign_master_frames = 0  # SYNC or COMMAND frames on our IDs that we did not send
+        self.last_foreign_master: str | None = None
+        # what we sent lately, by (ID, payload), so that an echo of it is not taken for another master
+        self._sent: deque[tuple[int, bytes]] = deque()
+        self._sent_count: Counter[tuple[int, bytes]] = Counter()
+        self._master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
+                                     [("SYNC", 0)] + [("COMMAND", a.node) for a in self.axes.values()])
+        self._echo_window = 4 * (2 * len(self.axes) + 2)  # frames: a few cycles' worth
 
     # -------------------------------------------------------------- requests
     def enable(self, t: float) -> None:
+        if self.stopping:  # nothing enables once a stop began
+            return
         for a in self.axes.values():
             a.request_enable(t)
 
@@ -63,17 +84,37 @@ class GatewayCore:
         for a in self.axes.values():
             a.request_disable()
 
+    def stop(self) -> None:
+        """The run ends: every axis disabled from now on, for good."""
+        self.stopping = True
+        self.disable()
+
+    def fault_all(self, reason: str) -> None:
+        for a in self.axes.values():
+            a.fault(reason)
+
+    def failsafe(self, t: float) -> list[can.Message]:
+        """Zero torque with Enable=0 for every drive, built from nothing but the nodes and the codec."""
+        frames = []
+        for a in self.axes.values():
+            frames.append(self.codec.encode(TorqueCommand(a.node, 0.0, False, False, a.next_alive()), t))
+        return frames
+
     def reset(self) -> None:
         for a in self.axes.values():
             a.request_reset()
 
     @property
     def state(self) -> GatewayState:
+        if self.stopping:
+            return GatewayState.STOPPING
         return GatewayState.FAULT if any(a.state == AxisState.FAULT for a in self.axes.values()) else GatewayState.RUNNING
 
     # ------------------------------------------------------------------ core
     def on_tick(self, t: float) -> list[can.Message]:
         out: list = []
+        if self.stopping:
+            self.disable()
         for a in self.axes.values():
             a.check(t)
             if self.cycles and not a.commanded:
@@ -91,7 +132,38 @@ class GatewayCore:
         if t >= self._next_heartbeat:
             out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state))
             self._next_heartbeat = t + self.cfg.heartbeat_period
-        return self.port.send(out, t)
+        return self._sent_frames(self.port.send(out, t))
+
+    def _sent_frames(self, frames: list[can.Message]) -> list[can.Message]:
+        """Remember the SYNC and COMMAND frames going out (for telling their echo from another master)."""
+        sent, count = self._sent, self._sent_count
+        for f in frames:
+            if f.arbitration_id in self._master_ids:
+                key = (f.arbitration_id, bytes(f.data))
+                sent.append(key)
+                count[key] += 1
+        while len(sent) > self._echo_window:
+            old = sent.popleft()
+            left = count.get(old, 0) - 1
+            if left > 0:
+                count[old] = left
+            else:
+                count.pop(old, None)
+        return frames
+
+    def _another_master(self, frame: can.Message, msg) -> None:
+        key = (frame.arbitration_id, bytes(frame.data))
+        left = self._sent_count.get(key, 0)
+        if left:  # our own frame, echoed by the transport
+            if left > 1:
+                self._sent_count[key] = left - 1
+            else:
+                del self._sent_count[key]
+            return
+        self.foreign_master_frames += 1
+        what = "SYNC" if isinstance(msg, Sync) else f"COMMAND to node {msg.node}"
+        self.last_foreign_master = f"{what} (ID 0x{frame.arbitration_id:03X}) that this gateway did not send"
+        self.fault_all(f"another master on the bus: {self.last_foreign_master}")
 
     def on_frame(self, frame: can.Message, t: float) -> list[can.Message]:
         msg = self.port.receive(frame)
@@ -103,13 +175,15 @@ class GatewayCore:
                 a.on_feedback(msg, t)
             else:
                 a.on_load_feedback(msg, t)
-            return self.port.send([self._command(a)], t) if a.ready else []
+            return self._sent_frames(self.port.send([self._command(a)], t)) if a.ready else []
         if isinstance(msg, Emergency):
             self.by_node[msg.node].on_emergency(msg, t)
         elif isinstance(msg, Heartbeat):
             self.drive_heartbeats[msg.node] = msg.state
         elif isinstance(msg, AxisSetpoint) and self.on_setpoint is not None:
             self.on_setpoint(self.by_node[msg.node].name, msg, t)
+        elif isinstance(msg, (Sync, TorqueCommand)):
+            self._another_master(frame, msg)
         return []
 
     def _command(self, a: Axis):

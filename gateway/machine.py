@@ -13,6 +13,8 @@ velocity and acceleration, so no state change is a jump:
   zero torque (the axis' own fault), every other axis stops within its acceleration limit and
   holds where it stopped. Latched.
 - `reset` (from ESTOP or FAULT) clears the faults, re-enables and parks.
+- STOPPING: `stop` from any state, the end of every run (after parking, where it could): every
+  axis Enable=0, zero torque, and nothing enables again; no command leaves it.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ class MachineState(str, Enum):
     RUNNING = "running"
     ESTOP = "estop"
     FAULT = "fault"
+    STOPPING = "stopping"
 
 
 class CommandRefused(RuntimeError):
@@ -47,6 +50,7 @@ class Supervisor:
         self.ramps = {n: RampFollower() for n in gateway_cfg.axes}
         self.state = MachineState.STARTING
         self.reason = "starting: waiting for every axis' feedback"
+        self.stopped_from: tuple[MachineState, str] | None = None  # (state, reason) the stop found
         self.gateway: GatewayCore | None = None
         self._last_t: float | None = None
         self.events: list[tuple[float, str]] = []  # (time, what happened), for the status and the log
@@ -69,6 +73,8 @@ class Supervisor:
         self._to(MachineState.RUNNING, "armed", t)
 
     def park(self, t: float) -> None:
+        if self.state == MachineState.STOPPING:
+            raise CommandRefused("the gateway is stopping")
         if self.state in (MachineState.ESTOP, MachineState.FAULT):
             raise CommandRefused(f"the machine is in {self.state.value}: reset it first")
         if self.state == MachineState.RUNNING:
@@ -77,6 +83,13 @@ class Supervisor:
     def estop(self, t: float) -> None:
         self.gateway.disable()
         self._to(MachineState.ESTOP, "e-stop", t)
+
+    def stop(self, t: float, reason: str = "stopping") -> None:
+        """The end of the run: every axis disabled for good (the only way the service disables)."""
+        self.gateway.stop()
+        if self.state != MachineState.STOPPING:
+            self.stopped_from = (self.state, self.reason)
+            self._to(MachineState.STOPPING, reason, t)
 
     def reset(self, t: float) -> None:
         if self.state not in (MachineState.ESTOP, MachineState.FAULT):
@@ -91,6 +104,8 @@ class Supervisor:
         # a late tick (a stalled host) does not let the references leap: they advance two cycles at most
         dt = 0.0 if self._last_t is None else min(t - self._last_t, 2.0 / self.cfg.cycle_hz)
         self._last_t = t
+        if self.state == MachineState.STOPPING:
+            return
         axes = gw.axes
         faulted = [n for n, a in axes.items() if a.state == AxisState.FAULT]
         if faulted and self.state not in (MachineState.FAULT, MachineState.ESTOP, MachineState.STARTING):
@@ -160,3 +175,6 @@ class SupervisedGateway:
 
     def on_frame(self, frame, t: float):
         return self.gateway.on_frame(frame, t)
+
+    def failsafe(self, t: float):
+        return self.gateway.failsafe(t)

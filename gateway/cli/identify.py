@@ -109,7 +109,7 @@ def _run_emulated(idn, duration: float) -> None:
 
 def _run_live(idn, cfg, duration: float) -> None:
     from gateway.runners.bus import BusOpenError, open_bus
-    from gateway.runners.realtime import RealTimeRunner
+    from gateway.runners.realtime import CoreFailure, RealTimeRunner
 
     try:
         bus = open_bus(cfg.bus)
@@ -121,9 +121,11 @@ def _run_live(idn, cfg, duration: float) -> None:
     try:
         with stop_on_signals(stop):
             runner.run(duration, stop, lambda t: stop.set() if idn.done else None)
+        idn.gateway.stop()
+        runner.run(runner.now() + 10 * period)  # zero torque, Enable=0 on the wire
+    except CoreFailure as exc:
+        fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
     finally:
         if not idn.done:
             idn.aborted = idn.aborted or "stopped before the end"
-        idn.gateway.disable()
-        runner.run(runner.now() + 10 * period)  # zero torque, Enable=0 on the wire
         bus.shutdown()

@@ -47,6 +47,8 @@ def _print_status(doc: dict) -> None:
                f"frame in to out p50 {tm['latency_p50_s'] * 1e6:.0f} µs p99 {tm['latency_p99_s'] * 1e6:.0f} µs")
     click.echo(f"bus: {b['frames_sent']} sent, {b['frames_received']} received, {b['send_errors']} send errors, "
                f"{b['error_frames']} error frames, {b['bus_off']} bus-off, {b['bad_frames']} bad frames")
+    if b.get("foreign_master_frames"):
+        click.echo(f"another master on the bus: {b['foreign_master_frames']} frames, last: {b['last_foreign_master']}")
     for e in doc.get("events", [])[-5:]:
         click.echo(f"  {e}")
 

@@ -19,6 +19,7 @@ from gateway.cli.common import (
 from gateway.core import GatewayCore
 from gateway.protocol.busload import bus_load
 from gateway.runners.bus import BusOpenError
+from gateway.runners.realtime import CoreFailure
 from gateway.runners.session import LogOpenError, SessionResult, run_session
 
 
@@ -81,7 +82,8 @@ def _summary(result: SessionResult, cfg) -> dict:
         "machine": cfg.name,
         "cycle_hz": cfg.cycle_hz,
         "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel, "load_worst": bus_load(cfg).worst,
-                **st.bus_counters(), "bad_frames": gw.port.bad_frames},
+                **st.bus_counters(), "bad_frames": gw.port.bad_frames,
+                "foreign_master_frames": gw.foreign_master_frames, "last_foreign_master": gw.last_foreign_master},
         "cycles": st.ticks,
         "cpu_per_cycle_s": st.cpu_seconds / st.ticks if st.ticks else 0.0,
         "late_cycles": st.late_ticks + st.skipped_ticks,
@@ -198,6 +200,8 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
                                  progress=None if as_json else progress, stop=stop, reset_faults=reset_faults)
         except (BusOpenError, LogOpenError) as exc:
             fail_runtime(str(exc))
+        except CoreFailure as exc:
+            fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
     if not as_json:
         progress.done()
     summary = _summary(result, cfg)

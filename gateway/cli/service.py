@@ -16,6 +16,7 @@ from gateway.machine import MachineState
 from gateway.runners.bus import BusOpenError
 from gateway.runners.control_socket import ControlSocketError
 from gateway.runners.daemon import run_daemon
+from gateway.runners.realtime import CoreFailure
 from gateway.runners.session import LogOpenError
 from gateway.runners.udp_input import UdpInputError
 
@@ -55,18 +56,22 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
                                 progress=None if as_json else _StateLine())
         except (BusOpenError, LogOpenError, UdpInputError, ControlSocketError) as exc:
             fail_runtime(str(exc))
+        except CoreFailure as exc:
+            fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
     sup, inp = result.core.supervisor, result.core.input
     summary = _summary(result, cfg)
-    summary.update({"wall_s": time.monotonic() - started, "machine_state": sup.state.value,
-                    "machine_reason": sup.reason, "parked_on_stop": result.parked_on_stop,
+    # the state the run ended in: the one the final stop found
+    state, reason = sup.stopped_from or (sup.state, sup.reason)
+    summary.update({"wall_s": time.monotonic() - started, "machine_state": state.value,
+                    "machine_reason": reason, "parked_on_stop": result.parked_on_stop,
                     "events": [f"{t:.3f} {e}" for t, e in sup.events],
                     "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped}})
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:
         _print_table(summary, result.gateway)
-        click.echo(f"machine: {sup.state.value} ({sup.reason}); parked on stop: "
+        click.echo(f"machine: {state.value} ({reason}), then stopped; parked on stop: "
                    f"{'yes' if result.parked_on_stop else 'no'}; setpoints {inp.accepted} taken, "
                    f"{inp.dropped_total} dropped {dict(inp.dropped) or ''}, {inp.clipped} clipped to the soft limits")
-    faulted = sup.state == MachineState.FAULT or any(a.state == AxisState.FAULT for a in result.gateway.axes.values())
+    faulted = state == MachineState.FAULT or any(a.state == AxisState.FAULT for a in result.gateway.axes.values())
     sys.exit(EXIT_FAILURE if faulted else EXIT_OK)

@@ -81,6 +81,9 @@ class Identification:
     def on_frame(self, frame, t):
         return self.gateway.on_frame(frame, t)
 
+    def failsafe(self, t):
+        return self.gateway.failsafe(t)
+
     def on_tick(self, t):
         a = self.axis
         if not self.done:
@@ -92,7 +95,7 @@ class Identification:
                 phase = self.excitation.phase(t)
                 if phase == "done":
                     self.done = True
-                    self.gateway.disable()
+                    self.gateway.stop()
                 else:
                     self.rows.append((t, a.motor_position, a.motor_velocity,
                                       a.load_position if a.has_load_encoder else np.nan, a.torque, phase))
@@ -105,7 +108,7 @@ class Identification:
         if max(ex.amplitude, ex.sine_amplitude) > room:
             self.aborted, self.done = (f"the axis stands at {a.motor_position:+.4f} rad: ±{ex.amplitude:g} rad "
                                        f"would leave the soft limits [{m.soft_min:g}, {m.soft_max:g}]"), True
-            self.gateway.disable()
+            self.gateway.stop()
             return
         self.excitation.start(a.motor_position, t)
 

@@ -15,6 +15,7 @@ import can
 
 from gateway.config import MachineConfig
 from gateway.protocol import AxisSetpoint, CodecError, DriveFeedback, Emergency, Heartbeat, LoadFeedback, TorqueCommand
+from gateway.protocol.alive import AliveCounter
 from gateway.protocol.busload import frame_bits
 from gateway.protocol.scaling import codec_for
 
@@ -30,10 +31,13 @@ class AxisView:
     enable: bool | None = None
     feedback: int = 0
     commands: int = 0
-    alive_gaps: int = 0
     emergencies: int = 0
     last_emcy: int | None = None
-    _alive: int | None = field(default=None, repr=False)
+    alive: AliveCounter = field(default_factory=AliveCounter, repr=False)  # FEEDBACK's counter
+
+    @property
+    def alive_gaps(self) -> int:
+        return self.alive.gaps
 
 
 class BusView:
@@ -71,9 +75,7 @@ class BusView:
         if a is None:
             return
         if isinstance(msg, DriveFeedback):
-            if a._alive is not None and msg.alive != (a._alive + 1) % 256:
-                a.alive_gaps += 1
-            a._alive = msg.alive
+            a.alive.take(msg.alive)
             a.position, a.speed, a.state = msg.position, msg.velocity, msg.state.name.lower()
             a.feedback += 1
         elif isinstance(msg, LoadFeedback):

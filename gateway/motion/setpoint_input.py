@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections import Counter
 
 from gateway.config import MachineConfig
+from gateway.protocol.alive import AliveCounter
 from gateway.motion.setpoints import SetpointError, decode
 
 
@@ -28,7 +29,7 @@ class SetpointInput:
         self.targets: dict[str, float] | None = None
         self.velocities: dict[str, float] = {n: 0.0 for n in self.names}  # rad/s, from the last two targets
         self._axis_t: dict[str, float] = {}  # when each axis' target last came
-        self._counters: dict[str, int] = {}  # CAN setpoints: the last counter per axis
+        self._counters = {n: AliveCounter() for n in self.names}  # CAN setpoints: a counter per axis
         self.last_t: float | None = None
         self.last_sequence: int | None = None
         self.accepted = 0
@@ -58,11 +59,9 @@ class SetpointInput:
 
     def on_axis_setpoint(self, name: str, position: float, counter: int, t: float) -> bool:
         """One axis' SETPOINT frame from the bus (input.source = can); counters are per axis, mod 256."""
-        last = self._counters.get(name)
-        if last is not None and not 0 < (counter - last) % 256 < 128:
+        if not self._counters[name].take(counter):
             self.dropped["stale"] += 1
             return False
-        self._counters[name] = counter
         self._take(name, position, t)
         self.last_t = min(self._axis_t.values()) if len(self._axis_t) == len(self.names) else None
         self.accepted += 1

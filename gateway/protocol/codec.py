@@ -143,6 +143,13 @@ class Codec:
         except KeyError:
             raise CodecError(f"node {node} is not configured") from None
 
+    def frame_id(self, kind: str, node: int = 0) -> int:
+        """The arbitration ID of a message kind for a node (0 for SYNC and the gateway heartbeat)."""
+        try:
+            return self._by_kind[(kind, node)].frame_id
+        except KeyError:
+            raise CodecError(f"no {kind} message for node {node}") from None
+
     def identify(self, frame_id: int) -> tuple[str, int] | None:
         """(message kind, node) of a protocol frame ID, e.g. ("FEEDBACK", 2); None outside the protocol."""
         entry = self._by_id.get(frame_id)

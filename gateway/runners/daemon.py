@@ -88,7 +88,10 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             doc["timing"] = {"cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
                              "lateness_p50_s": late50, "lateness_p99_s": late99,
                              "latency_p50_s": lat50, "latency_p99_s": lat99}
-            doc["bus"] = {**st.bus_counters(), "bad_frames": core.gateway.port.bad_frames}
+            gw = core.gateway
+            doc["bus"] = {**st.bus_counters(), "bad_frames": gw.port.bad_frames,
+                          "foreign_master_frames": gw.foreign_master_frames,
+                          "last_foreign_master": gw.last_foreign_master}
             doc["udp"] = {"address": f"{udp.address[0]}:{udp.address[1]}" if udp is not None else None,
                           "source": cfg.input.source}
             return doc
@@ -116,7 +119,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             interrupted = stop.is_set()
             notifier.stopping()
             parked = _park_before_exit(runner, core, cfg, on_tick)
-            core.gateway.disable()
+            sup.stop(runner.now(), "stop requested" if interrupted else "the run's duration ended")
             runner.run(runner.now() + STOP_CYCLES * period)
             return DaemonResult(core, runner.stats, emulator, interrupted, parked)
 

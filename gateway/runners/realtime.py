@@ -6,10 +6,15 @@ deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer 
 interface that went down) and error frames (bus-off) instead of dying on them; the cores'
 watchdogs turn a lasting loss into a fault at zero torque. Core time starts at 0 when run() starts; frames written to the log carry
 wall-clock time (epoch seconds), so a recording lines up with the rest of the machine's logs.
+
+An exception anywhere in the core (or in the tick callback) ends the loop: the runner sends the
+core's failsafe frames (every drive at zero torque with Enable=0) for a few cycles, logs the
+reason with its traceback, and raises CoreFailure; the command line exits 1.
 """
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass, field
@@ -19,6 +24,15 @@ import can
 
 from gateway.runners.histogram import DurationHistogram
 from gateway.runners.node import Core
+
+
+FAILSAFE_CYCLES = 5  # cycles the failsafe frames are sent after a core raised
+
+log = logging.getLogger("lashgate.runner")
+
+
+class CoreFailure(RuntimeError):
+    """A core raised: the runner cut every drive (zero torque, Enable=0) and stopped."""
 
 
 @dataclass
@@ -87,6 +101,7 @@ class RealTimeRunner:
         self._t0: float | None = None
         self._epoch = 0.0  # wall-clock time at core time 0, for the log
         self._next_tick = 0.0
+        self.failure: str | None = None  # why the core failed, once it has
 
     def now(self) -> float:
         """Core time: seconds since the first run() started (0 before it)."""
@@ -120,6 +135,34 @@ class RealTimeRunner:
             self._t0 = self.clock()
             self._epoch = time.time()
             self._cpu0 = time.process_time()
+        if self.failure is not None:
+            raise CoreFailure(self.failure)
+        try:
+            self._loop(until, stop, on_tick)
+        except Exception as exc:  # noqa: BLE001: any failure of a core ends in zero torque
+            self._fail(exc)
+            raise CoreFailure(self.failure) from exc
+        st.cpu_seconds = time.process_time() - self._cpu0
+        return st
+
+    def _fail(self, exc: Exception) -> None:
+        """Cut every drive: the core's failsafe frames, a few times, a cycle apart."""
+        self.failure = f"{type(exc).__name__} in the {type(self.core).__name__} core: {exc}"
+        log.error("core failure, every drive cut to zero torque with Enable=0: %s", self.failure, exc_info=exc)
+        failsafe = getattr(self.core, "failsafe", None)
+        if failsafe is None:
+            return
+        for _ in range(FAILSAFE_CYCLES):
+            try:
+                self._send(failsafe(self.now()), self.now())
+            except Exception as again:  # noqa: BLE001: the drives' own watchdogs remain
+                log.error("the failsafe frames could not be sent: %s", again)
+                return
+            time.sleep(self.period)
+
+    def _loop(self, until: float | None, stop: threading.Event | None,
+              on_tick: Callable[[float], None] | None) -> None:
+        st = self.stats
         next_tick = self._next_tick
         while True:
             now = self.now()
@@ -147,11 +190,9 @@ class RealTimeRunner:
                     missed = int((now - next_tick) / self.period)
                     st.skipped_ticks += missed
                     next_tick += missed * self.period
+                self._next_tick = next_tick  # a later run() resumes here, also after an exception
                 continue
             self._receive(max(0.0, next_tick - now))
-        self._next_tick = next_tick
-        st.cpu_seconds = time.process_time() - self._cpu0
-        return st
 
     def _drain(self, limit: int = 256) -> None:
         """Take the frames already waiting (at most `limit`), without blocking."""

@@ -99,7 +99,7 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
             except KeyboardInterrupt:
                 stop.set()
             interrupted = stop.is_set()
-            gateway.disable()
+            gateway.stop()
             runner.run(runner.now() + STOP_CYCLES * period)
             return SessionResult(gateway, runner.stats, emulator, interrupted)
     finally:
