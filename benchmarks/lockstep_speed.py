@@ -3,7 +3,7 @@
     python benchmarks/lockstep_speed.py [--seconds 5]
 
 Prints figures and ratios only; nothing here asserts a time (the machine is shared and noisy).
-Issue 5's goal for the bench is >= 50 simulated s per wall s per axis.
+The goal for the bench is >= 50 simulated s per wall s per axis.
 """
 
 from __future__ import annotations

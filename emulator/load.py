@@ -1,5 +1,5 @@
 """Load torques: disturbance steps and sines, and the rod-crank weight minus its spring balance
-(seed 000)."""
+(Amara & Bordeneuve-Guibé)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Two-mass drive with backlash (ALGORITHMS.md §1), integrated by semi-implicit Euler.
+"""Two-mass drive with backlash (docs/algorithms.md §1), integrated by semi-implicit Euler.
 
     Jm·ω̇m = Tm − cm·ωm − Fm·sgn(ωm) − Ts
     Jl·ω̇l = Ts − cl·ωl − Fl·sgn(ωl) − Td(t) − Tg(θl)

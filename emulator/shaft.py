@@ -1,4 +1,4 @@
-"""The three shaft models of ALGORITHMS.md §1: torque through a shaft with a gap of ±alpha.
+"""The three shaft models of docs/algorithms.md §1: torque through a shaft with a gap of ±alpha.
 
 Each model is advanced once per physics sub-step with the difference angle θd = θm − θl and its
 rate, and returns the shaft torque Ts. `in_contact` tells whether the gap is closed;

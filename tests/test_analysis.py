@@ -1,4 +1,4 @@
-"""Describing-function analysis (ALGORITHMS.md §5) and its check against the emulator."""
+"""Describing-function analysis (docs/algorithms.md §5) and its check against the emulator."""
 
 from __future__ import annotations
 

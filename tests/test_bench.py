@@ -1,4 +1,4 @@
-"""The lock-step bench: determinism, the twin, and the tue-models claim (seed 001 Fig. 3.1/3.2)."""
+"""The lock-step bench: determinism, the twin, and the tue-models claim (TU/e report Fig. 3.1/3.2)."""
 
 from __future__ import annotations
 

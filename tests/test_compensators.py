@@ -1,4 +1,4 @@
-"""The compensators (issue 3): discretisation, estimates, limits, and the seed 001 claims on the bench."""
+"""The compensators: discretisation, estimates, limits, and the TU/e report's claims on the bench."""
 
 from __future__ import annotations
 

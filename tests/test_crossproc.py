@@ -1,4 +1,4 @@
-"""The service across processes on a real bus (issue 4): `lashgate emulate` and `lashgate run` as two
+"""The service across processes on a real bus: `lashgate emulate` and `lashgate run` as two
 processes, motion from a UDP sender, `lashgate status/arm/park` as a third.
 
 Two transports, the same scenarios (tests/crossproc/driver.py):

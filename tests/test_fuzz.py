@@ -1,6 +1,6 @@
 """The fuzz run (tests/fuzz_cores.py) small and seeded: random frames onto the bus and random
 datagrams into the input of the running, supervised default machine. The 100,000-frame run
-is `python tests/fuzz_cores.py`; its figures are in the closing note of issue 5."""
+is `python tests/fuzz_cores.py`; it prints its figures."""
 
 from __future__ import annotations
 

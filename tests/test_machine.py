@@ -1,4 +1,4 @@
-"""The machine supervisor and the motion input (issue 4), in lock-step with the emulator."""
+"""The machine supervisor and the motion input, in lock-step with the emulator."""
 
 from __future__ import annotations
 

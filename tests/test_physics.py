@@ -1,4 +1,4 @@
-"""The emulator's mechanics against closed forms (ALGORITHMS.md §1)."""
+"""The emulator's mechanics against closed forms (docs/algorithms.md §1)."""
 
 from __future__ import annotations
 

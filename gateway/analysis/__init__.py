@@ -1,1 +1,1 @@
-"""Linear analysis of the configured loops: describing-function limit-cycle prediction (ALGORITHMS.md §5)."""
+"""Linear analysis of the configured loops: describing-function limit-cycle prediction (docs/algorithms.md §5)."""

@@ -1,4 +1,4 @@
-"""Describing-function prediction of limit cycles (ALGORITHMS.md §5).
+"""Describing-function prediction of limit cycles (docs/algorithms.md §5).
 
 Dead zone (the shaft): θd = −H(s)·Ts with Ts = N(A)·θd, N real. A cycle is predicted at each ω
 where Im H(jω) = 0 and Re H(jω) < −1/ks, with amplitude A (of θd) solving N(A) = −1/Re H(jω).

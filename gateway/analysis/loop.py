@@ -97,7 +97,7 @@ class Loop:
         return P.polymul(an, gn), P.polymul(ad, gd)
 
     def polynomials(self) -> tuple[np.ndarray, np.ndarray]:
-        """H(s) = num/den with the Padé delay: θd = −H·Ts (ALGORITHMS.md §5)."""
+        """H(s) = num/den with the Padé delay: θd = −H·Ts (docs/algorithms.md §5)."""
         agn, agd = self.actuated_controller(pade(self.delay))
         motor = np.array([self.cm, self.jm])
         load = np.array([self.cl, self.jl])

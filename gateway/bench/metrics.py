@@ -1,8 +1,8 @@
-"""Bench figures (ALGORITHMS.md §6), all SI, computed from a run's trace and its twin's.
+"""Bench figures (docs/algorithms.md §6), all SI, computed from a run's trace and its twin's.
 
 The controlled variable is the load angle for position loops and the motor speed for speed
-loops (seed 001), compared with the reference. Oscillation is measured on the error y − r over
-the final window, so a tracked cue does not count as oscillation; with seed 001's constant
+loops (TU/e report), compared with the reference. Oscillation is measured on the error y − r over
+the final window, so a tracked cue does not count as oscillation; with the TU/e report's constant
 speed reference that is the oscillation of the speed itself.
 """
 

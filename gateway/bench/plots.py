@@ -40,7 +40,7 @@ def plot_runs(result: dict, path: str, *, title: str, window: tuple[float, float
                     ax.plot(t[sel], 1e3 * (twin["theta_l"] - twin["ref_position"])[sel], label="twin", alpha=0.7)
                     ax.set_ylabel("load error (mrad)")
                 ax.set_title(label)
-            elif kind == "speed":  # position loops: the speeds, as seed 000 Fig. 9 and 11
+            elif kind == "speed":  # position loops: the speeds, as Amara & Bordeneuve-Guibé Fig. 9 and 11
                 ax.plot(t[sel], tr["omega_m"][sel], label="motor")
                 ax.plot(t[sel], tr["omega_l"][sel], label="load", alpha=0.7)
                 ax.set_ylabel("speed (rad/s)")

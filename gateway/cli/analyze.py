@@ -31,7 +31,7 @@ def analyze() -> None:
               help="Draw H(jω) and −1/N(A) to this PNG (needs the 'plot' extra: matplotlib).")
 def limit_cycles(config: str | None, controller_name: str | None, axis_name: str | None, nonlinearity: str,
                  verify: bool, duration: float, as_json: bool, plot_path: str | None) -> None:
-    """Predict limit cycles of an axis' loop by the describing function (ALGORITHMS.md §5).
+    """Predict limit cycles of an axis' loop by the describing function (docs/algorithms.md §5).
 
     For each predicted cycle: its frequency (omega rad/s, hz), amplitude (rad, of the
     nonlinearity's input: the shaft twist θd for the dead zone) and stability (a stable cycle is

@@ -34,7 +34,7 @@ class BusConfig:
 @dataclass(frozen=True, kw_only=True)
 class ShaftConfig:
     model: Literal["dead_zone", "physical", "elasto_backlash"] = q(
-        "", "shaft model (ALGORITHMS.md §1)", default="physical")
+        "", "shaft model (docs/algorithms.md §1)", default="physical")
     stiffness: float = q("N·m/rad", "gear and shaft torsional stiffness ks", required=True, gt=0.0)
     damping: float = q("N·m·s/rad", "inner shaft damping cs", default=0.0, ge=0.0)
     backlash: float = q("rad", "total play 2α (0.25° = 4.3633e-3 rad)", default=0.0, ge=0.0, le=0.5)
@@ -87,7 +87,7 @@ class TorqueSine:
 
 @dataclass(frozen=True, kw_only=True)
 class GravityConfig:
-    """Rod-crank cabin weight minus spring balance (seed 000):
+    """Rod-crank cabin weight minus spring balance (Amara & Bordeneuve-Guibé):
     Tg(θ) = W·cos(θ0 + θ) − b·(W·cos θ0 − k·θ), W weight_torque, θ0 crank_offset, b balance, k spring_rate."""
 
     weight_torque: float = q("N·m", "cabin weight on the crank, m·g·r", default=0.0, ge=0.0)
@@ -135,7 +135,7 @@ class PidConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class PiSpeedConfig:
-    """PI on motor speed, kp·(Ti·s + 1)/(Ti·s), as seed 001's speed loops."""
+    """PI on motor speed, kp·(Ti·s + 1)/(Ti·s), as the TU/e report's speed loops."""
 
     type: Literal["pi_speed"] = "pi_speed"
     kp: float = q("N·m·s/rad", "proportional gain", required=True, ge=0.0)
@@ -145,7 +145,7 @@ class PiSpeedConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class PiObserverConfig:
-    """Seed 001 §2.1 "strong action": PI on motor speed plus K0 times the filtered shaft-torque
+    """TU/e report §2.1 "strong action": PI on motor speed plus K0 times the filtered shaft-torque
     estimate T̂ = (Tm − Jm·s·ωm)/(tfilt·s + 1)."""
 
     type: Literal["pi_observer"] = "pi_observer"
@@ -160,7 +160,7 @@ class PiObserverConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class SpeedFilterConfig:
-    """Seed 001 eq. 2.9: kp·(Ti·s+1)/(Ti·s) · (s²/ω1²+2ζ1·s/ω1+1)/(s²/ω2²+2ζ2·s/ω2+1)
+    """TU/e report eq. 2.9: kp·(Ti·s+1)/(Ti·s) · (s²/ω1²+2ζ1·s/ω1+1)/(s²/ω2²+2ζ2·s/ω2+1)
     · (s²/ω3²+2ζ3·s/ω3+1)/(s²/ω4²+2ζ4·s/ω4+1) on the motor speed error, Tustin at the loop rate."""
 
     type: Literal["speed_filter"] = "speed_filter"
@@ -176,14 +176,14 @@ class SpeedFilterConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class SoftSwitchingConfig:
-    """Seed 001 §3.3 "weak action": u = v·u_high + (1 − v)·u_low, v = clip((|T| − Tmin)/(Tmax − Tmin), 0, 1)
+    """TU/e report §3.3 "weak action": u = v·u_high + (1 − v)·u_low, v = clip((|T| − Tmin)/(Tmax − Tmin), 0, 1)
     with T the motor torque."""
 
     type: Literal["soft_switching"] = "soft_switching"
     high: SpeedFilterConfig = field(metadata={"doc": "G_high, used under load"})
     low: SpeedFilterConfig = field(metadata={"doc": "G_low, used near zero torque"})
     torque_min: float = q("N·m", "Tmin: at or below it only G_low acts", default=0.0, ge=0.0)
-    torque_max: float = q("N·m", "Tmax: at or above it only G_high acts (seed 001: ks·α)", required=True, gt=0.0)
+    torque_max: float = q("N·m", "Tmax: at or above it only G_high acts (TU/e report: ks·α)", required=True, gt=0.0)
     tracking_time: float = q("s", "bumpless transfer: each controller's integral follows the applied torque, in "
                              "proportion to how little it is used, with this time constant (0: independent states)",
                              default=0.0, ge=0.0)
@@ -191,7 +191,7 @@ class SoftSwitchingConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class PlayAdaptationConfig:
-    """On-line estimate of the play d̂± (ALGORITHMS.md §2): gradient steps with projection, leakage
+    """On-line estimate of the play d̂± (docs/algorithms.md §2): gradient steps with projection, leakage
     toward the configured play and a dead band, from the load encoder or from the motor side."""
 
     sensor: Literal["auto", "load", "motor", "none"] = q(
@@ -200,7 +200,7 @@ class PlayAdaptationConfig:
         "none (the configured play, fixed)", default="auto")
     error: Literal["model", "tracking"] = q(
         "", "load sensor only: model (twist − d̂ − T̂/ks, the backlash model's output error) or tracking "
-        "(yd − y, seed 000's literal law, which also learns the loop's lag)", default="model")
+        "(yd − y, Amara & Bordeneuve-Guibé's literal law, which also learns the loop's lag)", default="model")
     gain: float = q("1", "Kb: share of the error taken per sample (load) or per crossing (motor)",
                     default=0.02, ge=0.0, le=1.0)
     max_play: float = q("rad", "projection: the estimate of the total play stays in [0, max_play]",
@@ -233,7 +233,7 @@ class DriveModelConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class FuzzyInverseConfig:
-    """Seed 000: zd = yd + d̂ᵀ·X(ẏd), the basis on the sign of the desired load velocity, in front of a
+    """Amara & Bordeneuve-Guibé: zd = yd + d̂ᵀ·X(ẏd), the basis on the sign of the desired load velocity, in front of a
     PID on motor position."""
 
     type: Literal["fuzzy_inverse"] = "fuzzy_inverse"

@@ -1,4 +1,4 @@
-"""Seed 000's adaptive fuzzy backlash inverse (ALGORITHMS.md §2): zd = yd + d̂ᵀ·X(ẏd).
+"""Amara & Bordeneuve-Guibé's adaptive fuzzy backlash inverse (docs/algorithms.md §2): zd = yd + d̂ᵀ·X(ẏd).
 
 The basis is on the sign of the desired load velocity: X+ when ẏd > 0, X− when ẏd < 0, and X0
 at rest, whose consequent d̂0 holds the side of the last motion. The paper's indicator basis

@@ -1,4 +1,4 @@
-"""The rod-crank weight minus its spring balance (seed 000), shared by the emulator's load and the
+"""The rod-crank weight minus its spring balance (Amara & Bordeneuve-Guibé), shared by the emulator's load and the
 compensators' model of it."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Seed 001 §2.1, "strong action": PI on motor speed plus Ucomp = K0·T̂/(tfilt·s + 1), T̂ the shaft
+"""TU/e report §2.1, "strong action": PI on motor speed plus Ucomp = K0·T̂/(tfilt·s + 1), T̂ the shaft
 torque estimate, so the loop pushes back as soon as the shaft torque changes."""
 
 from __future__ import annotations

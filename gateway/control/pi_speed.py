@@ -1,4 +1,4 @@
-"""PI speed loop kp·(Ti·s + 1)/(Ti·s) on motor speed, as seed 001's controllers."""
+"""PI speed loop kp·(Ti·s + 1)/(Ti·s) on motor speed, as the TU/e report's controllers."""
 
 from __future__ import annotations
 

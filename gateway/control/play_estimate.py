@@ -1,4 +1,4 @@
-"""On-line estimate of the play (ALGORITHMS.md §2), from the load encoder or from the motor side.
+"""On-line estimate of the play (docs/algorithms.md §2), from the load encoder or from the motor side.
 
 The estimate is d̂+ ≥ 0 ≥ d̂−: where the motor stands relative to the load when the gear is in
 contact on the positive or the negative flank, less the elastic twist. The total play is
@@ -8,7 +8,7 @@ the estimate cannot drift while nothing informative happens.
 
 Load encoder ("model" error): in contact on side s (|T̂| above the threshold, sign s), the
 backlash model predicts twist = d̂s + T̂/k̂s; the error e = (θm − θl) − d̂s − T̂/k̂s moves d̂s by
-Kb·e (only the active side learns, as in seed 000's Δd̂ = Kb·e·X). "tracking" uses seed 000's
+Kb·e (only the active side learns, as in Amara & Bordeneuve-Guibé's Δd̂ = Kb·e·X). "tracking" uses Amara & Bordeneuve-Guibé's
 literal error yd − y instead, which also learns the loop's lag and the elastic twist.
 
 Motor side: the motor runs free across the gap (shaft torque ≈ 0). From the last sample in
@@ -91,7 +91,7 @@ class PlayEstimate:
         if self.sensor == "load":
             if contact and contact == side and fb.load_position is not None:
                 if self.cfg.error == "tracking":
-                    e = tracking_error  # seed 000: Δd̂s = Kb·(yd − y)
+                    e = tracking_error  # Amara & Bordeneuve-Guibé: Δd̂s = Kb·(yd − y)
                 else:
                     e = twist - self.side_offset(side) - shaft_torque / self.model.stiffness
                 if abs(e) > self.cfg.dead_band:

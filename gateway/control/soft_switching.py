@@ -1,4 +1,4 @@
-"""Seed 001 §3.3, "weak action": G_high under load, G_low near zero torque, blended by the motor
+"""TU/e report §3.3, "weak action": G_high under load, G_low near zero torque, blended by the motor
 torque (eq. 3.1) so the loop gain drops while the gear crosses its play."""
 
 from __future__ import annotations

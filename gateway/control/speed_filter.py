@@ -1,4 +1,4 @@
-"""Seed 001's speed controller (eq. 2.9): a PI followed by two second-order filters, Tustin at the
+"""The TU/e report's speed controller (eq. 2.9): a PI followed by two second-order filters, Tustin at the
 loop rate. G_high and G_low of §3.3 are two parameter sets of it."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Shaft-torque estimate from the motor side (seed 001 eq. 2.1): T̂ = (Tm − Ĵm·s·ωm)/(tfilt·s + 1).
+"""Shaft-torque estimate from the motor side (TU/e report eq. 2.1): T̂ = (Tm − Ĵm·s·ωm)/(tfilt·s + 1).
 
 Tm is the torque the gateway commanded last cycle (the drive's torque loop follows it within its
 delay and lag); ωm is the drive's reported speed. Both are referred to the gearbox output.

@@ -2,7 +2,7 @@
 
 Only the play is written as a value: on the emulator the load-encoder play comes within 1 % of
 the truth. The motor-side play, the stiffness and the inertias are written as comments with the
-errors measured on the emulator (see issue 5's closing note): they are figures to look at, not
+errors measured on the emulator (see README, Diagnostics): they are figures to look at, not
 yet figures to control with.
 """
 

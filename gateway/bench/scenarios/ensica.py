@@ -1,9 +1,9 @@
-"""ensica-balanced and ensica-underbalanced: the default machine's front axis (seed 000's drive
+"""ensica-balanced and ensica-underbalanced: the default machine's front axis (Amara & Bordeneuve-Guibé's drive
 on a spring-balanced rod-crank), a motion cue with reversals and mid-stroke torque reversals.
 
 Balanced, the shaft torque the load needs changes sign with the acceleration, so the gear
 crosses its play mid-stroke; every position controller is compared there. Under-balanced by
-30 % (seed 000's stop-gap) the torque never changes sign: PID alone does not cross the gap, and
+30 % (Amara & Bordeneuve-Guibé's stop-gap) the torque never changes sign: PID alone does not cross the gap, and
 the bench shows what that costs in motor torque (heat ∝ ∫Tm² dt).
 """
 
@@ -91,7 +91,7 @@ def _underbalanced(progress) -> dict:
     under, bal = metric(runs, "pid", "torque_rms"), metric(runs, "pid_balanced", "torque_rms")
     return {
         "scenario": "ensica-underbalanced",
-        "description": "seed 000's stop-gap: 30 % under-balance, PID only; what it costs in torque",
+        "description": "Amara & Bordeneuve-Guibé's stop-gap: 30 % under-balance, PID only; what it costs in torque",
         "runs": runs,
         "torque_rms_over_balanced": under / bal,
         "heat_over_balanced": (under / bal) ** 2,
@@ -109,7 +109,7 @@ def _plot_underbalanced(result: dict, path: str) -> None:
               window=(START, START + 3.0))
 
 
-scenario("ensica-balanced", "seed 000's axis, spring-balanced: every position compensator against PID",
+scenario("ensica-balanced", "Amara & Bordeneuve-Guibé's axis, spring-balanced: every position compensator against PID",
          _plot_balanced)(_balanced)
-scenario("ensica-underbalanced", "seed 000's stop-gap, 30 % under-balance: PID, the shock and heat reference",
+scenario("ensica-underbalanced", "Amara & Bordeneuve-Guibé's stop-gap, 30 % under-balance: PID, the shock and heat reference",
          _plot_underbalanced)(_underbalanced)

@@ -1,5 +1,5 @@
 """friction-axis: a play-dominated axis (heavy load friction, light load inertia, no weight),
-where the gear rests on the flank of the velocity's sign, so seed 000's velocity-scheduled
+where the gear rests on the flank of the velocity's sign, so Amara & Bordeneuve-Guibé's velocity-scheduled
 inverse is the right model. The default machine's drive with a 1.5 kg·m² load, 80 N·m Coulomb
 and 50 N·m·s/rad viscous friction on the load; every compensator's model is told so.
 """
@@ -58,8 +58,8 @@ def _run(progress) -> dict:
 
 
 def _plot(result: dict, path: str) -> None:
-    plot_runs(result, path, title="friction-axis: play-dominated axis (seed 000 Fig. 9, 11)",
+    plot_runs(result, path, title="friction-axis: play-dominated axis (Amara & Bordeneuve-Guibé, Fig. 9, 11)",
               window=(START, START + 3.0))
 
 
-scenario("friction-axis", "a play-dominated axis where seed 000's velocity-scheduled inverse fits", _plot)(_run)
+scenario("friction-axis", "a play-dominated axis where Amara & Bordeneuve-Guibé's velocity-scheduled inverse fits", _plot)(_run)

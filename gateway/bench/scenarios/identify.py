@@ -84,7 +84,7 @@ def _run(progress) -> dict:
 
 
 def _plot(result: dict, path: str) -> None:
-    plot_runs(result, path, title="identify: play estimates d̂± over time (seed 000 Fig. 10)")
+    plot_runs(result, path, title="identify: play estimates d̂± over time (Amara & Bordeneuve-Guibé, Fig. 10)")
 
 
 scenario("identify", "the adaptive inverses' play estimates: unknown play, mismatched model, load or motor sensor",

@@ -1,4 +1,4 @@
-"""tue-models: seed 001 §3.1, dead-zone vs physical shaft model at low and high shaft damping.
+"""tue-models: TU/e report §3.1, dead-zone vs physical shaft model at low and high shaft damping.
 
 The report's low-bandwidth PI speed loop (0.75·Kp, Kp 26, Ti 0.2) holds 10 rad/s against a
 400 N·m load that is removed at 2 s; the loop then runs through its backlash. At the report's
@@ -87,10 +87,10 @@ def _plot(result: dict, path: str) -> None:
         for ax in axes[:, col]:
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=7)
-    fig.suptitle("tue-models: dead-zone vs physical backlash model (seed 001 Fig. 3.1, 3.2)")
+    fig.suptitle("tue-models: dead-zone vs physical backlash model (TU/e report Fig. 3.1, 3.2)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
-scenario("tue-models", "seed 001 §3.1: dead-zone vs physical shaft model at low and high damping", _plot)(_run)
+scenario("tue-models", "TU/e report §3.1: dead-zone vs physical shaft model at low and high damping", _plot)(_run)

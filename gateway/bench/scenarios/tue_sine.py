@@ -1,4 +1,4 @@
-"""tue-sine: position tracking of a sinusoid on seed 001's plant, with and without play.
+"""tue-sine: position tracking of a sinusoid on the TU/e report's plant, with and without play.
 
 A PID on motor position (the report's PATO experiment tracked positions) follows 0.5 rad at
 0.5 Hz; the figure is the load error's RMS with the 0.1 rad play over the twin's (the report
@@ -41,7 +41,7 @@ def _run(progress) -> dict:
 
 
 def _plot(result: dict, path: str) -> None:
-    plot_runs(result, path, title="tue-sine: position tracking with and without play (seed 001 §4)")
+    plot_runs(result, path, title="tue-sine: position tracking with and without play (TU/e report §4)")
 
 
-scenario("tue-sine", "seed 001: sinusoid position tracking, load error with play over the twin's", _plot)(_run)
+scenario("tue-sine", "TU/e report: sinusoid position tracking, load error with play over the twin's", _plot)(_run)

@@ -1,4 +1,4 @@
-"""tue-soft-switching: seed 001 §3.3, weak action. 10 rad/s, 400 N·m removed at 2 s.
+"""tue-soft-switching: TU/e report §3.3, weak action. 10 rad/s, 400 N·m removed at 2 s.
 
 G_high alone falls into a limit cycle once the load is gone, G_low does not; soft switching
 blends them by the motor torque. `soft_switching` is the config's tuned blend (Tmin 100,
@@ -39,7 +39,7 @@ def _run(progress) -> dict:
 
 
 def _plot(result: dict, path: str) -> None:
-    plot_runs(result, path, title="tue-soft-switching: G_high, G_low and soft switching (seed 001 Fig. 3.9–3.14)")
+    plot_runs(result, path, title="tue-soft-switching: G_high, G_low and soft switching (TU/e report Fig. 3.9–3.14)")
 
 
-scenario("tue-soft-switching", "seed 001 §3.3: G_high limit-cycles, G_low and soft switching settle", _plot)(_run)
+scenario("tue-soft-switching", "TU/e report §3.3: G_high limit-cycles, G_low and soft switching settle", _plot)(_run)

@@ -1,4 +1,4 @@
-"""tue-torque-observer: seed 001 §3.2, strong action. 10 rad/s, 400 N·m on at 5 s, off at 7 s.
+"""tue-torque-observer: TU/e report §3.2, strong action. 10 rad/s, 400 N·m on at 5 s, off at 7 s.
 
 The report's faster torque loop (td 0.6 ms, te 0.8 ms); PI (P 40, I 400) against the same PI
 plus K0 = 0.1 of the filtered shaft-torque estimate, which shortens the time in the gap.
@@ -40,8 +40,8 @@ def _run(progress) -> dict:
 
 
 def _plot(result: dict, path: str) -> None:
-    plot_runs(result, path, title="tue-torque-observer: PI vs PI with load-torque observer (seed 001 Fig. 3.3–3.6)",
+    plot_runs(result, path, title="tue-torque-observer: PI vs PI with load-torque observer (TU/e report Fig. 3.3–3.6)",
               window=(4.0, DURATION))
 
 
-scenario("tue-torque-observer", "seed 001 §3.2: PI with load-torque observer spends less time in the gap", _plot)(_run)
+scenario("tue-torque-observer", "TU/e report §3.2: PI with load-torque observer spends less time in the gap", _plot)(_run)
