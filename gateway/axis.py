@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from gateway.config import AxisConfig
-from gateway.config.schema import SPEED_CONTROLLERS
+from gateway.control.registry import is_speed_loop
 from gateway.control import AxisFeedback, Controller, Reference, TorqueLimiter
 from gateway.protocol.alive import AliveCounter
 from gateway.protocol import DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand
@@ -90,7 +90,7 @@ class Axis:
         self.period = period  # the cycle: feedback is sampled once a cycle, counted by its alive counter
         self.controller = controller
         self.limiter = TorqueLimiter(cfg.limits)
-        self.speed_loop = cfg.controller.type in SPEED_CONTROLLERS
+        self.speed_loop = is_speed_loop(cfg.controller.type)
         self._unwrap_motor = Unwrapper(position_span)
         self._unwrap_load = Unwrapper(load_position_span)
         self.state = AxisState.DISABLED

@@ -8,13 +8,42 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, resolve_config, table
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, resolve_config, table
 from gateway.protocol.busload import bus_load
 
 
 @click.group(short_help="Check machine configurations.")
 def config() -> None:
     """Machine configurations."""
+
+
+@config.command("schema", short_help="Print the configuration reference (every key, unit, default, bounds).")
+@click.argument("section", required=False)
+@click.option("--json", "as_json", is_flag=True, help="Print the reference as JSON.")
+def schema(section: str | None, as_json: bool) -> None:
+    """Print every key a machine configuration takes, with its unit, default, bounds and meaning,
+    read from the schema the loader validates against. SECTION narrows it to the sections whose
+    name contains it (e.g. 'drive', 'watchdog', 'torque_inverse').
+    """
+    from dataclasses import asdict
+
+    from gateway.config.reference import reference
+
+    keys = [k for k in reference() if section is None or section in k.section]
+    if not keys:
+        click.echo(f"lashgate: no section matches {section!r}", err=True)
+        sys.exit(EXIT_USAGE)
+    if as_json:
+        click.echo(json.dumps([asdict(k) for k in keys], indent=2))
+        return
+    current = None
+    for k in keys:
+        if k.section != current:
+            current = k.section
+            click.echo(f"\n{current or '(top level)'}")
+        default = k.default if k.default == "required" else k.default and f"default {k.default}"
+        detail = ", ".join(x for x in (k.kind, k.unit and k.unit != "1" and f"unit {k.unit}", default, k.bounds) if x)
+        click.echo(f"  {k.name}: {k.doc} [{detail}]")
 
 
 @config.command("check", short_help="Validate a configuration and print what it describes.")

@@ -20,11 +20,11 @@ from gateway.config.schema import (
     TorqueStep,
     WatchdogConfig,
 )
-from gateway.config.schema import SPEED_CONTROLLERS, ControllerConfig
+from gateway.config.schema import ControllerConfig
 
 __all__ = [
     "ConfigError", "load_config", "load_preset", "parse_config", "AxisConfig", "BusConfig",
     "CueConfig", "DriveConfig", "EncoderConfig", "GravityConfig", "LimitsConfig", "LoadConfig",
     "MachineConfig", "PidConfig", "PiSpeedConfig", "PlantConfig", "ShaftConfig", "SineComponent",
-    "TorqueSine", "TorqueStep", "WatchdogConfig", "SPEED_CONTROLLERS", "ControllerConfig",
+    "TorqueSine", "TorqueStep", "WatchdogConfig", "ControllerConfig",
 ]

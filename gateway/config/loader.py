@@ -14,7 +14,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
-from gateway.config.schema import SPEED_CONTROLLERS, AxisConfig, MachineConfig
+from gateway.config.schema import AxisConfig, ControllerConfig, MachineConfig
 from gateway.protocol.codec import signal_range
 from gateway.resources import preset_path
 
@@ -70,6 +70,14 @@ class _Builder:
         return cls(**kwargs)
 
     def value(self, hint: Any, value: Any, key: str, meta: typing.Mapping):
+        if hint is ControllerConfig:
+            from gateway.control.registry import RegistryError, controller_kinds
+
+            try:
+                kinds = controller_kinds()
+            except RegistryError as exc:
+                self.fail(key, str(exc))
+            return self.tagged([k.config for k in kinds.values()], value, key)
         origin = get_origin(hint)
         args = get_args(hint)
         if origin in (Union, types.UnionType):
@@ -135,6 +143,8 @@ class _Builder:
 
 
 def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
+    from gateway.control.registry import controller_kind
+
     if not cfg.axes:
         b.fail("axis", "expected at least one [axis.NAME] table")
     nodes: dict[int, str] = {}
@@ -162,7 +172,7 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if adaptation is not None and adaptation.sensor == "load" and not ax.encoder.load_counts_per_rev:
             b.fail(f"{k}.controller.adaptation.sensor", "'load' needs a load encoder "
                    "(encoder.load_counts_per_rev > 0); use 'motor' or 'auto'")
-        wants = "speed" if ax.controller.type in SPEED_CONTROLLERS else "position"
+        wants = controller_kind(ax.controller.type).loop
         if ax.cue.kind != wants:
             b.fail(f"{k}.cue.kind", f"controller {ax.controller.type!r} needs a {wants!r} cue, got {ax.cue.kind!r}")
         m = ax.motion
@@ -181,17 +191,11 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
 
 
 def _check_controller(c, key: str, b: _Builder) -> None:
-    filters = {"": c} if c.type == "speed_filter" else {".high": c.high, ".low": c.low} if c.type == "soft_switching" else {}
-    for sub, f in filters.items():
-        for name in ("omega", "zeta"):
-            if len(getattr(f, name)) != 4:
-                b.fail(f"{key}{sub}.{name}", f"expected 4 numbers (filters 1-2 and 3-4), got {len(getattr(f, name))}")
-    if c.type == "soft_switching" and c.torque_max <= c.torque_min:
-        b.fail(f"{key}.torque_max", f"expected more than torque_min {c.torque_min:g} N·m, got {c.torque_max!r}")
-    if c.type == "linuxcnc":
-        positions = [p.position for p in c.table]
-        if any(b2 <= a for a, b2 in zip(positions, positions[1:])):
-            b.fail(f"{key}.table", "expected points in increasing position")
+    from gateway.control.registry import controller_kind
+
+    check = controller_kind(c.type).check
+    for sub, message in check(c) if check is not None else ():
+        b.fail(f"{key}{sub}", message)
 
 
 def parse_config(data: dict, source: str = "<config>") -> MachineConfig:

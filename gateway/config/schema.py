@@ -289,9 +289,11 @@ class LinuxCncConfig:
         "doc": "play by load position, linearly interpolated (replaces play where given)"})
 
 
-ControllerConfig = Union[PidConfig, PiSpeedConfig, PiObserverConfig, SpeedFilterConfig, SoftSwitchingConfig,
-                         FuzzyInverseConfig, TorqueInverseConfig, LinuxCncConfig]
-SPEED_CONTROLLERS = ("pi_speed", "pi_observer", "speed_filter", "soft_switching")
+class ControllerConfig:
+    """The configuration of a control law: the config dataclass of whichever registered controller
+    its `type` names (gateway.control.registry lists them; plug-ins add more)."""
+
+    type: str
 
 
 @dataclass(frozen=True, kw_only=True)

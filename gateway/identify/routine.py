@@ -19,7 +19,7 @@ import numpy as np
 from gateway.axis import AxisState
 from gateway.bench.variants import only_axis
 from gateway.config import MachineConfig
-from gateway.config.schema import SPEED_CONTROLLERS
+from gateway.control.registry import is_speed_loop
 from gateway.core import GatewayCore
 from gateway.identify.estimate import estimate
 from gateway.identify.excitation import Excitation, ExcitationSettings
@@ -42,7 +42,7 @@ def prepared(cfg: MachineConfig, axis: str, settings: IdentifySettings) -> Machi
         raise IdentifyRefused(f"no axis {axis!r} (axes: {', '.join(cfg.axes)})")
     a = cfg.axes[axis]
     pid = cfg.controllers.get("pid", a.controller)
-    if pid.type in SPEED_CONTROLLERS:
+    if is_speed_loop(pid.type):
         raise IdentifyRefused(f"axis {axis!r} runs a speed loop: identify needs a position loop "
                               "(a [controllers.pid] table)")
     limit = settings.max_torque if settings.max_torque is not None else 0.25 * a.limits.max_torque
