@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from gateway.config import LoadConfig
-from gateway.control.load_model import GravityTorque
+from gateway.mechanics.gravity import GravityTorque
 
 
 class LoadTorque:

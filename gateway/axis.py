@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from gateway.config import AxisConfig
+from gateway.config.schema import AxisModelConfig
 from gateway.control.registry import is_speed_loop
 from gateway.control import AxisFeedback, Controller, Reference, TorqueLimiter
 from gateway.protocol.alive import AliveCounter
@@ -90,6 +91,8 @@ class Axis:
         self.period = period  # the cycle: feedback is sampled once a cycle, counted by its alive counter
         self.controller = controller
         self.limiter = TorqueLimiter(cfg.limits)
+        # the mechanics as the gateway believes them (never the emulator's plant)
+        self.model = cfg.model if cfg.model is not None else AxisModelConfig.of_plant(cfg.plant)
         self.speed_loop = is_speed_loop(cfg.controller.type)
         self._unwrap_motor = Unwrapper(position_span)
         self._unwrap_load = Unwrapper(load_position_span)
@@ -324,7 +327,7 @@ class Axis:
         """Motor minus load angle at enabling: the encoders' relative zero (both are incremental)."""
         self._applied_torque = self.torque
         self._last_velocity = self.motor_velocity
-        self._twist0 = (self.motor_position - self.load_position - self.torque / self.cfg.plant.shaft.stiffness
+        self._twist0 = (self.motor_position - self.load_position - self.torque / self.model.stiffness
                         if self.has_load_encoder and self.load_position is not None else None)
 
     def _check_encoders_agree(self, dt: float) -> None:
@@ -334,7 +337,7 @@ class Axis:
         what accelerated the motor. What that does not explain must stay within the play and a
         margin; more, for longer than watchdog.encoder_disagreement_time, is a stuck, slipping or
         jumping encoder on one side."""
-        plant, drive = self.cfg.plant, self.cfg.drive
+        model, drive = self.model, self.cfg.drive
         acceleration = (self.motor_velocity - self._last_velocity) / dt if dt > 0.0 else 0.0
         self._last_velocity = self.motor_velocity
         applied = self._applied_torque
@@ -344,8 +347,8 @@ class Axis:
             if self.has_load_encoder and self.load_position is not None:
                 self._mark_twist()
             return
-        shaft_torque = applied - plant.motor_inertia * acceleration
-        residual = self.motor_position - self.load_position - self._twist0 - shaft_torque / plant.shaft.stiffness
+        shaft_torque = applied - model.motor_inertia * acceleration
+        residual = self.motor_position - self.load_position - self._twist0 - shaft_torque / model.stiffness
         limit = self.encoder_disagreement_limit
         if abs(residual) <= limit:
             self._disagreeing = 0.0
@@ -357,10 +360,10 @@ class Axis:
 
     @property
     def encoder_disagreement_limit(self) -> float:
-        wd, shaft = self.cfg.watchdog, self.cfg.plant.shaft
+        wd, model = self.cfg.watchdog, self.model
         if wd.max_encoder_disagreement is not None:
             return wd.max_encoder_disagreement
-        return shaft.backlash + 0.5 * self.cfg.limits.max_torque / shaft.stiffness
+        return model.backlash + 0.5 * self.cfg.limits.max_torque / model.stiffness
 
     def _check_following_error(self, ref: Reference) -> None:
         wd = self.cfg.watchdog

@@ -3,6 +3,7 @@
 from gateway.config.loader import ConfigError, load_config, load_preset, parse_config
 from gateway.config.schema import (
     AxisConfig,
+    AxisModelConfig,
     BusConfig,
     CueConfig,
     DriveConfig,
@@ -23,7 +24,7 @@ from gateway.config.schema import (
 from gateway.config.schema import ControllerConfig
 
 __all__ = [
-    "ConfigError", "load_config", "load_preset", "parse_config", "AxisConfig", "BusConfig",
+    "ConfigError", "load_config", "load_preset", "parse_config", "AxisConfig", "AxisModelConfig", "BusConfig",
     "CueConfig", "DriveConfig", "EncoderConfig", "GravityConfig", "LimitsConfig", "LoadConfig",
     "MachineConfig", "PidConfig", "PiSpeedConfig", "PlantConfig", "ShaftConfig", "SineComponent",
     "TorqueSine", "TorqueStep", "WatchdogConfig", "ControllerConfig",

@@ -14,7 +14,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
-from gateway.config.schema import AxisConfig, ControllerConfig, MachineConfig
+from gateway.config.schema import AxisConfig, AxisModelConfig, ControllerConfig, MachineConfig
 from gateway.protocol.codec import signal_range
 from gateway.resources import preset_path
 
@@ -226,7 +226,10 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
                 known = ", ".join(sorted(library)) or "none"
                 b.fail(f"axis.{name}.controller", f"no [controllers.{ref}] table (named controllers: {known})")
             table["controller"] = library[ref]
-        merged[name] = b.build(AxisConfig, table, f"axis.{name}")
+        ax = b.build(AxisConfig, table, f"axis.{name}")
+        if ax.model is None:  # the gateway believes the plant unless told otherwise
+            ax = dataclasses.replace(ax, model=AxisModelConfig.of_plant(ax.plant))
+        merged[name] = ax
     cfg = b.build(MachineConfig, data, "")
     cfg = dataclasses.replace(cfg, axes=merged)
     _check_machine(cfg, b)

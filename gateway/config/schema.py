@@ -362,9 +362,27 @@ class InputConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class AxisModelConfig:
+    """What the gateway believes of the axis' mechanics: its encoder cross-check uses it. The
+    emulator's truth is [axis.NAME.plant]; absent, this section takes the plant's values."""
+
+    motor_inertia: float = q("kg·m²", "Ĵm, motor and gear input inertia referred to the output", required=True, gt=0.0)
+    load_inertia: float = q("kg·m²", "Ĵl, load inertia", required=True, gt=0.0)
+    stiffness: float = q("N·m/rad", "k̂s, gear and shaft torsional stiffness", required=True, gt=0.0)
+    backlash: float = q("rad", "total play 2α", default=0.0, ge=0.0, le=0.5)
+
+    @classmethod
+    def of_plant(cls, plant: "PlantConfig") -> "AxisModelConfig":
+        return cls(motor_inertia=plant.motor_inertia, load_inertia=plant.load_inertia,
+                   stiffness=plant.shaft.stiffness, backlash=plant.shaft.backlash)
+
+
+@dataclass(frozen=True, kw_only=True)
 class AxisConfig:
     node: int = q("", "CAN node id of the drive", required=True, ge=1, le=6)
-    plant: PlantConfig = field(metadata={"doc": "the mechanics (used by the emulator)"})
+    plant: PlantConfig = field(metadata={"doc": "the mechanics (the emulator's truth)"})
+    model: Optional[AxisModelConfig] = field(default=None, metadata={
+        "doc": "the mechanics as the gateway believes them (absent: the plant's values)"})
     drive: DriveConfig = field(metadata={"doc": "the drive and its torque loop"})
     encoder: EncoderConfig = section(EncoderConfig, "encoders")
     load: LoadConfig = section(LoadConfig, "load torques (used by the emulator)")

@@ -24,7 +24,7 @@ import math
 from gateway.config.schema import TorqueInverseConfig
 from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition
-from gateway.control.load_model import GravityTorque
+from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
 from gateway.control.torque_observer import observer_for

@@ -1,0 +1,32 @@
+"""Structure promises: the emulator stands apart from the gateway's cores, and the gateway's belief
+about the mechanics is its own configuration section, not the emulator's plant."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+from gateway.config import AxisModelConfig, load_preset
+from gateway.core import GatewayCore
+from gateway.motion import MotionCue
+
+
+def test_the_emulator_imports_no_gateway_core_or_controller():
+    code = ("import sys, emulator.core, emulator.faults; "
+            "bad = sorted(m for m in sys.modules if m.startswith(('gateway.control', 'gateway.core', 'gateway.axis', "
+            "'gateway.machine', 'gateway.runners', 'gateway.bench'))); print(' '.join(bad))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"the emulator imports {out.stdout.strip()}"
+
+
+def test_the_gateway_believes_its_model_section_not_the_plant():
+    cfg = load_preset("motion-base-3dof")
+    front = cfg.axes["front"]
+    assert front.model == AxisModelConfig.of_plant(front.plant), "absent, the model is the plant's"
+    believed = dataclasses.replace(front.model, stiffness=front.plant.shaft.stiffness / 2, backlash=0.01)
+    cfg2 = dataclasses.replace(cfg, axes={**cfg.axes, "front": dataclasses.replace(front, model=believed)})
+    a = GatewayCore(cfg2, MotionCue(cfg2)).axes["front"]
+    assert a.encoder_disagreement_limit == 0.01 + 0.5 * front.limits.max_torque / believed.stiffness
+    b = GatewayCore(cfg, MotionCue(cfg)).axes["front"]
+    assert b.encoder_disagreement_limit != a.encoder_disagreement_limit
