@@ -149,5 +149,7 @@ def test_vcan_lane_in_user_mode_linux(tmp_path):
                            str(ROOT / "tests" / "test_crossproc.py")], capture_output=True, text=True, timeout=1200,
                           cwd=ROOT, env=dict(os.environ, LASHGATE_UML_WORK=str(tmp_path)))
     print(proc.stdout[-4000:])
+    if proc.returncode == 77:  # the guest kernel could not start user space here: no vcan to test on
+        pytest.skip(proc.stderr.strip().splitlines()[-1])
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
     assert " passed" in proc.stdout and " failed" not in proc.stdout and "skipped" not in proc.stdout.split("\n")[-2]

@@ -20,7 +20,16 @@ from gateway.core import GatewayCore
 from gateway.protocol.busload import bus_load
 from gateway.runners.bus import BusOpenError
 from gateway.runners.realtime import CoreFailure
-from gateway.runners.session import LogOpenError, SessionResult, run_session
+from gateway.runners.session import LogOpenError, SessionResult, paced, run_session
+
+
+def emulator_note(cfg, with_emulator: bool) -> str:
+    """How the emulator runs, for the first line of run and the service."""
+    if not with_emulator:
+        return ""
+    if paced(cfg, with_emulator):
+        return " with the built-in emulator, in lock-step paced by the wall clock (a busy host slows it, never faults it)"
+    return " with the built-in emulator in its own thread, in real time"
 
 
 def _error_text(axis, value: float) -> str:
@@ -92,6 +101,7 @@ def _summary(result: SessionResult, cfg) -> dict:
         **dict(zip(("latency_p50_s", "latency_p99_s"), st.latency_percentiles(50, 99))),
         "latency_max_s": st.latency.max,
         "emulator": result.emulator is not None,
+        "paced": paced(cfg, result.emulator is not None),
         "interrupted": result.interrupted,
         "axes": axes,
     }
@@ -112,8 +122,12 @@ def _print_table(summary: dict, gw: GatewayCore) -> None:
                f"max {summary['lateness_max_s'] * 1e6:.0f} µs); bus {b['interface']}:{b['channel']} "
                f"{b['frames_sent']} frames sent, {b['frames_received']} received, {b['send_errors']} send errors, "
                f"worst-case load {b['load_worst'] * 100:.0f} %")
-    click.echo(f"frame in to command out: p50 {summary['latency_p50_s'] * 1e6:.0f} µs, "
-               f"p99 {summary['latency_p99_s'] * 1e6:.0f} µs, max {summary['latency_max_s'] * 1e6:.0f} µs")
+    if summary["paced"]:
+        click.echo("the built-in emulator ran in lock-step, paced by the wall clock: the host's stalls slowed the "
+                   f"run ({summary['late_cycles']} late cycles) instead of reaching the watchdogs")
+    else:
+        click.echo(f"frame in to command out: p50 {summary['latency_p50_s'] * 1e6:.0f} µs, "
+                   f"p99 {summary['latency_p99_s'] * 1e6:.0f} µs, max {summary['latency_max_s'] * 1e6:.0f} µs")
     if b["send_errors"]:
         click.echo(f"send errors: {b['send_errors']} (last: {b['last_send_error']}); the frames were dropped, "
                    "the drives' command watchdogs cover a lasting loss")
@@ -189,7 +203,7 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
     duration = 10.0 if duration is None else duration
     progress = _Progress(duration or None)
     click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on "
-               f"{cfg.bus.interface}:{cfg.bus.channel}" + (" with the built-in emulator" if with_emulator else ""),
+               f"{cfg.bus.interface}:{cfg.bus.channel}" + emulator_note(cfg, with_emulator),
                err=True)
     started = time.monotonic()
     stop = threading.Event()

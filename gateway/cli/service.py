@@ -40,10 +40,10 @@ class _StateLine:
 
 def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bool, log_path: Path | None,
                 log_max_bytes: int, status_socket: str | None) -> None:
-    from gateway.cli.run import _print_table, _summary
+    from gateway.cli.run import _print_table, _summary, emulator_note
 
     click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on {cfg.bus.interface}:"
-               f"{cfg.bus.channel}" + (" with the built-in emulator" if with_emulator else "")
+               f"{cfg.bus.channel}" + emulator_note(cfg, with_emulator)
                + (f"; setpoints on udp {cfg.input.host}:{cfg.input.port}" if cfg.input.port else
                   "; setpoints from SETPOINT frames on the bus")
                + (f"; status socket {status_socket}" if status_socket else ""), err=True)

@@ -18,11 +18,10 @@ from typing import Callable
 
 from gateway.config import MachineConfig
 from gateway.machine import CommandRefused, MachineState, SupervisedGateway
-from gateway.runners.bus import open_bus
 from gateway.runners.control_socket import ControlServer
 from gateway.runners.realtime import RealTimeRunner, RunnerStats
 from gateway.runners.sd_notify import Notifier
-from gateway.runners.session import STOP_CYCLES, emulated, open_log
+from gateway.runners.session import STOP_CYCLES, open_log, session_runner
 from gateway.runners.udp_input import UdpListener
 
 PARK_TIMEOUT_MAX = 30.0  # s: the longest a stop waits for the cabin to park
@@ -62,9 +61,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
         log = open_log(log_path, log_max_bytes) if log_path else None
         if log is not None:
             stack.callback(log.stop)  # flushes: nothing recorded is lost on any stop
-        bus = open_bus(cfg.bus)
-        stack.callback(bus.shutdown)
-        runner = RealTimeRunner(core, bus, period, log=log, channel=cfg.bus.channel)
+        runner, emulator = stack.enter_context(session_runner(cfg, core, with_emulator, log))
 
         def handle(request: dict) -> dict:
             t = runner.now()
@@ -109,19 +106,20 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             if progress is not None:
                 progress(t, core)
 
-        with emulated(cfg, with_emulator) as emulator:
-            where = f"udp {udp.address[0]}:{udp.address[1]}" if udp is not None else "the bus (SETPOINT frames)"
-            notifier.ready(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, setpoints on {where}")
-            try:
-                runner.run(duration, stop, on_tick)
-            except KeyboardInterrupt:
-                stop.set()
-            interrupted = stop.is_set()
-            notifier.stopping()
-            parked = _park_before_exit(runner, core, cfg, on_tick)
-            sup.stop(runner.now(), "stop requested" if interrupted else "the run's duration ended")
-            runner.run(runner.now() + STOP_CYCLES * period)
-            return DaemonResult(core, runner.stats, emulator, interrupted, parked)
+        where = f"udp {udp.address[0]}:{udp.address[1]}" if udp is not None else "the bus (SETPOINT frames)"
+        notifier.ready(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, setpoints on {where}")
+        try:
+            runner.run(duration, stop, on_tick)
+        except KeyboardInterrupt:
+            stop.set()
+        interrupted = stop.is_set()
+        notifier.stopping()
+        parked = _park_before_exit(runner, core, cfg, on_tick)
+        sup.stop(runner.now(), "stop requested" if interrupted else "the run's duration ended")
+        runner.run(runner.now() + STOP_CYCLES * period)
+        return DaemonResult(core, runner.stats, emulator, interrupted, parked)
+
+
 
 
 def _park_before_exit(runner: RealTimeRunner, core: SupervisedGateway, cfg: MachineConfig, on_tick) -> bool:

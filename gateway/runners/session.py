@@ -1,8 +1,11 @@
 """A real-time session: the gateway on the configured bus, with the built-in emulator when asked.
 
-The emulator runs in its own thread on its own Bus instance (for the virtual interface, both
-ends live in this process). The session enables every axis at the start and, at the end,
-disables them and keeps cycling a few periods so the drives receive Enable=0 before it stops.
+`session_runner` gives the runner for a core: on the in-process virtual bus with the built-in
+emulator, the two are stepped in lock-step paced by the wall clock (gateway.runners.paced), so a
+busy host slows the run instead of faulting it; on any other bus, the real-time runner, with the
+emulator (when asked) in its own thread on its own Bus instance, and every watchdog as strict as
+on hardware. The session enables every axis at the start and, at the end, stops the gateway and
+keeps cycling a few periods so the drives receive Enable=0 before it ends.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from gateway.config import MachineConfig
 from gateway.core import GatewayCore
 from gateway.motion import MotionCue
 from gateway.runners.bus import open_bus
+from gateway.runners.paced import PacedRunner
 from gateway.runners.realtime import RealTimeRunner, RunnerStats
 from emulator.core import EmulatorCore
 
@@ -48,6 +52,31 @@ class SessionResult:
     stats: RunnerStats
     emulator: EmulatorCore | None
     interrupted: bool = False
+
+
+def paced(cfg: MachineConfig, with_emulator: bool) -> bool:
+    """The built-in emulator on the in-process virtual bus runs paced in lock-step."""
+    return with_emulator and cfg.bus.interface == "virtual"
+
+
+@contextmanager
+def session_runner(cfg: MachineConfig, core, with_emulator: bool, log: can.Listener | None = None):
+    """(runner, emulator core or None) for this core on the configured bus."""
+    period = 1.0 / cfg.cycle_hz
+    if paced(cfg, with_emulator):
+        emulator = EmulatorCore(cfg)
+        mirror = open_bus(cfg.bus)
+        try:
+            yield PacedRunner(core, emulator, period, mirror=mirror, log=log, channel=cfg.bus.channel), emulator
+        finally:
+            mirror.shutdown()
+        return
+    bus = open_bus(cfg.bus)
+    try:
+        with emulated(cfg, with_emulator) as emulator:
+            yield RealTimeRunner(core, bus, period, log=log, channel=cfg.bus.channel), emulator
+    finally:
+        bus.shutdown()
 
 
 @contextmanager
@@ -83,10 +112,8 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
     gateway = GatewayCore(cfg, MotionCue(cfg))
     period = 1.0 / cfg.cycle_hz
     log = open_log(log_path) if log_path else None
-    gw_bus = open_bus(cfg.bus)
     try:
-        with emulated(cfg, with_emulator) as emulator:
-            runner = RealTimeRunner(gateway, gw_bus, period, log=log, channel=cfg.bus.channel)
+        with session_runner(cfg, gateway, with_emulator, log) as (runner, emulator):
             if reset_faults:  # listen first, then clear the faults the drives report, then enable
                 runner.run(RESET_CYCLES * period)
                 gateway.reset()
@@ -105,4 +132,3 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
     finally:
         if log is not None:
             log.stop()
-        gw_bus.shutdown()
