@@ -92,13 +92,36 @@ def test_random_frames_never_crash_the_emulator(frame):
     m.emulator.on_frame(frame, m.runner.t)
 
 
-def test_after_the_fuzz_every_axis_is_either_still_controlled_or_safely_faulted():
-    m = running_machine()
+def test_after_random_frames_every_axis_is_either_still_controlled_or_faulted_at_enable_0():
+    """Its own machine and its own seeded frames (no state shared with the property tests above):
+    an axis the frames did not fault is still enabled and tracking; a faulted one commands zero
+    torque with Enable=0."""
+    import random
+
+    from gateway.config import load_preset
+
+    m = Machine(load_preset("motion-base-3dof"))
+    m.gateway.enable(0.0)
+    m.run(0.5)
+    rng = random.Random(5)
+    ids = [0x080, 0x181, 0x182, 0x183, 0x281, 0x081, 0x701, 0x77F]
+    for k in range(300):
+        frame = can.Message(arbitration_id=rng.choice(ids), data=rng.randbytes(rng.choice([1, 2, 5, 8])),
+                            is_extended_id=False)
+        m.gateway.on_frame(frame, m.runner.t)
     m.run(m.runner.t + 0.2)
+    states = {a.state for a in m.gateway.axes.values()}
+    assert AxisState.FAULT in states, "random FEEDBACK bits fault at least one axis (else this test checks nothing)"
+    last = {}
+    for t, msg in m.decoded(since=m.runner.t - 0.05, sender=0):
+        if isinstance(msg, TorqueCommand):
+            last[msg.node] = msg
     for a in m.gateway.axes.values():
-        assert a.state in (AxisState.ENABLED, AxisState.FAULT)
         if a.state == AxisState.FAULT:
-            assert a.torque == 0.0
+            assert not last[a.node].enable and last[a.node].torque == 0.0, a.name
+        else:
+            assert a.state == AxisState.ENABLED and last[a.node].enable, a.name
+            assert abs(a.error) < a.cfg.watchdog.max_position_error
 
 
 @lru_cache(maxsize=1)
