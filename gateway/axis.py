@@ -163,11 +163,7 @@ class Axis:
         s.feedback += 1
         counter = s.feedback_alive
         first = counter.last is None
-        if not counter.take(fb.alive):
-            if counter.two_sources:
-                self._two_sources()
-            return
-        if self.duplicate_node:
+        if not self._fresh(counter, fb.alive):
             return
         state = self.state
         active = state is AxisState.ENABLED or state is AxisState.ENABLING
@@ -196,11 +192,7 @@ class Axis:
         self.stats.load_feedback += 1
         counter = self.stats.load_alive
         first = counter.last is None
-        if not counter.take(lf.alive):
-            if counter.two_sources:
-                self._two_sources()
-            return
-        if self.duplicate_node:
+        if not self._fresh(counter, lf.alive):
             return
         position = self._unwrap_load(lf.position)
         if self.load_position is not None and self._last_load_t is not None:
@@ -218,6 +210,14 @@ class Axis:
     def duplicate_node(self) -> bool:
         """Two senders answer for this node: its values are no longer taken."""
         return self.stats.feedback_alive.two_sources or self.stats.load_alive.two_sources
+
+    def _fresh(self, counter: AliveCounter, alive: int) -> bool:
+        """The frame is new and its node trusted: stale frames and a duplicated node's are dropped."""
+        if not counter.take(alive):
+            if counter.two_sources:
+                self._two_sources()
+            return False
+        return not self.duplicate_node
 
     def _two_sources(self) -> None:
         reason = (f"duplicate node {self.node}: two senders of its feedback (interleaved alive counters); "

@@ -17,7 +17,6 @@ the service use either.
 
 from __future__ import annotations
 
-import logging
 import threading
 import time
 from typing import Callable
@@ -26,10 +25,7 @@ import can
 
 from gateway.runners.lockstep import LockStep
 from gateway.runners.node import Core
-from gateway.runners.realtime import FAILSAFE_CYCLES, CoreFailure, RunnerStats
-
-log = logging.getLogger("lashgate.runner")
-
+from gateway.runners.realtime import CoreFailure, RunnerStats, cut_drives
 
 class PacedRunner:
     def __init__(self, core: Core, emulator: Core, period: float, *, mirror: can.BusABC | None = None,
@@ -110,16 +106,11 @@ class PacedRunner:
         return st
 
     def _fail(self, exc: Exception) -> None:
-        self.failure = f"{type(exc).__name__} in the {type(self.core).__name__} core: {exc}"
-        log.error("core failure, every drive cut to zero torque with Enable=0: %s", self.failure, exc_info=exc)
-        failsafe = getattr(self.core, "failsafe", None)
-        if failsafe is None:
-            return
-        t = self.now()
-        try:
-            for k in range(FAILSAFE_CYCLES):
-                for frame in failsafe(t + k * self.period):
-                    self._trace(t, self._gw, frame)
-                    self.emulator.on_frame(frame, t + k * self.period)
-        except Exception as again:  # noqa: BLE001: the drives' own watchdogs remain
-            log.error("the failsafe frames could not be delivered: %s", again)
+        t0 = self.now()
+
+        def deliver(frames: list[can.Message], cycle: int) -> None:
+            for frame in frames:
+                self._trace(t0, self._gw, frame)
+                self.emulator.on_frame(frame, t0 + cycle * self.period)
+
+        self.failure = cut_drives(self.core, exc, deliver, self.now)

@@ -35,6 +35,23 @@ class CoreFailure(RuntimeError):
     """A core raised: the runner cut every drive (zero torque, Enable=0) and stopped."""
 
 
+def cut_drives(core, exc: Exception, deliver: Callable[[list[can.Message], int], None],
+               now: Callable[[], float]) -> str:
+    """After `core` raised `exc`: log it, hand its failsafe frames (zero torque, Enable=0 for every
+    drive) to deliver(frames, cycle) for FAILSAFE_CYCLES cycles, and return the reason."""
+    reason = f"{type(exc).__name__} in the {type(core).__name__} core: {exc}"
+    log.error("core failure, every drive cut to zero torque with Enable=0: %s", reason, exc_info=exc)
+    failsafe = getattr(core, "failsafe", None)
+    if failsafe is None:
+        return reason
+    try:
+        for cycle in range(FAILSAFE_CYCLES):
+            deliver(failsafe(now()), cycle)
+    except Exception as again:  # noqa: BLE001: the drives' own watchdogs remain
+        log.error("the failsafe frames could not be delivered: %s", again)
+    return reason
+
+
 @dataclass
 class RunnerStats:
     ticks: int = 0
@@ -147,18 +164,13 @@ class RealTimeRunner:
 
     def _fail(self, exc: Exception) -> None:
         """Cut every drive: the core's failsafe frames, a few times, a cycle apart."""
-        self.failure = f"{type(exc).__name__} in the {type(self.core).__name__} core: {exc}"
-        log.error("core failure, every drive cut to zero torque with Enable=0: %s", self.failure, exc_info=exc)
-        failsafe = getattr(self.core, "failsafe", None)
-        if failsafe is None:
-            return
-        for _ in range(FAILSAFE_CYCLES):
-            try:
-                self._send(failsafe(self.now()), self.now())
-            except Exception as again:  # noqa: BLE001: the drives' own watchdogs remain
-                log.error("the failsafe frames could not be sent: %s", again)
-                return
-            time.sleep(self.period)
+        def deliver(frames: list[can.Message], cycle: int) -> None:
+            if cycle:
+                time.sleep(self.period)
+            self._send(frames, self.now())
+
+        self.failure = cut_drives(self.core, exc, deliver, self.now)
+
 
     def _loop(self, until: float | None, stop: threading.Event | None,
               on_tick: Callable[[float], None] | None) -> None:
