@@ -71,7 +71,8 @@ class GatewayCore:
         self._sent_count: Counter[tuple[int, bytes]] = Counter()
         self._master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
                                      [("SYNC", 0)] + [("COMMAND", a.node) for a in self.axes.values()])
-        self._echo_window = 4 * (2 * len(self.axes) + 2)  # frames: a few cycles' worth
+        # frames: 64 cycles of ours, so that an echo the loop takes late (a busy host) is still known
+        self._echo_window = 64 * (2 * len(self.axes) + 2)
 
     # -------------------------------------------------------------- requests
     def enable(self, t: float) -> None:

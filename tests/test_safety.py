@@ -192,7 +192,7 @@ class Rogue:
         if t < self.start:
             return []
         self.n += 1
-        msg = Sync(200 + self.n % 50) if self.kind == "sync" else TorqueCommand(1, 5.0, True, False, self.n % 256)
+        msg = Sync(self.n % 256) if self.kind == "sync" else TorqueCommand(1, 5.0, True, False, self.n % 256)
         return [self.codec.encode(msg, t)]
 
 
