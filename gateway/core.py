@@ -16,7 +16,6 @@ fault every axis with "another master on the bus".
 
 from __future__ import annotations
 
-from collections import Counter, deque
 from typing import Callable, Protocol
 
 import can
@@ -37,6 +36,7 @@ from gateway.protocol import (
     Sync,
     TorqueCommand,
 )
+from gateway.protocol.echo import OwnFrames
 from gateway.protocol.port import Port
 from gateway.protocol.scaling import codec_for
 
@@ -66,13 +66,11 @@ class GatewayCore:
         self.stopping = False
         self.foreign_master_frames = 0  # SYNC or COMMAND frames on our IDs that we did not send
         self.last_foreign_master: str | None = None
-        # what we sent lately, by (ID, payload), so that an echo of it is not taken for another master
-        self._sent: deque[tuple[int, bytes]] = deque()
-        self._sent_count: Counter[tuple[int, bytes]] = Counter()
-        self._master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
-                                     [("SYNC", 0)] + [("COMMAND", a.node) for a in self.axes.values()])
-        # frames: 64 cycles of ours, so that an echo the loop takes late (a busy host) is still known
-        self._echo_window = 64 * (2 * len(self.axes) + 2)
+        # our SYNC and COMMAND frames of the last 64 cycles, so that an echo of one, even taken late
+        # on a busy host, is not taken for another master
+        master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
+                               [("SYNC", 0)] + [("COMMAND", a.node) for a in self.axes.values()])
+        self._own = OwnFrames(master_ids, 64 * (len(self.axes) + 1))
 
     # -------------------------------------------------------------- requests
     def enable(self, t: float) -> None:
@@ -89,6 +87,11 @@ class GatewayCore:
         """The run ends: every axis disabled from now on, for good."""
         self.stopping = True
         self.disable()
+
+    def bus_counters(self) -> dict:
+        """What the core counted of the bus, for summaries and the status socket."""
+        return {"bad_frames": self.port.bad_frames, "foreign_master_frames": self.foreign_master_frames,
+                "last_foreign_master": self.last_foreign_master}
 
     def fault_all(self, reason: str) -> None:
         for a in self.axes.values():
@@ -114,8 +117,6 @@ class GatewayCore:
     # ------------------------------------------------------------------ core
     def on_tick(self, t: float) -> list[can.Message]:
         out: list = []
-        if self.stopping:
-            self.disable()
         for a in self.axes.values():
             a.check(t)
             if self.cycles and not a.commanded:
@@ -133,33 +134,10 @@ class GatewayCore:
         if t >= self._next_heartbeat:
             out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state))
             self._next_heartbeat = t + self.cfg.heartbeat_period
-        return self._sent_frames(self.port.send(out, t))
-
-    def _sent_frames(self, frames: list[can.Message]) -> list[can.Message]:
-        """Remember the SYNC and COMMAND frames going out (for telling their echo from another master)."""
-        sent, count = self._sent, self._sent_count
-        for f in frames:
-            if f.arbitration_id in self._master_ids:
-                key = (f.arbitration_id, bytes(f.data))
-                sent.append(key)
-                count[key] += 1
-        while len(sent) > self._echo_window:
-            old = sent.popleft()
-            left = count.get(old, 0) - 1
-            if left > 0:
-                count[old] = left
-            else:
-                count.pop(old, None)
-        return frames
+        return self._own.remember(self.port.send(out, t))
 
     def _another_master(self, frame: can.Message, msg) -> None:
-        key = (frame.arbitration_id, bytes(frame.data))
-        left = self._sent_count.get(key, 0)
-        if left:  # our own frame, echoed by the transport
-            if left > 1:
-                self._sent_count[key] = left - 1
-            else:
-                del self._sent_count[key]
+        if self._own.is_echo(frame):  # our own frame, echoed by the transport
             return
         self.foreign_master_frames += 1
         what = "SYNC" if isinstance(msg, Sync) else f"COMMAND to node {msg.node}"
@@ -176,7 +154,7 @@ class GatewayCore:
                 a.on_feedback(msg, t)
             else:
                 a.on_load_feedback(msg, t)
-            return self._sent_frames(self.port.send([self._command(a)], t)) if a.ready else []
+            return self._own.remember(self.port.send([self._command(a)], t)) if a.ready else []
         if isinstance(msg, Emergency):
             self.by_node[msg.node].on_emergency(msg, t)
         elif isinstance(msg, Heartbeat):

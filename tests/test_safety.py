@@ -90,7 +90,7 @@ def test_alive_counter_classifies_next_gap_duplicate_and_overtaken():
     assert not c.take(12), "an overtaken frame is stale"
     assert (c.stale, c.lost) == (2, 2)
     assert c.take(15) and c.step == 1
-    assert c.take(0x00 if False else 16)
+    assert c.take(16)
 
 
 def test_alive_counter_wraps_and_takes_a_restart_but_latches_two_sources():

@@ -44,6 +44,11 @@ def fail_runtime(message: str):
     sys.exit(EXIT_FAILURE)
 
 
+def fail_core(exc: Exception):
+    """A core raised and the runner cut the drives (gateway.runners.realtime.CoreFailure)."""
+    fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
+
+
 config_option = click.option(
     "--config", "-c", "config", metavar="FILE|PRESET", default=None,
     help=f"Machine configuration: a TOML file or a preset name. Default: the embedded {DEFAULT_MACHINE}.")

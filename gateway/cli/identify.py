@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals
+from gateway.cli.common import EXIT_OK, config_option, fail_core, fail_runtime, fail_usage, resolve_config, stop_on_signals
 
 
 @click.command(short_help="Measure an axis' play (and rough stiffness and inertia) with guarded slow reversals.")
@@ -124,7 +124,7 @@ def _run_live(idn, cfg, duration: float) -> None:
         idn.gateway.stop()
         runner.run(runner.now() + 10 * period)  # zero torque, Enable=0 on the wire
     except CoreFailure as exc:
-        fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
+        fail_core(exc)
     finally:
         if not idn.done:
             idn.aborted = idn.aborted or "stopped before the end"

@@ -13,7 +13,7 @@ import click
 
 from gateway.axis import AxisState
 from gateway.cli.common import (
-    EXIT_FAILURE, EXIT_OK, check_log_path, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals,
+    EXIT_FAILURE, EXIT_OK, check_log_path, config_option, fail_core, fail_runtime, fail_usage, resolve_config, stop_on_signals,
     table,
 )
 from gateway.core import GatewayCore
@@ -91,8 +91,7 @@ def _summary(result: SessionResult, cfg) -> dict:
         "machine": cfg.name,
         "cycle_hz": cfg.cycle_hz,
         "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel, "load_worst": bus_load(cfg).worst,
-                **st.bus_counters(), "bad_frames": gw.port.bad_frames,
-                "foreign_master_frames": gw.foreign_master_frames, "last_foreign_master": gw.last_foreign_master},
+                **st.bus_counters(), **gw.bus_counters()},
         "cycles": st.ticks,
         "cpu_per_cycle_s": st.cpu_seconds / st.ticks if st.ticks else 0.0,
         "late_cycles": st.late_ticks + st.skipped_ticks,
@@ -215,7 +214,7 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
         except (BusOpenError, LogOpenError) as exc:
             fail_runtime(str(exc))
         except CoreFailure as exc:
-            fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
+            fail_core(exc)
     if not as_json:
         progress.done()
     summary = _summary(result, cfg)

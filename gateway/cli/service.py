@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 
 from gateway.axis import AxisState
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, fail_runtime, stop_on_signals
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, fail_core, fail_runtime, stop_on_signals
 from gateway.machine import MachineState
 from gateway.runners.bus import BusOpenError
 from gateway.runners.control_socket import ControlSocketError
@@ -57,7 +57,7 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
         except (BusOpenError, LogOpenError, UdpInputError, ControlSocketError) as exc:
             fail_runtime(str(exc))
         except CoreFailure as exc:
-            fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
+            fail_core(exc)
     sup, inp = result.core.supervisor, result.core.input
     summary = _summary(result, cfg)
     # the state the run ended in: the one the final stop found

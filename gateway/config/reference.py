@@ -7,6 +7,7 @@ per key, so the reference can never disagree with what the loader accepts.
 from __future__ import annotations
 
 import dataclasses
+import types
 import typing
 from dataclasses import dataclass
 from typing import Iterator, get_args, get_origin, get_type_hints
@@ -29,7 +30,7 @@ def _kind(hint) -> str:
     origin, args = get_origin(hint), get_args(hint)
     if origin is typing.Literal:
         return "one of " + ", ".join(repr(a) for a in args)
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType")):
+    if origin in (typing.Union, types.UnionType):
         return _kind([a for a in args if a is not type(None)][0]) + " (optional)"
     if origin is tuple:
         inner = args[0]

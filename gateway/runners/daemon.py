@@ -85,10 +85,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             doc["timing"] = {"cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
                              "lateness_p50_s": late50, "lateness_p99_s": late99,
                              "latency_p50_s": lat50, "latency_p99_s": lat99}
-            gw = core.gateway
-            doc["bus"] = {**st.bus_counters(), "bad_frames": gw.port.bad_frames,
-                          "foreign_master_frames": gw.foreign_master_frames,
-                          "last_foreign_master": gw.last_foreign_master}
+            doc["bus"] = {**st.bus_counters(), **core.gateway.bus_counters()}
             doc["udp"] = {"address": f"{udp.address[0]}:{udp.address[1]}" if udp is not None else None,
                           "source": cfg.input.source}
             return doc
