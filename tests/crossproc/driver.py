@@ -47,6 +47,11 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
     for node in range(4, axes + 1):
         text += (f"\n[axis.extra_{node}]\nnode = {node}\n[[axis.extra_{node}.cue.sines]]\n"
                  f"amplitude = 0.08\nfrequency = {0.2 + 0.05 * node:.2f}\n")
+    # margins a busy host gives: these tests check states, reasons and torque bounds across processes,
+    # not how fast a stall is caught (lock-step tests pin the watchdogs' timing exactly); a 20 ms
+    # feedback timeout made a first test after a fresh install fault on a scheduler hiccup
+    text = text.replace("feedback_timeout = 0.02", "feedback_timeout = 0.1").replace(
+        "command_timeout = 0.05", "command_timeout = 0.25")
     text = text.replace('interface = "virtual"', f'interface = "{interface}"')
     text = text.replace('channel = "lashgate"', f'channel = "{CHANNELS[interface]}"')
     if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 10 kHz in real time
