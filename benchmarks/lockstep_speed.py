@@ -12,11 +12,13 @@ import argparse
 import time
 
 import can
+import cantools
 
 from gateway.bench.simulate import simulate
 from gateway.config import load_preset
 from gateway.protocol import DriveFeedback, DriveState, TorqueCommand
-from gateway.protocol.scaling import codec_for
+from gateway.fieldbus.codec import codec_for
+from gateway.resources import dbc_path
 
 
 def lockstep(preset: str, seconds: float) -> None:
@@ -36,14 +38,15 @@ def codec(n: int = 20000) -> None:
     fb = DriveFeedback(1, 0.1234, 0.05, DriveState.ENABLED, False, False, 7)
     cmd = TorqueCommand(1, 123.4, True, False, 9)
     frame_fb, frame_cmd = c.encode(fb), c.encode(cmd)
-    m_fb = c.db.get_message_by_frame_id(frame_fb.arbitration_id)
+    db = cantools.database.load_file(str(dbc_path()))
+    m_fb = db.get_message_by_frame_id(frame_fb.arbitration_id)
     data = bytes(frame_fb.data)
     for label, fn in (
         ("Codec.encode(FEEDBACK)", lambda: c.encode(fb)),
         ("Codec.decode(FEEDBACK)", lambda: c.decode(frame_fb)),
         ("Codec.encode(COMMAND)", lambda: c.encode(cmd)),
         ("Codec.decode(COMMAND)", lambda: c.decode(frame_cmd)),
-        ("cantools decode_message", lambda: c.db.decode_message(m_fb.frame_id, data)),
+        ("cantools decode_message", lambda: db.decode_message(m_fb.frame_id, data)),
         ("can.Message()", lambda: can.Message(arbitration_id=0x181, data=data, is_extended_id=False)),
     ):
         t0 = time.perf_counter()

@@ -34,7 +34,7 @@ RATES = (2000, 5000, 9000, 12000, 16000, 20000, 25000)
 def role_send(args) -> dict:
     from gateway.config import load_preset
     from gateway.protocol import DriveFeedback, DriveState
-    from gateway.protocol.scaling import codec_for
+    from gateway.fieldbus.codec import codec_for
 
     codec = codec_for(load_preset("motion-base-3dof"))
     bus = can.Bus(interface=args.interface, channel=args.channel)

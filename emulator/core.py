@@ -12,7 +12,7 @@ import can
 from gateway.config import MachineConfig
 from gateway.protocol import Codec, ErrorCode, Heartbeat, NmtState, Sync, TorqueCommand
 from gateway.protocol.port import Port
-from gateway.protocol.scaling import codec_for
+from gateway.fieldbus.codec import codec_for
 from emulator.drive import DriveModel
 
 

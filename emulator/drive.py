@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from gateway.config import AxisConfig
 from gateway.protocol import (
-    DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand, signal_range,
+    DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand, NATIVE,
 )
 from gateway.protocol.alive import AliveCounter
 from emulator.actuator import TorqueActuator
@@ -43,7 +43,7 @@ class DriveModel:
         self.motor_encoder = Encoder(rad_per_count, d.velocity_filter)
         self.load_encoder = (Encoder(2.0 * math.pi / cfg.encoder.load_counts_per_rev)
                              if cfg.encoder.load_counts_per_rev else None)
-        self.velocity_limit = signal_range("FEEDBACK", "MotorVelocity")[1] / d.gear_ratio  # what the wire carries
+        self.velocity_limit = NATIVE.signal_range("FEEDBACK", "MotorVelocity")[1] / d.gear_ratio  # what the wire carries
         self.state = DriveState.DISABLED
         self.fault_code = ErrorCode.NO_ERROR
         self.watchdog_tripped = False

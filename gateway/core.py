@@ -38,7 +38,7 @@ from gateway.protocol import (
 )
 from gateway.protocol.echo import OwnFrames
 from gateway.protocol.port import Port
-from gateway.protocol.scaling import codec_for
+from gateway.fieldbus.codec import codec_for
 
 
 class ReferenceSource(Protocol):

@@ -46,9 +46,7 @@ class Generator:
         self.hostile = hostile  # False: only frames and datagrams that must be refused
         self.rng = random.Random(seed)
         self.codec = codec
-        self.protocol = {}  # id -> DLC
-        for m in codec.db.messages:
-            self.protocol[m.frame_id] = m.length
+        self.protocol = codec.frame_lengths()  # id -> DLC
         self.ids = sorted(self.protocol)
 
     def frame(self) -> tuple[can.Message, bool]:

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
 import can
@@ -14,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gateway.protocol import (
-    Codec, CodecError, DriveFeedback, DriveState, Emergency, GatewayHeartbeat, GatewayState, Heartbeat,
+    Codec, DecodeError, DriveFeedback, EncodeError, DriveState, Emergency, GatewayHeartbeat, GatewayState, Heartbeat,
     LoadFeedback, NmtState, NodeScaling, Sync, TorqueCommand,
 )
 from gateway.resources import dbc_path
@@ -111,8 +109,8 @@ def test_other_messages_round_trip():
     can.Message(arbitration_id=0x701, data=b"\x09", is_extended_id=False),  # unknown NMT state
     can.Message(arbitration_id=0x77F, data=b"\x05\x09", is_extended_id=False),  # unknown gateway state
 ])
-def test_malformed_frames_are_refused_with_a_codec_error(bad):
-    with pytest.raises(CodecError):
+def test_malformed_frames_are_refused_with_a_decode_error(bad):
+    with pytest.raises(DecodeError):
         CODEC.decode(bad)
 
 
@@ -124,9 +122,9 @@ def test_frames_outside_the_protocol_or_for_unconfigured_nodes_are_not_ours():
 
 
 def test_values_that_do_not_fit_are_refused_not_clipped():
-    with pytest.raises(CodecError):
+    with pytest.raises(EncodeError, match="TargetTorque"):
         CODEC.encode(TorqueCommand(1, 2000.0, True, False, 0))  # > 3.2767 x rated
-    with pytest.raises(CodecError):
+    with pytest.raises(EncodeError, match="node 9"):
         CODEC.encode(TorqueCommand(9, 1.0, True, False, 0))  # no such node
 
 
@@ -140,9 +138,8 @@ def test_every_signal_has_unit_range_and_comment():
                 assert s.unit, (m.name, s.name)
 
 
-def test_checked_in_dbc_is_what_the_generator_writes():
-    spec = importlib.util.spec_from_file_location("dbc_generate", ROOT / "dbc" / "generate.py")
-    gen = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = gen  # dataclasses look their module up there
-    spec.loader.exec_module(gen)
-    assert (ROOT / "dbc" / "lashgate.dbc").read_text(encoding="ascii") == gen.render()
+def test_checked_in_dbc_is_what_the_native_description_renders():
+    from gateway.protocol import NATIVE
+    from gateway.protocol.dbc import render
+
+    assert (ROOT / "dbc" / "lashgate.dbc").read_text(encoding="ascii") == render(NATIVE)

@@ -58,7 +58,7 @@ def test_tue_preset_holds_seed_001_parameters_exactly():
     (lambda s: s.replace('controller = "torque_inverse"', 'controller = "nope"'),
      "axis.front.controller", "no [controllers.nope]"),
     (lambda s: s.replace("node = 2", "node = 1"), "axis.rear_left.node", "already used"),
-    (lambda s: s.replace("node = 3", "node = 9"), "axis.rear_right.node", "<= 6"),
+    (lambda s: s.replace("node = 3", "node = 9"), "axis.rear_right.node", "from 1 to 6 on the native profile"),
     (lambda s: s.replace("max_torque = 1200.0", "max_torque = 2000.0"), "axis.front.limits.max_torque", "peak_torque"),
     (lambda s: s.replace("peak_torque = 1285.0", "peak_torque = 2000.0"), "axis.front.drive.peak_torque", "3.2767 x rated"),
     (lambda s: s.replace("feedback_timeout = 0.02", "feedback_timeout = 0.001"), "axis.front.watchdog.feedback_timeout", "two cycles"),

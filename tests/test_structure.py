@@ -30,3 +30,11 @@ def test_the_gateway_believes_its_model_section_not_the_plant():
     assert a.encoder_disagreement_limit == 0.01 + 0.5 * front.limits.max_torque / believed.stiffness
     b = GatewayCore(cfg, MotionCue(cfg)).axes["front"]
     assert b.encoder_disagreement_limit != a.encoder_disagreement_limit
+
+
+def test_the_protocol_package_imports_nothing_else_of_the_project_and_no_dbc_parser():
+    code = ("import sys, gateway.protocol, gateway.protocol.profiles, gateway.protocol.dbc, gateway.protocol.port; "
+            "bad = sorted(m for m in sys.modules if (m.startswith(('gateway.', 'emulator')) "
+            "and not m.startswith('gateway.protocol')) or m.startswith('cantools')); print(' '.join(bad))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"gateway.protocol imports {out.stdout.strip()}"

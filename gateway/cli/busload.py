@@ -8,7 +8,8 @@ import sys
 import click
 
 from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, resolve_config, table
-from gateway.protocol.busload import bus_load, cycle_frames, frame_bits, message_lengths
+from gateway.fieldbus.bus_load import bus_load, cycle_frames, message_lengths
+from gateway.protocol.frames import frame_bits
 
 
 @click.command(short_help="Per-cycle and total bus load of a configuration, and the rate that fits.")
@@ -21,7 +22,7 @@ def busload(config: str | None, as_json: bool) -> None:
     bus.load_limit. Exits 1 when the configuration is over its limit."""
     cfg = resolve_config(config)
     load = bus_load(cfg)
-    lengths = message_lengths()
+    lengths = message_lengths(cfg)
     rows = [(f"{kind}_{node} ({name})" if node else kind, lengths[kind]) for kind, node, name in cycle_frames(cfg)]
     limit = cfg.bus.load_limit
     doc = {

@@ -9,7 +9,7 @@ import sys
 import click
 
 from gateway.cli.common import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, resolve_config, table
-from gateway.protocol.busload import bus_load
+from gateway.fieldbus.bus_load import bus_load
 
 
 @click.group(short_help="Check machine configurations.")

@@ -17,7 +17,7 @@ from gateway.cli.common import (
     table,
 )
 from gateway.core import GatewayCore
-from gateway.protocol.busload import bus_load
+from gateway.fieldbus.bus_load import bus_load
 from gateway.runners.bus import BusOpenError
 from gateway.runners.realtime import CoreFailure
 from gateway.runners.session import LogOpenError, SessionResult, paced, run_session

@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from gateway.config.schema import AxisConfig, AxisModelConfig, ControllerConfig, MachineConfig
-from gateway.protocol.codec import signal_range
+from gateway.protocol import NATIVE
+from gateway.protocol.profiles import id_collisions, profile
 from gateway.resources import preset_path
 
 
@@ -142,6 +143,27 @@ class _Builder:
         return value
 
 
+def _check_profiles(cfg: MachineConfig, b: _Builder) -> None:
+    """Each axis' drive profile exists, addresses its node, and no two give a frame ID two meanings."""
+    known = []
+    for name, ax in cfg.axes.items():
+        try:
+            nodes = profile(ax.drive.profile).protocol.nodes
+        except KeyError as exc:
+            b.fail(f"axis.{name}.drive.profile", exc.args[0])
+            continue
+        if ax.node not in nodes:
+            b.fail(f"axis.{name}.node", f"expected a node from {nodes.start} to {nodes.stop - 1} on the "
+                   f"{ax.drive.profile} profile, got {ax.node!r}")
+            continue
+        known.append((name, ax.drive.profile, ax.node))
+    for problem in id_collisions(known):
+        b.fail("axis", problem)
+    if len({p for _, p, _ in known}) > 1:
+        b.fail("axis", "every axis must speak the same drive profile for now (the cyclic path runs one); got "
+               + ", ".join(f"{n}: {p}" for n, p, _ in known))
+
+
 def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
     from gateway.control.registry import controller_kind
 
@@ -149,11 +171,13 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         b.fail("axis", "expected at least one [axis.NAME] table")
     nodes: dict[int, str] = {}
     for name, ax in cfg.axes.items():
-        k = f"axis.{name}"
         if ax.node in nodes:
-            b.fail(f"{k}.node", f"node {ax.node} is already used by axis {nodes[ax.node]!r}")
+            b.fail(f"axis.{name}.node", f"node {ax.node} is already used by axis {nodes[ax.node]!r}")
         nodes[ax.node] = name
-        wire_factor = signal_range("COMMAND", "TargetTorque")[1] * 1e-3
+    _check_profiles(cfg, b)
+    for name, ax in cfg.axes.items():
+        k = f"axis.{name}"
+        wire_factor = NATIVE.signal_range("COMMAND", "TargetTorque")[1] * 1e-3
         wire_max = wire_factor * ax.drive.rated_torque
         if ax.drive.peak_torque > wire_max:
             b.fail(f"{k}.drive.peak_torque", f"expected at most {wire_max:g} N·m ({wire_factor:g} x rated_torque, "

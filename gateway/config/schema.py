@@ -53,6 +53,8 @@ class PlantConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class DriveConfig:
+    profile: str = q("", "the protocol the drive speaks (`lashgate config schema drive` lists them): native",
+                     default="native")
     gear_ratio: float = q("1", "motor revolutions per output revolution", default=1.0, gt=0.0)
     rated_torque: float = q("N·m", "rated output torque; the wire torque is in per mille of it", required=True, gt=0.0)
     peak_torque: float = q("N·m", "largest output torque the drive delivers", required=True, gt=0.0)
@@ -379,7 +381,8 @@ class AxisModelConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class AxisConfig:
-    node: int = q("", "CAN node id of the drive", required=True, ge=1, le=6)
+    node: int = q("", "CAN node id of the drive, within its profile's node range (native: 1 to 6)",
+                   required=True, ge=0, le=127)
     plant: PlantConfig = field(metadata={"doc": "the mechanics (the emulator's truth)"})
     model: Optional[AxisModelConfig] = field(default=None, metadata={
         "doc": "the mechanics as the gateway believes them (absent: the plant's values)"})

@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 import can
 
 from gateway.config import MachineConfig
-from gateway.protocol import AxisSetpoint, CodecError, DriveFeedback, Emergency, Heartbeat, LoadFeedback, TorqueCommand
+from gateway.protocol import AxisSetpoint, DecodeError, DriveFeedback, Emergency, Heartbeat, LoadFeedback, TorqueCommand
 from gateway.protocol.alive import AliveCounter
-from gateway.protocol.busload import frame_bits
-from gateway.protocol.scaling import codec_for
+from gateway.protocol.frames import frame_bits
+from gateway.fieldbus.codec import codec_for
 
 
 @dataclass
@@ -64,7 +64,7 @@ class BusView:
             return
         try:
             msg = self.codec.decode(frame)
-        except CodecError:
+        except DecodeError:
             self.bad += 1
             return
         if msg is None:

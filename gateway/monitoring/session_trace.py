@@ -17,8 +17,8 @@ import numpy as np
 
 from gateway.axis import Unwrapper
 from gateway.config import MachineConfig
-from gateway.protocol import CodecError, DriveFeedback, Emergency, LoadFeedback, TorqueCommand
-from gateway.protocol.scaling import codec_for
+from gateway.protocol import DecodeError, DriveFeedback, Emergency, LoadFeedback, TorqueCommand
+from gateway.fieldbus.codec import codec_for
 
 
 @dataclass
@@ -99,7 +99,7 @@ class SessionTrace:
         t = frame.timestamp - self.t0
         try:
             msg = self.codec.decode(frame)
-        except CodecError:
+        except DecodeError:
             self.bad += 1
             return
         a = self.axes.get(getattr(msg, "node", None))

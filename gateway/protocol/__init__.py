@@ -1,7 +1,11 @@
-"""The lashgate CAN protocol: typed messages in SI units and the codec built from the DBC."""
+"""CAN protocols: one description per protocol (its message classes, gateway.protocol.model),
+the codec compiled from it, and the wire rules every core shares (alive counters, own-frame
+memory, frame lengths). Imports nothing else of the project."""
 
-from gateway.protocol.codec import Codec, CodecError, NodeScaling, signal_range
-from gateway.protocol.messages import (
+from gateway.protocol.codec import Codec
+from gateway.protocol.model import DecodeError, EncodeError, NodeScaling, Protocol, ProtocolError
+from gateway.protocol.native import (
+    NATIVE,
     AxisSetpoint,
     DriveFeedback,
     DriveState,
@@ -18,8 +22,7 @@ from gateway.protocol.messages import (
 )
 
 __all__ = [
-    "AxisSetpoint",
-    "Codec", "CodecError", "NodeScaling", "signal_range", "DriveFeedback", "DriveState", "Emergency", "ErrorCode",
-    "GatewayHeartbeat", "GatewayState", "Heartbeat", "LoadFeedback", "Message", "NmtState", "Sync",
-    "TorqueCommand",
+    "NATIVE", "AxisSetpoint", "Codec", "DecodeError", "DriveFeedback", "DriveState", "Emergency", "EncodeError",
+    "ErrorCode", "GatewayHeartbeat", "GatewayState", "Heartbeat", "LoadFeedback", "Message", "NmtState",
+    "NodeScaling", "Protocol", "ProtocolError", "Sync", "TorqueCommand",
 ]

@@ -1,133 +1,70 @@
-"""Codec: CAN frames to typed messages in SI units and back, built from dbc/lashgate.dbc.
+"""Codec: CAN frames to typed messages in SI units and back, compiled from a protocol description.
 
-This is the only module that knows frame IDs, bit layouts and wire scalings. cantools reads the
-DBC; the bits are packed by layouts compiled from it (gateway.protocol.layout, bit-identical to
-cantools and faster than its generic path); this module adds the per-node physical scaling (encoder counts per
-revolution, gear ratio, rated torque) that the DBC cannot hold, and refers every quantity to the
-gearbox output.
+This is the only module that packs bits. For every message of the protocol (gateway.protocol.model)
+it generates, once per process, a decode and an encode function with one expression per signal
+and no loop; a Codec binds them to each configured node's scaling (encoder counts per
+revolution, gear ratio, rated torque), so building one costs microseconds, not a DBC parse. The
+results are bit-identical to cantools reading the generated DBC (tests/test_codec.py checks
+every message over the full raw ranges).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import cached_property, lru_cache
-from pathlib import Path
+import struct
+from functools import lru_cache
 from typing import Callable, Mapping
 
 import can
-import cantools
 
-from gateway.protocol.layout import BitLayout, LayoutError
-from gateway.protocol.messages import (
-    AxisSetpoint,
-    DriveFeedback,
-    DriveState,
-    Emergency,
-    GatewayHeartbeat,
-    GatewayState,
-    Heartbeat,
-    LoadFeedback,
-    Message,
-    NmtState,
-    Sync,
-    TorqueCommand,
-)
-from gateway.resources import dbc_path
+from gateway.protocol.model import DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol, Signal
+from gateway.protocol.native import NATIVE, Message
 
-_TWO_PI = 2.0 * math.pi
 _INT32_SPAN = 1 << 32
-
-
-class CodecError(ValueError):
-    """A frame that does not fit the protocol, or a message that cannot be put on the wire."""
-
-
-@dataclass(frozen=True)
-class NodeScaling:
-    """Physical scaling of one drive node. Torques and positions refer to the gearbox output."""
-
-    motor_counts_per_rev: int  # encoder counts per motor revolution
-    gear_ratio: float  # motor revolutions per output revolution
-    rated_torque: float  # N·m at the output; TargetTorque is in per mille of it
-    load_counts_per_rev: int = 0  # load encoder counts per output revolution (0: none)
-
-    @cached_property
-    def motor_rad_per_count(self) -> float:
-        return _TWO_PI / (self.motor_counts_per_rev * self.gear_ratio)
-
-    @cached_property
-    def load_rad_per_count(self) -> float:
-        return _TWO_PI / self.load_counts_per_rev if self.load_counts_per_rev else 0.0
-
-
-@lru_cache(maxsize=None)
-def signal_range(kind: str, signal: str) -> tuple[float, float]:
-    """(minimum, maximum) of a signal in its DBC unit, e.g. ("COMMAND", "TargetTorque") in per mille.
-    For the code outside this module that must keep values inside the wire's range."""
-    db = cantools.database.load_file(str(dbc_path()))
-    name = kind if kind in ("SYNC", "GATEWAY_HEARTBEAT") else f"{kind}_1"
-    sig = db.get_message_by_name(name).get_signal_by_name(signal)
-    return float(sig.minimum), float(sig.maximum)
-
-
-def _on_step(value: float, step: float) -> float:
-    """The value on the signal's grid, so that cantools' range check sees what will be sent."""
-    return round(value / step) * step
-
-
-def _wrap_int32(counts: int) -> int:
-    return (counts + (1 << 31)) % _INT32_SPAN - (1 << 31)
-
-
-_DRIVE_STATES = tuple(DriveState(v) for v in range(3))
-
-# the signals of each kind, in the order the DBC lists them (checked when a Codec is made: the
-# per-frame code packs and unpacks by position)
-SIGNALS = {
-    "SYNC": ("SyncCounter",),
-    "GATEWAY_HEARTBEAT": ("NmtState", "GatewayState"),
-    "FEEDBACK": ("MotorPosition", "MotorVelocity", "DriveState", "TorqueSaturated", "WatchdogTripped", "AliveCounter"),
-    "LOAD_FEEDBACK": ("LoadPosition", "AliveCounter"),
-    "COMMAND": ("TargetTorque", "Enable", "FaultReset", "AliveCounter"),
-    "EMCY": ("ErrorCode", "ErrorRegister"),
-    "HEARTBEAT": ("NmtState",),
-    "SETPOINT": ("TargetPosition", "SetpointCounter"),
-}
+_FLOAT = struct.Struct("<f")
 
 
 class Codec:
-    """Encode and decode lashgate frames for the configured nodes."""
+    """Encode and decode the frames of one protocol for the configured nodes."""
 
-    def __init__(self, scalings: Mapping[int, NodeScaling], dbc: str | Path | None = None):
-        self.db = cantools.database.load_file(str(dbc or dbc_path()))
+    def __init__(self, scalings: Mapping[int, NodeScaling], protocol: Protocol = NATIVE):
+        self.protocol = protocol
         self.scalings = dict(scalings)
-        node1 = self.db.get_message_by_name("COMMAND_1"), self.db.get_message_by_name("FEEDBACK_1")
-        self._torque_step = node1[0].get_signal_by_name("TargetTorque").scale  # per mille
-        self._velocity_step = node1[1].get_signal_by_name("MotorVelocity").scale  # rad/s at the motor
-        self._by_id: dict[int, tuple[str, int, object]] = {}
-        self._by_kind: dict[tuple[str, int], object] = {}
-        for m in self.db.messages:
-            kind, _, suffix = m.name.rpartition("_")
-            if suffix.isdigit():
-                node = int(suffix)
-            else:
-                kind, node = m.name, 0
-            layout = BitLayout(m)
-            if SIGNALS.get(kind) != layout.names:
-                raise CodecError(f"{m.name}: signals {layout.names}, expected {SIGNALS.get(kind)} in this order")
-            self._by_id[m.frame_id] = (kind, node, layout)
-            self._by_kind[(kind, node)] = layout
-        self._decoders: dict[str, Callable[[int, dict], Message]] = {
-            "SYNC": self._dec_sync,
-            "GATEWAY_HEARTBEAT": self._dec_gateway_heartbeat,
-            "FEEDBACK": self._dec_feedback,
-            "LOAD_FEEDBACK": self._dec_load_feedback,
-            "COMMAND": self._dec_command,
-            "EMCY": self._dec_emcy,
-            "HEARTBEAT": self._dec_heartbeat,
-            "SETPOINT": self._dec_setpoint,
-        }
+        for node in self.scalings:
+            if node not in protocol.nodes:
+                raise ValueError(f"node {node} is outside the {protocol.name} protocol's nodes "
+                                 f"{protocol.nodes.start}..{protocol.nodes.stop - 1}")
+        self._ids: dict[int, tuple[str, int]] = {}  # every protocol ID: (message name, node)
+        self._lengths: dict[int, int] = {}
+        self._decoders: dict[int, tuple[str, int, Callable]] = {}  # configured IDs only
+        self._encoders: dict[tuple[type, int], tuple[int, int, Callable]] = {}
+        for spec in protocol.messages:
+            if not spec.per_node:
+                self._ids[protocol.frame_id(spec.ident, 0)] = (spec.name, 0)
+                self._lengths[protocol.frame_id(spec.ident, 0)] = spec.length
+                self._bind(spec, 0, None)
+                continue
+            for node in protocol.nodes:
+                self._ids[protocol.frame_id(spec.ident, node)] = (spec.name, node)
+                self._lengths[protocol.frame_id(spec.ident, node)] = spec.length
+            for node, scaling in self.scalings.items():
+                self._bind(spec, node, scaling)
+
+    def _bind(self, spec: MessageSpec, node: int, scaling: NodeScaling | None) -> None:
+        frame_id = self.protocol.frame_id(spec.ident, node)
+        label = f"{spec.name}_{node}" if spec.per_node else spec.name
+        missing = next((f"node {node} {why}" for s in spec.signals
+                        if (why := s.conversion.needs(scaling)) is not None), None)
+        if missing:
+            decode, encode = _refusing(DecodeError, f"{label}: {missing}"), _refusing(EncodeError, missing)
+        else:
+            constants = {}
+            for s in spec.signals:
+                constants.update(s.conversion.constants(scaling))
+            decode = _decode_factory(spec)(label, node, **constants)
+            encode = _encode_factory(spec)(label, **constants)
+        self._decoders[frame_id] = (label, spec.length, decode)
+        self._encoders[(spec.cls, node)] = (frame_id, spec.length, encode)
 
     # ------------------------------------------------------------------ spans
     def position_span(self, node: int) -> float:
@@ -141,121 +78,134 @@ class Codec:
         try:
             return self.scalings[node]
         except KeyError:
-            raise CodecError(f"node {node} is not configured") from None
+            raise EncodeError(f"node {node} is not configured") from None
 
     def frame_id(self, kind: str, node: int = 0) -> int:
         """The arbitration ID of a message kind for a node (0 for SYNC and the gateway heartbeat)."""
-        try:
-            return self._by_kind[(kind, node)].frame_id
-        except KeyError:
-            raise CodecError(f"no {kind} message for node {node}") from None
+        for frame_id, entry in self._ids.items():
+            if entry == (kind, node):
+                return frame_id
+        raise EncodeError(f"no {kind} message for node {node}")
 
     def identify(self, frame_id: int) -> tuple[str, int] | None:
         """(message kind, node) of a protocol frame ID, e.g. ("FEEDBACK", 2); None outside the protocol."""
-        entry = self._by_id.get(frame_id)
-        return None if entry is None else entry[:2]
+        return self._ids.get(frame_id)
+
+    def frame_lengths(self) -> dict[int, int]:
+        """Every frame ID of the protocol (all its nodes) with its payload length."""
+        return dict(self._lengths)
 
     # ----------------------------------------------------------------- decode
     def decode(self, frame: can.Message) -> Message | None:
         """The typed message of a frame; None for an ID outside the protocol or an unconfigured node.
 
-        Raises CodecError for a frame with the protocol's ID but the wrong length or flags.
+        Raises DecodeError for a frame with the protocol's ID but the wrong length, flags or values.
         """
-        entry = self._by_id.get(frame.arbitration_id)
+        entry = self._decoders.get(frame.arbitration_id)
         if entry is None or frame.is_extended_id:
             return None
-        kind, node, m = entry
-        if node and node not in self.scalings:
-            return None
+        label, length, decode = entry
         if frame.is_error_frame or frame.is_remote_frame:
-            raise CodecError(f"{m.name}: error or remote frame")
-        if len(frame.data) != m.length:
-            raise CodecError(f"{m.name}: DLC {len(frame.data)}, expected {m.length}")
-        return self._decoders[kind](node, m.unpack(frame.data))
-
-    # the decoders take the signals in the DBC's order, checked against SIGNALS at start
-    def _dec_sync(self, node: int, v: tuple) -> Sync:
-        return Sync(int(v[0]))
-
-    def _dec_gateway_heartbeat(self, node: int, v: tuple) -> GatewayHeartbeat:
-        try:
-            return GatewayHeartbeat(NmtState(int(v[0])), GatewayState(int(v[1])))
-        except ValueError as exc:
-            raise CodecError(f"GATEWAY_HEARTBEAT: {exc}") from None
-
-    def _dec_feedback(self, node: int, v: tuple) -> DriveFeedback:
-        s = self.scalings[node]
-        position, velocity, raw_state, saturated, tripped, alive = v
-        if raw_state > 2:
-            raise CodecError(f"FEEDBACK_{node}: reserved DriveState {raw_state}")
-        return DriveFeedback(node, position * s.motor_rad_per_count, velocity / s.gear_ratio,
-                             _DRIVE_STATES[raw_state], saturated == 1, tripped == 1, alive)
-
-    def _dec_load_feedback(self, node: int, v: tuple) -> LoadFeedback:
-        s = self.scalings[node]
-        if not s.load_counts_per_rev:
-            raise CodecError(f"LOAD_FEEDBACK_{node}: node {node} has no load encoder configured")
-        return LoadFeedback(node, v[0] * s.load_rad_per_count, v[1])
-
-    def _dec_command(self, node: int, v: tuple) -> TorqueCommand:
-        torque, enable, reset, alive = v
-        return TorqueCommand(node, torque * 1e-3 * self.scalings[node].rated_torque, enable == 1, reset == 1, alive)
-
-    def _dec_emcy(self, node: int, v: tuple) -> Emergency:
-        return Emergency(node, int(v[0]), int(v[1]))
-
-    def _dec_heartbeat(self, node: int, v: tuple) -> Heartbeat:
-        try:
-            return Heartbeat(node, NmtState(int(v[0])))
-        except ValueError as exc:
-            raise CodecError(f"HEARTBEAT_{node}: {exc}") from None
-
-    def _dec_setpoint(self, node: int, v: tuple) -> AxisSetpoint:
-        return AxisSetpoint(node, float(v[0]), int(v[1]))
+            raise DecodeError(f"{label}: error or remote frame")
+        if len(frame.data) != length:
+            raise DecodeError(f"{label}: DLC {len(frame.data)}, expected {length}")
+        return decode(frame.data)
 
     # ----------------------------------------------------------------- encode
     def encode(self, msg: Message, timestamp: float = 0.0) -> can.Message:
-        """The frame of a typed message. Raises CodecError if a value does not fit its signal."""
-        # values in the DBC's signal order (SIGNALS)
+        """The frame of a typed message. Raises EncodeError if a value does not fit its signal."""
         cls = type(msg)
-        if cls is TorqueCommand:
-            s = self._scaling(msg.node)
-            kind, node = "COMMAND", msg.node
-            values = (_on_step(msg.torque / s.rated_torque * 1e3, self._torque_step), int(msg.enable),
-                      int(msg.fault_reset), msg.alive)
-        elif cls is DriveFeedback:
-            s = self._scaling(msg.node)
-            kind, node = "FEEDBACK", msg.node
-            values = (_wrap_int32(round(msg.position / s.motor_rad_per_count)),
-                      _on_step(msg.velocity * s.gear_ratio, self._velocity_step), int(msg.state),
-                      int(msg.torque_saturated), int(msg.watchdog_tripped), msg.alive)
-        elif cls is LoadFeedback:
-            s = self._scaling(msg.node)
-            if not s.load_counts_per_rev:
-                raise CodecError(f"node {msg.node} has no load encoder configured")
-            kind, node = "LOAD_FEEDBACK", msg.node
-            values = (_wrap_int32(round(msg.position / s.load_rad_per_count)), msg.alive)
-        elif cls is Sync:
-            kind, node, values = "SYNC", 0, (msg.counter,)
-        elif cls is GatewayHeartbeat:
-            kind, node, values = "GATEWAY_HEARTBEAT", 0, (int(msg.nmt_state), int(msg.state))
-        elif cls is Emergency:
-            self._scaling(msg.node)
-            kind, node, values = "EMCY", msg.node, (msg.error_code, msg.error_register)
-        elif cls is Heartbeat:
-            self._scaling(msg.node)
-            kind, node, values = "HEARTBEAT", msg.node, (int(msg.state),)
-        elif cls is AxisSetpoint:
-            self._scaling(msg.node)
-            kind, node, values = "SETPOINT", msg.node, (_on_step(msg.position, 1e-6), msg.counter)
+        entry = self._encoders.get((cls, getattr(msg, "node", 0)))
+        if entry is None:
+            spec = getattr(cls, "WIRE", None)
+            if spec is None or spec not in self.protocol.messages:
+                raise EncodeError(f"not a {self.protocol.name} message: {msg!r}")
+            raise EncodeError(f"{spec.name}: node {msg.node} is not configured")
+        frame_id, length, encode = entry
+        return can.Message(arbitration_id=frame_id, data=encode(msg), is_extended_id=False,
+                           timestamp=timestamp, dlc=length)
+
+
+def _refusing(error: type[Exception], reason: str) -> Callable:
+    def refuse(_):
+        raise error(reason)
+    return refuse
+
+
+# ----------------------------------------------------------------------------- code generation
+# One factory per message, generated once: it takes the node's constants and returns the
+# message's decode or encode function with them bound as closure variables.
+
+def _constant_names(spec: MessageSpec) -> list[str]:
+    names: list[str] = []
+    for s in spec.signals:
+        probe = s.conversion.constants(_PROBE)
+        names += [n for n in probe if n not in names]
+    return names
+
+
+_PROBE = NodeScaling(motor_counts_per_rev=1, gear_ratio=1.0, rated_torque=1.0, load_counts_per_rev=1)
+
+
+@lru_cache(maxsize=None)
+def _decode_factory(spec: MessageSpec) -> Callable:
+    env: dict = {"CLS": spec.cls, "DecodeError": DecodeError, "FLOAT": _FLOAT.unpack_from}
+    lines = [f"def factory(LABEL, NODE, {''.join(n + ', ' for n in _constant_names(spec))}):",
+             "    def decode(data):",
+             "        raw = int.from_bytes(data, 'little')"]
+    args = ["NODE"] if spec.per_node else []
+    for k, s in enumerate(spec.signals):
+        v = f"v{k}"
+        if s.is_float:
+            lines.append(f"        {v} = FLOAT(data, {s.start // 8})[0]")
         else:
-            raise CodecError(f"not a lashgate message: {msg!r}")
-        m = self._by_kind.get((kind, node))
-        if m is None:
-            raise CodecError(f"no {kind} message for node {node} in the DBC")
-        try:
-            data = m.pack(values)
-        except (LayoutError, ValueError, KeyError, TypeError) as exc:
-            raise CodecError(f"{m.name}: {exc}") from None
-        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False,
-                           timestamp=timestamp, dlc=m.length)
+            mask = (1 << s.length) - 1
+            lines.append(f"        {v} = (raw >> {s.start}) & {mask}")
+            if s.signed:
+                lines.append(f"        if {v} & {1 << (s.length - 1)}: {v} -= {1 << s.length}")
+        table = ""
+        if s.conversion.enum is not None:
+            table = f"T{k}"
+            env[table] = {int(e): e for e in s.conversion.enum}
+            lines.append(f"        if {v} not in {table}: "
+                         f"raise DecodeError(f'{{LABEL}}: reserved {s.name} {{{v}}}')")
+        args.append(s.conversion.decode.format(v=v, f=repr(s.factor), table=table))
+    lines += [f"        return CLS({', '.join(args)})", "    return decode"]
+    return _compiled("\n".join(lines), f"decode {spec.name}", env)
+
+
+@lru_cache(maxsize=None)
+def _encode_factory(spec: MessageSpec) -> Callable:
+    env: dict = {"EncodeError": EncodeError, "FLOAT": _FLOAT.pack}
+    lines = [f"def factory(LABEL, {''.join(n + ', ' for n in _constant_names(spec))}):",
+             "    def encode(m):",
+             "        raw = 0"]
+    for k, s in enumerate(spec.signals):
+        x = f"m.{s.field}"
+        expr = s.conversion.encode.format(x=x, f=repr(s.factor))
+        refuse = f"raise EncodeError(f'{{LABEL}}: the value {{{x}!r}} does not fit signal \"{s.name}\"')"
+        lines += ["        try:", f"            r = {expr}",
+                  "        except (ValueError, OverflowError, TypeError, AttributeError):",
+                  f"            {refuse} from None"]
+        if s.is_float:  # finite and within a single's range, or refused
+            lines += ["        try:", "            r = int.from_bytes(FLOAT(r), 'little') if isfinite(r) else None",
+                      "        except (OverflowError, struct_error, TypeError):", f"            {refuse} from None",
+                      f"        if r is None: {refuse}"]
+            env["struct_error"], env["isfinite"] = struct.error, math.isfinite
+        else:
+            lines += _fit(s, refuse)
+        lines.append(f"        raw |= (r & {(1 << s.length) - 1}) << {s.start}")
+    lines += [f"        return raw.to_bytes({spec.length}, 'little')", "    return encode"]
+    return _compiled("\n".join(lines), f"encode {spec.name}", env)
+
+
+def _fit(s: Signal, refuse: str) -> list[str]:
+    lo, hi = s.raw_range
+    if s.conversion.wraps:  # a wrapping register: taken modulo its width
+        return [f"        r = (r - {lo}) % {1 << s.length} + {lo}"]
+    return [f"        if r < {lo} or r > {hi}: {refuse}"]
+
+
+def _compiled(source: str, name: str, env: dict) -> Callable:
+    exec(compile(source, f"<lashgate {name}>", "exec"), env)
+    return env["factory"]

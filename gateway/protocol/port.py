@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import can
 
-from gateway.protocol.codec import Codec, CodecError
-from gateway.protocol.messages import Message
+from gateway.protocol.codec import Codec
+from gateway.protocol.model import DecodeError
+from gateway.protocol.native import Message
 
 
 class Port:
@@ -20,7 +21,7 @@ class Port:
         self.frames_in += 1
         try:
             msg = self.codec.decode(frame)
-        except CodecError:
+        except DecodeError:
             self.bad_frames += 1
             return None
         if msg is None:

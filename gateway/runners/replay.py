@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from gateway.config import MachineConfig
 from gateway.core import GatewayCore
 from gateway.motion import MotionCue
-from gateway.protocol import CodecError, Sync, TorqueCommand
-from gateway.protocol.scaling import codec_for
+from gateway.protocol import DecodeError, Sync, TorqueCommand
+from gateway.fieldbus.codec import codec_for
 
 
 @dataclass
@@ -50,7 +50,7 @@ def replay(cfg: MachineConfig, frames, references=None) -> dict[str, AxisReplay]
         t = f.timestamp - t0
         try:
             msg = codec.decode(f)
-        except CodecError:
+        except DecodeError:
             continue
         if isinstance(msg, Sync):
             cycle += 1

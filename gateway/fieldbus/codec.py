@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from gateway.config import MachineConfig
-from gateway.protocol.codec import Codec, NodeScaling
+from gateway.protocol import Codec, NodeScaling
+from gateway.protocol.profiles import profile
 
 
 def node_scalings(cfg: MachineConfig) -> dict[int, NodeScaling]:
@@ -19,4 +20,9 @@ def node_scalings(cfg: MachineConfig) -> dict[int, NodeScaling]:
 
 
 def codec_for(cfg: MachineConfig) -> Codec:
-    return Codec(node_scalings(cfg))
+    """The codec of the machine's drives; every axis speaks one profile (the config check says so)."""
+    names = {ax.drive.profile for ax in cfg.axes.values()}
+    if len(names) != 1:
+        raise ValueError(f"the axes speak several drive profiles ({', '.join(sorted(names))}); "
+                         "a machine's cyclic path runs one")
+    return Codec(node_scalings(cfg), profile(names.pop()).protocol)

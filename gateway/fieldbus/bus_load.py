@@ -1,32 +1,18 @@
-"""Bus load of a configuration: bits a cycle, worst case and typical, and the rate that fits.
-
-Frame lengths follow linux/can/length.h for classic CAN with 11-bit IDs: 47 + 8·DLC bits
-without stuffing (SOF to EOF plus the 3-bit intermission), plus at most one stuff bit per four
-bits of the 34 + 8·DLC bits from SOF to the CRC (worst case: 135 bits for 8 bytes).
-"""
+"""Bus load of a configuration: bits a cycle, worst case and typical, and the rate that fits."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
-
-import cantools
 
 from gateway.config import MachineConfig
-from gateway.resources import dbc_path
+from gateway.protocol.frames import frame_bits
+from gateway.protocol.profiles import profile
 
 
-@lru_cache(maxsize=1)
-def message_lengths() -> dict[str, int]:
-    """Payload length of each message kind, read from the DBC (node 1 stands for every node)."""
-    db = cantools.database.load_file(str(dbc_path()))
-    return {m.name.removesuffix("_1"): m.length for m in db.messages}
-
-
-def frame_bits(dlc: int, worst: bool = True) -> int:
-    bits = 47 + 8 * dlc
-    stuffable = 34 + 8 * dlc
-    return bits + ((stuffable - 1) // 4 if worst else stuffable // 20)  # typical: ~5 % stuffing
+def message_lengths(cfg: MachineConfig) -> dict[str, int]:
+    """Payload length of each message kind of the machine's drive profile."""
+    names = {ax.drive.profile for ax in cfg.axes.values()} or {"native"}
+    return {m.name: m.length for name in sorted(names) for m in profile(name).protocol.messages}
 
 
 @dataclass(frozen=True)
@@ -62,7 +48,7 @@ def cycle_frames(cfg: MachineConfig) -> list[tuple[str, int, str]]:
 
 
 def bus_load(cfg: MachineConfig) -> BusLoad:
-    dlc = message_lengths()
+    dlc = message_lengths(cfg)
     kinds = [kind for kind, _, _ in cycle_frames(cfg)]
     worst = sum(frame_bits(dlc[k], True) for k in kinds)
     typical = sum(frame_bits(dlc[k], False) for k in kinds)
