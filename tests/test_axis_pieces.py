@@ -1,0 +1,119 @@
+"""The axis' pieces on their own, with hand-built messages: the transition table, the watchdogs
+(pure functions), the feedback tracker and the encoder cross-check."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from gateway.axis import AxisEvent, AxisState, AxisStateMachine, FeedbackTracker
+from gateway.axis import watchdogs
+from gateway.axis.cross_check import EncoderCrossCheck
+from gateway.axis.states import TRANSITIONS
+from gateway.config.schema import AxisModelConfig, DriveConfig
+from gateway.protocol import DriveFeedback, DriveState, ErrorCode, LoadFeedback
+
+D, G, E, F = AxisState.DISABLED, AxisState.ENABLING, AxisState.ENABLED, AxisState.FAULT
+
+
+def test_fault_is_left_only_by_reset_and_never_towards_torque():
+    for state, event in itertools.product(AxisState, AxisEvent):
+        new = TRANSITIONS.get((state, event))
+        if state is F:
+            assert new in (None, D), (event, new)
+            assert (new is D) == (event is AxisEvent.RESET)
+    # every state can fault, and only ENABLE leads out of DISABLED towards ENABLING
+    assert all(TRANSITIONS.get((s, AxisEvent.FAULT)) is F for s in (D, G, E))
+    assert [k for k, v in TRANSITIONS.items() if v is G] == [(D, AxisEvent.ENABLE)]
+
+
+def test_the_machine_records_each_fault_reason_once_and_clears_it_on_reset():
+    reasons: list[str] = []
+    m = AxisStateMachine(reasons)
+    assert not m.fire(AxisEvent.DRIVE_ENABLED)  # no entry from DISABLED: nothing changes
+    assert m.state is D
+    assert m.fire(AxisEvent.ENABLE) and m.state is G
+    assert m.fire(AxisEvent.FAULT, "feedback silent") and m.state is F
+    assert not m.fire(AxisEvent.FAULT, "a second reason")  # latched: the first reason stands
+    assert not m.fire(AxisEvent.ENABLE) and not m.fire(AxisEvent.START_ENABLED)
+    assert (m.fault_reason, reasons) == ("feedback silent", ["feedback silent"])
+    assert m.fire(AxisEvent.RESET) and m.state is D and m.fault_reason is None
+
+
+@pytest.mark.parametrize("t, last, reason", [
+    (1.020, 1.0, None),  # exactly the timeout: not yet
+    (1.021, 1.0, "feedback silent for 0.021 s (limit 0.02 s)"),
+    (1.021, None, "feedback silent for 0.021 s (limit 0.02 s)"),  # none since enabling at 1.0
+    (1.021, 0.5, "feedback silent for 0.021 s (limit 0.02 s)"),  # an old frame counts from enabling
+])
+def test_feedback_silence(t, last, reason):
+    assert watchdogs.feedback_silence(t, last, since=1.0, timeout=0.02) == reason
+
+
+def test_the_other_watchdogs_name_what_they_saw():
+    assert watchdogs.enable_overdue(1.5, 1.0, 0.5) is None
+    assert watchdogs.enable_overdue(1.6, 1.0, 0.5) == "drive did not enable within 0.5 s"
+    assert watchdogs.encoder_jump("motor", 0.011, 1.0, 0.002, 0.01) is None  # 0.009 unexplained
+    assert "motor encoder jumped +0.0120 rad in 2.0 ms" in watchdogs.encoder_jump("motor", 0.014, 1.0, 0.002, 0.01)
+    assert watchdogs.drive_report(True, DriveState.ENABLED, False) is None
+    assert watchdogs.drive_report(False, DriveState.DISABLED, False) is None  # still enabling
+    assert watchdogs.drive_report(True, DriveState.DISABLED, False) == "drive left Enabled on its own (now DISABLED)"
+    assert "command watchdog tripped" in watchdogs.drive_report(False, DriveState.FAULT, True)
+    assert watchdogs.emergency(ErrorCode.NO_ERROR) is None
+    assert watchdogs.emergency(0x8611) == "drive EMCY 0x8611 (FOLLOWING_ERROR)"
+    assert watchdogs.emergency(0x1234) == "drive EMCY 0x1234 (unknown)"
+    assert watchdogs.following_error(False, 0.05, 0.05, 1.0) is None
+    assert watchdogs.following_error(False, -0.051, 0.05, 1.0) == "following error -0.0510 rad beyond 0.05 rad"
+    assert watchdogs.following_error(True, 1.5, 0.05, 1.0) == "speed error +1.500 rad/s beyond 1 rad/s"
+
+
+def fb(alive, position=0.0, velocity=0.0, state=DriveState.ENABLED):
+    return DriveFeedback(1, position, velocity, state, False, False, alive)
+
+
+def test_the_tracker_drops_stale_frames_and_measures_steps_by_the_alive_counter():
+    tr = FeedbackTracker(0.0, 0.0, period=0.002, max_encoder_step=0.01, has_load_encoder=False)
+    assert tr.take_feedback(fb(0, 0.0, 1.0), 0.0, True) == (True, None)
+    # two cycles later by the counter (one frame lost), arriving late: the step is judged over 4 ms
+    assert tr.take_feedback(fb(2, 0.004, 1.0), 0.009, True) == (True, None)
+    assert tr.take_feedback(fb(2, 9.0), 0.010, True) == (False, None)  # a duplicate: dropped
+    assert tr.motor_position == 0.004 and tr.feedback_alive.stale == 1 and tr.feedback_alive.lost == 1
+    taken, jump = tr.take_feedback(fb(3, 0.5, 1.0), 0.012, True)
+    assert taken and jump.startswith("motor encoder jumped")
+    taken, jump = tr.take_feedback(fb(4, 2.0, 1.0), 0.014, False)  # inactive: a step does not matter
+    assert taken and jump is None
+
+
+def test_the_tracker_stops_taking_a_node_that_two_senders_answer_for():
+    tr = FeedbackTracker(0.0, 0.0, period=0.002, max_encoder_step=1.0, has_load_encoder=False)
+    for k in range(6):  # two interleaved sequences: 10, 200, 11, 201, ...
+        tr.take_feedback(fb((10 + k // 2) if k % 2 == 0 else (200 + k // 2), 0.001 * k), 0.002 * k, False)
+    assert tr.duplicate_node
+    assert tr.take_feedback(fb(14, 5.0), 0.02, False) == (False, None)
+    assert tr.motor_position != 5.0
+
+
+def test_the_tracker_unwraps_and_is_complete_only_with_the_load_frame():
+    tr = FeedbackTracker(10.0, 4.0, period=0.002, max_encoder_step=100.0, has_load_encoder=True)
+    tr.take_feedback(fb(0, 4.9), 0.0, False)
+    tr.take_feedback(fb(1, -4.9), 0.002, False)  # wrapped past +5
+    assert tr.motor_position == pytest.approx(5.1)
+    assert not tr.complete
+    tr.take_load_feedback(LoadFeedback(1, 1.9, 0), 0.002, False)
+    tr.take_load_feedback(LoadFeedback(1, -1.9, 1), 0.004, False)
+    assert tr.load_position == pytest.approx(2.1) and tr.complete
+    tr.new_cycle()
+    assert not tr.complete
+
+
+def test_the_cross_check_faults_a_stuck_load_encoder_after_its_time_but_not_a_transient():
+    model = AxisModelConfig(motor_inertia=0.1, load_inertia=10.0, stiffness=1e5, backlash=0.004)
+    cc = EncoderCrossCheck(model, DriveConfig(rated_torque=100.0, peak_torque=200.0), limit=0.005, allowed_time=0.01)
+    cc.mark(0.0, 0.0, 0.0, 0.0)
+    dt = 0.002
+    for k in range(4):  # 6 mrad apart for 8 ms: within the allowed time
+        assert cc.update(0.0, 0.0, 0.006, 0.0, dt) is None, k
+    assert cc.update(0.0, 0.0, 0.001, 0.0, dt) is None  # back within: the count starts again
+    reasons = [cc.update(0.0, 0.0, 0.006, 0.0, dt) for _ in range(6)]
+    assert reasons[:5] == [None] * 5 and reasons[5].startswith("motor and load encoders disagree by +0.0060 rad")
