@@ -118,8 +118,8 @@ def test_a_delay_longer_than_a_cycle_ends_in_control_or_in_a_fault_at_zero_torqu
     """The frames carry no time stamp, so data 5 ms old look fresh: the gateway cannot see the
     delay itself. What it promises is the bounds (checked by run) and its watchdogs."""
     m = run(["delay:mean=0.005,jitter=0.002"], seconds=3.0)
-    for a in m.gateway.axes.values():
-        assert a.state in (AxisState.ENABLED, AxisState.FAULT)
+    assert m.injector.counts["delay"] > 1000
+    check_controlled_or_cut(m, factor=3.0)
 
 
 def test_duplicates_are_dropped_by_their_alive_counter_and_counted_exactly():
@@ -133,13 +133,15 @@ def test_duplicates_are_dropped_by_their_alive_counter_and_counted_exactly():
         assert rms_error(m, name) == pytest.approx(rms_error(clean(), name), rel=0.05)
 
 
-def test_reordered_frames_are_taken_by_their_alive_counter_an_overtaken_one_dropped():
-    """A drive's frames swapped within a cycle are all used (each stream's counter still
-    advances); one overtaken by a newer frame of its own stream is stale, counted, dropped."""
+def test_frames_swapped_within_a_cycle_are_all_taken_by_their_alive_counters():
+    """The injector holds a frame back until the next one, which within a cycle is another
+    stream's (another node's, or the load frame): each stream's counter still advances, so none
+    is stale and none lost. (A frame overtaken by a newer one of its own stream is stale and
+    dropped: tests/test_safety.py drives that by hand.)"""
     m = run(["reorder:p=0.05"], seconds=3.0)
-    stale = sum(a.stats.stale_feedback for a in m.gateway.axes.values())
-    assert m.injector.counts["reorder"] > 0 and stale <= m.injector.counts["reorder"]
+    assert m.injector.counts["reorder"] > 50
     for name, a in m.gateway.axes.items():
+        assert (a.stats.stale_feedback, a.stats.feedback_lost) == (0, 0), name
         assert a.state == AxisState.ENABLED, a.fault_reason
         assert rms_error(m, name) == pytest.approx(rms_error(clean(), name), rel=0.1)
 
@@ -159,8 +161,23 @@ def test_corrupt_payloads_are_rejected_or_caught_by_a_watchdog_and_never_drive_t
     counted = m.gateway.port.bad_frames + sum(a.stats.feedback_alive_gaps + a.stats.stale_feedback
                                               for a in m.gateway.axes.values())
     assert counted > 0
-    for a in m.gateway.axes.values():
-        assert a.state in (AxisState.ENABLED, AxisState.FAULT)
+    check_controlled_or_cut(m, factor=3.0)
+
+
+CORRUPTION_REASONS = ("encoder jumped", "drive left Enabled", "drive reports Fault", "encoders disagree",
+                      "feedback silent", "following error", "drive EMCY")
+
+
+def check_controlled_or_cut(m, factor):
+    """Each axis either still tracks (within `factor` of the clean run's rms error) or faulted by
+    a watchdog that names what it saw, and then its drive's torque is zero."""
+    for name, a in m.gateway.axes.items():
+        if a.state == AxisState.FAULT:
+            assert any(r in a.fault_reason for r in CORRUPTION_REASONS), a.fault_reason
+            assert m.emulator.drives[a.node].motor_torque == 0.0, name
+        else:
+            assert a.state == AxisState.ENABLED, (name, a.state)
+            assert rms_error(m, name) < factor * rms_error(clean(), name) + 2e-4, name
 
 
 # ----------------------------------------------------------------- drive faults

@@ -71,18 +71,35 @@ FRAMES = st.builds(
 )
 
 
-@settings(max_examples=3000, deadline=None)
-@given(frame=FRAMES)
-def test_random_frames_never_crash_the_gateway_nor_command_beyond_limits(frame):
-    m = running_machine()
-    gw = m.gateway
-    t = m.runner.t
-    out = gw.on_frame(frame, t)
-    for f in out:
-        msg = gw.codec.decode(f)
-        assert isinstance(msg, TorqueCommand)
-        limit = next(a for a in gw.axes.values() if a.node == msg.node).cfg.limits.max_torque
-        assert abs(msg.torque) <= limit + 1e-6
+@settings(max_examples=400, deadline=None)
+@given(frame=FRAMES, first=st.booleans())
+def test_a_random_frame_in_a_cycle_never_crashes_the_gateway_nor_commands_beyond_limits(frame, first):
+    """Every example is one whole cycle of a running machine (a copy, so no example sees another's
+    state): SYNC, the random frame before or after the drives' genuine answers, the next tick.
+    Each node gets at most one COMMAND, a node with fresh feedback gets one, every one is within
+    the torque limit, and a faulted axis' is zero torque with Enable=0."""
+    base = running_machine()
+    gw, em = copy.deepcopy((base.gateway, base.emulator))
+    t = base.runner.t
+    period = 1.0 / gw.cfg.cycle_hz
+    commands = []
+
+    def check(out):
+        """The commands one call returned, against the axes' states after that call."""
+        for c in (m for m in map(gw.codec.decode, out) if isinstance(m, TorqueCommand)):
+            a = gw.by_node[c.node]
+            assert abs(c.torque) <= a.cfg.limits.max_torque + 1e-6
+            if a.state == AxisState.FAULT:
+                assert (c.torque, c.enable) == (0.0, False), a.fault_reason
+            commands.append(c.node)
+
+    answers = [a for f in gw.on_tick(t) for a in em.on_frame(f, t + period / 2)]
+    for f in ([frame] + answers if first else answers + [frame]):
+        check(gw.on_frame(f, t + period / 2))
+    fresh = {a.node for a in gw.axes.values() if a.fresh}
+    check(gw.on_tick(t + period))
+    assert len(commands) == len(set(commands)), commands
+    assert fresh <= set(commands)
 
 
 @settings(max_examples=3000, deadline=None)
