@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from gateway.cli import main
 from gateway.config import load_preset
 from gateway.resources import dbc_path
-from gateway.runners.session import run_session
+from gateway.runners.lifecycle import run_session
 
 
 def _session(seconds: float) -> threading.Thread:

@@ -38,3 +38,24 @@ def test_the_protocol_package_imports_nothing_else_of_the_project_and_no_dbc_par
             "and not m.startswith('gateway.protocol')) or m.startswith('cantools')); print(' '.join(bad))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"gateway.protocol imports {out.stdout.strip()}"
+
+
+def test_the_cli_only_parses_and_formats_no_runner_and_no_import_cycle_between_its_modules():
+    import ast
+    from pathlib import Path
+
+    cli = Path(__file__).resolve().parents[1] / "gateway" / "cli"
+    imports: dict[str, set[str]] = {}
+    for path in cli.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+        assert not names & {"RealTimeRunner", "PacedRunner", "LockStep"}, f"{path.name} builds a runner"
+        imports[path.stem] = {node.module.rsplit(".", 1)[1] for node in ast.walk(tree)
+                              if isinstance(node, ast.ImportFrom) and node.module
+                              and node.module.startswith("gateway.cli.")}
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        return any(m == goal or (m not in seen and reaches(m, goal, seen | {m})) for m in imports.get(start, ()))
+
+    cycles = [m for m in imports if reaches(m, m, set())]
+    assert cycles == [], f"import cycle through {cycles}"

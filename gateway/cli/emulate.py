@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import threading
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config
-from gateway.runners.bus import BusOpenError, open_bus
-from gateway.runners.realtime import RealTimeRunner
+from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals
+from gateway.runners.bus import BusOpenError
+from gateway.runners.lifecycle import run_lifecycle
 from emulator.core import EmulatorCore
 from emulator.faults import FaultInjector, FaultSpecError, faults_from_tables, make_fault, parse_fault
 
@@ -72,10 +71,6 @@ def emulate(config: str | None, duration: float, faults: list[tuple[str, float]]
     socketcan (vcan0) or udp_multicast in the config's [bus].
     """
     cfg = resolve_config(config)
-    try:
-        bus = open_bus(cfg.bus)
-    except BusOpenError as exc:
-        fail_runtime(str(exc))
     if cfg.bus.interface == "virtual":
         click.echo("lashgate emulate: note: the virtual interface reaches only this process; to serve a "
                    "gateway in another process use socketcan (vcan0) or udp_multicast in [bus]", err=True)
@@ -87,21 +82,19 @@ def emulate(config: str | None, duration: float, faults: list[tuple[str, float]]
             schedule += _read_faults(faults_file)
         injector = FaultInjector(core, schedule, seed) if schedule else None
     except FaultSpecError as exc:
-        bus.shutdown()
         fail_usage(f"fault injection: {exc}")
     for f in schedule:
         click.echo(f"lashgate emulate: fault scheduled: {f.describe()}", err=True)
-    runner = RealTimeRunner(injector or core, bus, 1.0 / cfg.cycle_hz)
     nodes = ", ".join(f"{name} (node {ax.node})" for name, ax in cfg.axes.items())
     click.echo(f"lashgate emulate: {cfg.name} on {cfg.bus.interface}:{cfg.bus.channel}: {nodes}", err=True)
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop.set())
-    try:
-        runner.run(duration or None, stop)
-    finally:
-        bus.shutdown()
-    st = runner.stats
+    with stop_on_signals(stop):
+        try:
+            # the drives' side of the lifecycle: no stop of its own, it only stops answering
+            result = run_lifecycle(cfg, injector or core, with_emulator=False, duration=duration or None, stop=stop)
+        except BusOpenError as exc:
+            fail_runtime(str(exc))
+    st = result.stats
     click.echo(f"{st.frames_received} frames received, {st.frames_sent} sent, {core.port.bad_frames} bad; "
                f"{st.ticks} ticks, {st.late_ticks + st.skipped_ticks} late (lateness p99 "
                f"{st.lateness_percentiles(99)[0] * 1e6:.0f} µs): a late emulator is not real time", err=True)

@@ -49,6 +49,9 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     from gateway.identify.excitation import ExcitationSettings
     from gateway.identify.fragment import fragment
     from gateway.identify.routine import Identification, IdentifyRefused, IdentifySettings
+    from gateway.identify.session import run_identification
+    from gateway.runners.bus import BusOpenError
+    from gateway.runners.realtime import CoreFailure
 
     cfg = resolve_config(config)
     settings = IdentifySettings(dataclasses.replace(ExcitationSettings(), amplitude=amplitude, speed=speed,
@@ -65,10 +68,22 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
                f"then a 4 Hz sine; torque limit {idn.axis.cfg.limits.max_torque:g} N·m; "
                f"{'the built-in emulator, simulated time' if emulated else f'{cfg.bus.interface}:{cfg.bus.channel}, real time'}"
                f" (about {duration:.0f} s)", err=True)
-    if emulated:
-        _run_emulated(idn, duration)
-    else:
-        _run_live(idn, cfg, duration)
+    stop = threading.Event()
+    with click.progressbar(length=int(duration), label="identifying", file=sys.stderr) as bar:
+        shown = [0]
+
+        def progress(t: float) -> None:
+            if int(t) > shown[0]:
+                bar.update(int(t) - shown[0])
+                shown[0] = int(t)
+
+        with stop_on_signals(stop):
+            try:
+                run_identification(idn, duration, stop, progress)
+            except BusOpenError as exc:
+                fail_runtime(str(exc))
+            except CoreFailure as exc:
+                fail_core(exc)
     if idn.aborted:
         fail_runtime(f"identification aborted: {idn.aborted} (the axis is at zero torque)")
     try:
@@ -88,44 +103,3 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     elif output is None:
         click.echo(text, nl=False)
     sys.exit(EXIT_OK)
-
-
-def _run_emulated(idn, duration: float) -> None:
-    from emulator.core import EmulatorCore
-    from gateway.runners.lockstep import LockStep
-
-    period = 1.0 / idn.cfg.cycle_hz
-    runner = LockStep()
-    runner.add(idn, period)
-    runner.add(EmulatorCore(idn.cfg), period, phase=period / 2)
-    with click.progressbar(length=int(duration), label="identifying", file=sys.stderr) as bar:
-        t = 0.0
-        while t < duration and not idn.done:
-            t += 1.0
-            runner.run_until(t)
-            bar.update(1)
-    runner.run_until(runner.t + 0.05)  # the disabling commands go out
-
-
-def _run_live(idn, cfg, duration: float) -> None:
-    from gateway.runners.bus import BusOpenError, open_bus
-    from gateway.runners.realtime import CoreFailure, RealTimeRunner
-
-    try:
-        bus = open_bus(cfg.bus)
-    except BusOpenError as exc:
-        fail_runtime(str(exc))
-    stop = threading.Event()
-    period = 1.0 / cfg.cycle_hz
-    runner = RealTimeRunner(idn, bus, period, channel=cfg.bus.channel)
-    try:
-        with stop_on_signals(stop):
-            runner.run(duration, stop, lambda t: stop.set() if idn.done else None)
-        idn.gateway.stop()
-        runner.run(runner.now() + 10 * period)  # zero torque, Enable=0 on the wire
-    except CoreFailure as exc:
-        fail_core(exc)
-    finally:
-        if not idn.done:
-            idn.aborted = idn.aborted or "stopped before the end"
-        bus.shutdown()

@@ -14,26 +14,14 @@ import click
 from gateway.axis import AxisState
 from gateway.cli.common import (
     EXIT_FAILURE, EXIT_OK, check_log_path, config_option, fail_core, fail_runtime, fail_usage, resolve_config, stop_on_signals,
-    table,
 )
 from gateway.core import GatewayCore
 from gateway.fieldbus.bus_load import bus_load
 from gateway.runners.bus import BusOpenError
 from gateway.runners.realtime import CoreFailure
-from gateway.runners.session import LogOpenError, SessionResult, paced, run_session
-
-
-def emulator_note(cfg, with_emulator: bool) -> str:
-    """How the emulator runs, for the first line of run and the service."""
-    if not with_emulator:
-        return ""
-    if paced(cfg, with_emulator):
-        return " with the built-in emulator, in lock-step paced by the wall clock (a busy host slows it, never faults it)"
-    return " with the built-in emulator in its own thread, in real time"
-
-
-def _error_text(axis, value: float) -> str:
-    return f"{value:.3f} rad/s" if axis.speed_loop else f"{value * 1e3:.3f} mrad"
+from gateway.cli.summary import error_text, print_summary
+from gateway.runners.lifecycle import emulator_note, run_session, summary
+from gateway.runners.session import LogOpenError
 
 
 class _Progress:
@@ -52,7 +40,7 @@ class _Progress:
         total = f"/{self.duration:g}" if self.duration else ""
         parts = [f"t={t:5.1f}{total} s"]
         for a in gw.axes.values():
-            parts.append(f"{a.name} {a.state.value} err {_error_text(a, abs(a.error))} T {a.torque:7.1f} N·m")
+            parts.append(f"{a.name} {a.state.value} err {error_text(a, abs(a.error))} T {a.torque:7.1f} N·m")
         line = " | ".join(parts)
         if self.tty:
             click.echo("\r" + line[:200].ljust(200), nl=False, err=True)
@@ -62,84 +50,6 @@ class _Progress:
     def done(self) -> None:
         if self.tty:
             click.echo("", err=True)
-
-
-def _summary(result: SessionResult, cfg) -> dict:
-    gw, st = result.gateway, result.stats
-    axes = {}
-    for name, a in gw.axes.items():
-        s = a.stats
-        axes[name] = {
-            "node": a.node,
-            "state": a.state.value,
-            "fault": a.fault_reason,
-            "controlled_variable": "motor_speed" if a.speed_loop else (
-                "load_position" if a.has_load_encoder else "motor_position"),
-            "rms_error": s.rms_error,
-            "peak_error": s.error_peak,
-            "peak_torque": s.peak_torque,
-            "commands_sent": s.commands,
-            "feedback_received": s.feedback,
-            "load_feedback_received": s.load_feedback,
-            "missed_cycles": s.missed_cycles,
-            "feedback_alive_gaps": s.feedback_alive_gaps,
-            "feedback_lost": s.feedback_lost,
-            "stale_feedback": s.stale_feedback,
-            "faults": s.fault_reasons,
-        }
-    return {
-        "machine": cfg.name,
-        "cycle_hz": cfg.cycle_hz,
-        "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel, "load_worst": bus_load(cfg).worst,
-                **st.bus_counters(), **gw.bus_counters()},
-        "cycles": st.ticks,
-        "cpu_per_cycle_s": st.cpu_seconds / st.ticks if st.ticks else 0.0,
-        "late_cycles": st.late_ticks + st.skipped_ticks,
-        **dict(zip(("lateness_p50_s", "lateness_p99_s"), st.lateness_percentiles(50, 99))),
-        "lateness_max_s": st.lateness.max,
-        **dict(zip(("latency_p50_s", "latency_p99_s"), st.latency_percentiles(50, 99))),
-        "latency_max_s": st.latency.max,
-        "emulator": result.emulator is not None,
-        "paced": paced(cfg, result.emulator is not None),
-        "interrupted": result.interrupted,
-        "axes": axes,
-    }
-
-
-def _print_table(summary: dict, gw: GatewayCore) -> None:
-    rows = []
-    for name, a in summary["axes"].items():
-        ax = gw.axes[name]
-        rows.append([name, str(a["node"]), a["state"], _error_text(ax, a["rms_error"]),
-                     _error_text(ax, a["peak_error"]), f"{a['peak_torque']:.1f}", str(a["commands_sent"]),
-                     str(a["feedback_received"]), str(a["missed_cycles"])])
-    click.echo(table(["axis", "node", "final state", "rms error", "peak error", "peak torque N·m",
-                      "frames sent", "frames received", "missed cycles"], rows))
-    b = summary["bus"]
-    click.echo(f"\n{summary['cycles']} cycles at {summary['cycle_hz']:g} Hz, {summary['late_cycles']} late "
-               f"(lateness p50 {summary['lateness_p50_s'] * 1e6:.0f} µs, p99 {summary['lateness_p99_s'] * 1e6:.0f} µs, "
-               f"max {summary['lateness_max_s'] * 1e6:.0f} µs); bus {b['interface']}:{b['channel']} "
-               f"{b['frames_sent']} frames sent, {b['frames_received']} received, {b['send_errors']} send errors, "
-               f"worst-case load {b['load_worst'] * 100:.0f} %")
-    if summary["paced"]:
-        click.echo("the built-in emulator ran in lock-step, paced by the wall clock: the host's stalls slowed the "
-                   f"run ({summary['late_cycles']} late cycles) instead of reaching the watchdogs")
-    else:
-        click.echo(f"frame in to command out: p50 {summary['latency_p50_s'] * 1e6:.0f} µs, "
-                   f"p99 {summary['latency_p99_s'] * 1e6:.0f} µs, max {summary['latency_max_s'] * 1e6:.0f} µs")
-    if b["send_errors"]:
-        click.echo(f"send errors: {b['send_errors']} (last: {b['last_send_error']}); the frames were dropped, "
-                   "the drives' command watchdogs cover a lasting loss")
-    if b["receive_errors"]:
-        click.echo(f"receive errors: {b['receive_errors']} (last: {b['last_receive_error']})")
-    if b["error_frames"]:
-        click.echo(f"bus error frames: {b['error_frames']}, bus-off {b['bus_off']} times (last: {b['last_bus_error']}); "
-                   "recovery is the interface's: ip link set DEV type can restart-ms 100")
-    faults = {name: a["fault"] for name, a in summary["axes"].items() if a["fault"]}
-    for name, reason in faults.items():
-        click.echo(f"axis {name}: FAULT: {reason}")
-    if any(r.startswith("drive reports Fault") for r in faults.values()):
-        click.echo("(a fault latched in a drive is cleared only on request: run again with --reset-faults)")
 
 
 def _check_bus_budget(cfg) -> None:
@@ -217,12 +127,12 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
             fail_core(exc)
     if not as_json:
         progress.done()
-    summary = _summary(result, cfg)
-    summary["wall_s"] = time.monotonic() - started
+    doc = summary(result, cfg)
+    doc["wall_s"] = time.monotonic() - started
     if as_json:
-        click.echo(json.dumps(summary, indent=2))
+        click.echo(json.dumps(doc, indent=2))
     else:
-        _print_table(summary, result.gateway)
+        print_summary(doc, result.gateway)
         if log_path:
             click.echo(f"frames recorded to {log_path}")
     faulted = any(a.state == AxisState.FAULT for a in result.gateway.axes.values())

@@ -15,7 +15,9 @@ from gateway.cli.common import EXIT_FAILURE, EXIT_OK, fail_core, fail_runtime, s
 from gateway.machine import MachineState
 from gateway.runners.bus import BusOpenError
 from gateway.runners.control_socket import ControlSocketError
+from gateway.cli.summary import print_summary
 from gateway.runners.daemon import run_daemon
+from gateway.runners.lifecycle import emulator_note, summary
 from gateway.runners.realtime import CoreFailure
 from gateway.runners.session import LogOpenError
 from gateway.runners.udp_input import UdpInputError
@@ -40,8 +42,6 @@ class _StateLine:
 
 def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bool, log_path: Path | None,
                 log_max_bytes: int, status_socket: str | None) -> None:
-    from gateway.cli.run import _print_table, _summary, emulator_note
-
     click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on {cfg.bus.interface}:"
                f"{cfg.bus.channel}" + emulator_note(cfg, with_emulator)
                + (f"; setpoints on udp {cfg.input.host}:{cfg.input.port}" if cfg.input.port else
@@ -59,17 +59,17 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
         except CoreFailure as exc:
             fail_core(exc)
     sup, inp = result.core.supervisor, result.core.input
-    summary = _summary(result, cfg)
+    doc = summary(result, cfg)
     # the state the run ended in: the one the final stop found
     state, reason = sup.stopped_from or (sup.state, sup.reason)
-    summary.update({"wall_s": time.monotonic() - started, "machine_state": state.value,
+    doc.update({"wall_s": time.monotonic() - started, "machine_state": state.value,
                     "machine_reason": reason, "parked_on_stop": result.parked_on_stop,
                     "events": [f"{t:.3f} {e}" for t, e in sup.events],
                     "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped}})
     if as_json:
-        click.echo(json.dumps(summary, indent=2))
+        click.echo(json.dumps(doc, indent=2))
     else:
-        _print_table(summary, result.gateway)
+        print_summary(doc, result.gateway)
         click.echo(f"machine: {state.value} ({reason}), then stopped; parked on stop: "
                    f"{'yes' if result.parked_on_stop else 'no'}; setpoints {inp.accepted} taken, "
                    f"{inp.dropped_total} dropped {dict(inp.dropped) or ''}, {inp.clipped} clipped to the soft limits")

@@ -19,25 +19,18 @@ from typing import Callable
 from gateway.config import MachineConfig
 from gateway.machine import CommandRefused, MachineState, SupervisedGateway
 from gateway.runners.control_socket import ControlServer
-from gateway.runners.realtime import RealTimeRunner, RunnerStats
+from gateway.runners.realtime import RealTimeRunner
 from gateway.runners.sd_notify import Notifier
-from gateway.runners.session import STOP_CYCLES, open_log, session_runner
+from gateway.runners.lifecycle import Result, run_lifecycle
+from gateway.runners.session import open_log
 from gateway.runners.udp_input import UdpListener
 
 PARK_TIMEOUT_MAX = 30.0  # s: the longest a stop waits for the cabin to park
 
 
 @dataclass
-class DaemonResult:
-    core: SupervisedGateway
-    stats: RunnerStats
-    emulator: object
-    interrupted: bool
-    parked_on_stop: bool
-
-    @property
-    def gateway(self):
-        return self.core.gateway
+class DaemonResult(Result):
+    parked_on_stop: bool = False
 
 
 def park_timeout(cfg: MachineConfig) -> float:
@@ -51,7 +44,6 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
     stop = stop or threading.Event()
     core = SupervisedGateway(cfg)
     sup = core.supervisor
-    period = 1.0 / cfg.cycle_hz
     notifier = Notifier()
     with ExitStack() as stack:
         stack.callback(notifier.close)
@@ -61,7 +53,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
         log = open_log(log_path, log_max_bytes) if log_path else None
         if log is not None:
             stack.callback(log.stop)  # flushes: nothing recorded is lost on any stop
-        runner, emulator = stack.enter_context(session_runner(cfg, core, with_emulator, log))
+        runner = None  # the lifecycle's, once it opened it
 
         def handle(request: dict) -> dict:
             t = runner.now()
@@ -103,20 +95,23 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             if progress is not None:
                 progress(t, core)
 
-        where = f"udp {udp.address[0]}:{udp.address[1]}" if udp is not None else "the bus (SETPOINT frames)"
-        notifier.ready(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, setpoints on {where}")
-        try:
-            runner.run(duration, stop, on_tick)
-        except KeyboardInterrupt:
-            stop.set()
-        interrupted = stop.is_set()
-        notifier.stopping()
-        parked = _park_before_exit(runner, core, cfg, on_tick)
-        sup.stop(runner.now(), "stop requested" if interrupted else "the run's duration ended")
-        runner.run(runner.now() + STOP_CYCLES * period)
-        return DaemonResult(core, runner.stats, emulator, interrupted, parked)
+        def start(r) -> None:
+            nonlocal runner
+            runner = r
+            where = f"udp {udp.address[0]}:{udp.address[1]}" if udp is not None else "the bus (SETPOINT frames)"
+            notifier.ready(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, setpoints on {where}")
 
+        parked = False
 
+        def before_stop(r) -> None:
+            nonlocal parked
+            notifier.stopping()
+            parked = _park_before_exit(r, core, cfg, on_tick)
+
+        result = run_lifecycle(cfg, core, with_emulator=with_emulator, duration=duration, stop=stop, log=log,
+                               on_tick=on_tick, start=start, before_stop=before_stop,
+                               stop_core=lambda t, reason: sup.stop(t, reason))
+        return DaemonResult(**vars(result), parked_on_stop=parked)
 
 
 def _park_before_exit(runner: RealTimeRunner, core: SupervisedGateway, cfg: MachineConfig, on_tick) -> bool:

@@ -30,8 +30,9 @@ from gateway.runners.realtime import CoreFailure, RunnerStats, cut_drives
 class PacedRunner:
     def __init__(self, core: Core, emulator: Core, period: float, *, mirror: can.BusABC | None = None,
                  clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
-                 log: can.Listener | None = None, channel: str | None = None):
+                 log: can.Listener | None = None, channel: str | None = None, pace: bool = True):
         self.core, self.emulator, self.period = core, emulator, period
+        self.pace = pace  # False: simulated time as fast as it goes (no waiting, nothing late)
         self.mirror, self.clock, self.sleep, self.log, self.channel = mirror, clock, sleep, log, channel
         self.stats = RunnerStats()
         self.late_threshold = 0.2 * period
@@ -88,6 +89,9 @@ class PacedRunner:
         try:
             while (until is None or ls.t < until - 1e-9) and not (stop is not None and stop.is_set()):
                 target = ls.t + period if until is None else min(ls.t + period, until)
+                if not self.pace:
+                    ls.run_until(target, ticked)
+                    continue
                 wait = self._wall0 + target - self.clock()
                 if wait > 0.0:
                     self.sleep(wait)

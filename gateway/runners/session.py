@@ -1,11 +1,11 @@
-"""A real-time session: the gateway on the configured bus, with the built-in emulator when asked.
+"""The runner of a session: a core on the configured bus, with the built-in emulator when asked.
 
 `session_runner` gives the runner for a core: on the in-process virtual bus with the built-in
 emulator, the two are stepped in lock-step paced by the wall clock (gateway.runners.paced), so a
-busy host slows the run instead of faulting it; on any other bus, the real-time runner, with the
-emulator (when asked) in its own thread on its own Bus instance, and every watchdog as strict as
-on hardware. The session enables every axis at the start and, at the end, stops the gateway and
-keeps cycling a few periods so the drives receive Enable=0 before it ends.
+busy host slows the run instead of faulting it (or, `simulated`, not paced at all: simulated
+time as fast as it goes); on any other bus, the real-time runner, with the emulator (when
+asked) in its own thread on its own Bus instance, and every watchdog as strict as on hardware.
+What a job does with it is the lifecycle's (gateway.runners.lifecycle).
 """
 
 from __future__ import annotations
@@ -13,22 +13,16 @@ from __future__ import annotations
 import sys
 import threading
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import can
 
 from gateway.config import MachineConfig
-from gateway.core import GatewayCore
-from gateway.motion import MotionCue
 from gateway.runners.bus import open_bus
 from gateway.runners.paced import PacedRunner
-from gateway.runners.realtime import RealTimeRunner, RunnerStats
+from gateway.runners.realtime import RealTimeRunner
 from emulator.core import EmulatorCore
 
-STOP_CYCLES = 5  # cycles of Enable=0 sent after the run, so the drives end disabled
-RESET_CYCLES = 5  # cycles to learn the drives' states and send FaultReset before enabling
 
 
 class LogOpenError(RuntimeError):
@@ -46,28 +40,23 @@ def open_log(path: Path, max_bytes: int = 0) -> can.Listener:
         raise LogOpenError(f"cannot write the log {path}: {exc}") from exc
 
 
-@dataclass
-class SessionResult:
-    gateway: GatewayCore
-    stats: RunnerStats
-    emulator: EmulatorCore | None
-    interrupted: bool = False
-
-
 def paced(cfg: MachineConfig, with_emulator: bool) -> bool:
     """The built-in emulator on the in-process virtual bus runs paced in lock-step."""
     return with_emulator and cfg.bus.interface == "virtual"
 
 
 @contextmanager
-def session_runner(cfg: MachineConfig, core, with_emulator: bool, log: can.Listener | None = None):
-    """(runner, emulator core or None) for this core on the configured bus."""
+def session_runner(cfg: MachineConfig, core, with_emulator: bool, log: can.Listener | None = None,
+                   simulated: bool = False):
+    """(runner, emulator core or None) for this core on the configured bus. `simulated`: with the
+    built-in emulator on the virtual bus, run lock-step as fast as it goes, not paced."""
     period = 1.0 / cfg.cycle_hz
     if paced(cfg, with_emulator):
         emulator = EmulatorCore(cfg)
         mirror = open_bus(cfg.bus)
         try:
-            yield PacedRunner(core, emulator, period, mirror=mirror, log=log, channel=cfg.bus.channel), emulator
+            yield PacedRunner(core, emulator, period, mirror=mirror, log=log, channel=cfg.bus.channel,
+                              pace=not simulated), emulator
         finally:
             mirror.shutdown()
         return
@@ -103,32 +92,3 @@ def emulated(cfg: MachineConfig, with_emulator: bool):
         thread.join(timeout=2.0)
         emu_bus.shutdown()
         sys.setswitchinterval(switch_interval)
-
-
-def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bool,
-                log_path: Path | None = None, progress: Callable[[float, GatewayCore], None] | None = None,
-                stop: threading.Event | None = None, reset_faults: bool = False) -> SessionResult:
-    stop = stop or threading.Event()
-    gateway = GatewayCore(cfg, MotionCue(cfg))
-    period = 1.0 / cfg.cycle_hz
-    log = open_log(log_path) if log_path else None
-    try:
-        with session_runner(cfg, gateway, with_emulator, log) as (runner, emulator):
-            if reset_faults:  # listen first, then clear the faults the drives report, then enable
-                runner.run(RESET_CYCLES * period)
-                gateway.reset()
-                runner.run(2 * RESET_CYCLES * period)
-            start = runner.now()
-            gateway.enable(start)
-            on_tick = (lambda t: progress(t, gateway)) if progress is not None else None
-            try:
-                runner.run(None if duration is None else start + duration, stop, on_tick)
-            except KeyboardInterrupt:
-                stop.set()
-            interrupted = stop.is_set()
-            gateway.stop()
-            runner.run(runner.now() + STOP_CYCLES * period)
-            return SessionResult(gateway, runner.stats, emulator, interrupted)
-    finally:
-        if log is not None:
-            log.stop()
