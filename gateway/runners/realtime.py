@@ -198,8 +198,9 @@ class RealTimeRunner:
                 self._send(self.core.on_tick(now), now)
                 st.ticks += 1
                 next_tick += self.period
-                if now - next_tick > self.period:  # fell more than a period behind: skip ahead
-                    missed = int((now - next_tick) / self.period)
+                if now - next_tick > self.period:  # fell more than a period behind: skip to the
+                    # next grid point still ahead (not one already past, which would tick at once)
+                    missed = int((now - next_tick) / self.period) + 1
                     st.skipped_ticks += missed
                     next_tick += missed * self.period
                 self._next_tick = next_tick  # a later run() resumes here, also after an exception
