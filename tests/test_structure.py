@@ -12,12 +12,16 @@ from gateway.core import GatewayCore
 from gateway.motion import MotionCue
 
 
+def imported(modules: str, forbidden: str) -> str:
+    """The modules matching the `forbidden` expression (of m) that importing `modules` loads."""
+    code = f"import sys, {modules}; print(' '.join(sorted(m for m in sys.modules if {forbidden})))"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+
+
 def test_the_emulator_imports_no_gateway_core_or_controller():
-    code = ("import sys, emulator.core, emulator.faults; "
-            "bad = sorted(m for m in sys.modules if m.startswith(('gateway.control', 'gateway.core', 'gateway.axis', "
-            "'gateway.machine', 'gateway.runners', 'gateway.bench'))); print(' '.join(bad))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "", f"the emulator imports {out.stdout.strip()}"
+    bad = imported("emulator.core, emulator.faults", "m.startswith(('gateway.control', 'gateway.core', "
+                   "'gateway.axis', 'gateway.machine', 'gateway.runners', 'gateway.bench'))")
+    assert bad == "", f"the emulator imports {bad}"
 
 
 def test_the_gateway_believes_its_model_section_not_the_plant():
@@ -33,11 +37,10 @@ def test_the_gateway_believes_its_model_section_not_the_plant():
 
 
 def test_the_protocol_package_imports_nothing_else_of_the_project_and_no_dbc_parser():
-    code = ("import sys, gateway.protocol, gateway.protocol.profiles, gateway.protocol.dbc, gateway.protocol.port; "
-            "bad = sorted(m for m in sys.modules if (m.startswith(('gateway.', 'emulator')) "
-            "and not m.startswith('gateway.protocol')) or m.startswith('cantools')); print(' '.join(bad))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "", f"gateway.protocol imports {out.stdout.strip()}"
+    bad = imported("gateway.protocol, gateway.protocol.profiles, gateway.protocol.dbc, gateway.protocol.port",
+                   "(m.startswith(('gateway.', 'emulator')) and not m.startswith('gateway.protocol')) "
+                   "or m.startswith('cantools')")
+    assert bad == "", f"gateway.protocol imports {bad}"
 
 
 def test_the_cli_only_parses_and_formats_no_runner_and_no_import_cycle_between_its_modules():

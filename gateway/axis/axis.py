@@ -65,6 +65,10 @@ class AxisStats:
         return math.sqrt(self.error_sq_sum / self.error_samples) if self.error_samples else 0.0
 
 
+def _tracked(name: str, doc: str) -> property:
+    return property(lambda self: getattr(self.feedback, name), doc=doc)
+
+
 class Axis:
     def __init__(self, name: str, cfg: AxisConfig, controller: Controller,
                  position_span: float = 0.0, load_position_span: float = 0.0, period: float | None = None):
@@ -106,34 +110,14 @@ class Axis:
     def active(self) -> bool:
         return self.machine.state in (AxisState.ENABLING, AxisState.ENABLED)
 
-    @property
-    def motor_position(self) -> float:
-        return self.feedback.motor_position
-
-    @property
-    def motor_velocity(self) -> float:
-        return self.feedback.motor_velocity
-
-    @property
-    def load_position(self) -> float | None:
-        return self.feedback.load_position
-
-    @property
-    def drive_state(self) -> DriveState | None:
-        return self.feedback.drive_state
-
-    @property
-    def last_feedback_t(self) -> float | None:
-        return self.feedback.last_feedback_t
-
-    @property
-    def fresh(self) -> bool:
-        return self.feedback.fresh
-
-    @property
-    def duplicate_node(self) -> bool:
-        """Two senders answer for this node: its values are no longer taken."""
-        return self.feedback.duplicate_node
+    # what the feedback tracker holds, read through the axis
+    motor_position = _tracked("motor_position", "rad at the output, unwrapped")
+    motor_velocity = _tracked("motor_velocity", "rad/s at the output")
+    load_position = _tracked("load_position", "rad, unwrapped; None without a load encoder")
+    drive_state = _tracked("drive_state", "the drive's last reported DriveState, or None")
+    last_feedback_t = _tracked("last_feedback_t", "when the last FEEDBACK was taken")
+    fresh = _tracked("fresh", "FEEDBACK taken since the last SYNC")
+    duplicate_node = _tracked("duplicate_node", "two senders answer for this node: its values are no longer taken")
 
     @property
     def ready(self) -> bool:
@@ -181,27 +165,24 @@ class Axis:
         self.stats.feedback += 1
         state = self.machine.state
         active = state is AxisState.ENABLED or state is AxisState.ENABLING
-        taken, jump = self.feedback.take_feedback(fb, t, active)
-        if not taken:
-            if self.feedback.duplicate_node:
-                self._two_sources()
-            return
-        if jump is not None:
-            self.fault(jump)
-        if self.active:
+        if self._took(*self.feedback.take_feedback(fb, t, active)) and self.active:
             reason = watchdogs.drive_report(self.state is AxisState.ENABLED, fb.state, fb.watchdog_tripped)
             if reason is not None:
                 self.fault(reason)
 
     def on_load_feedback(self, lf: LoadFeedback, t: float) -> None:
         self.stats.load_feedback += 1
-        taken, jump = self.feedback.take_load_feedback(lf, t, self.active)
+        self._took(*self.feedback.take_load_feedback(lf, t, self.active))
+
+    def _took(self, taken: bool, jump: str | None) -> bool:
+        """What the tracker said of a frame: a duplicated node or an encoder jump faults."""
         if not taken:
             if self.feedback.duplicate_node:
                 self._two_sources()
-            return
+            return False
         if jump is not None:
             self.fault(jump)
+        return True
 
     def _two_sources(self) -> None:
         reason = (f"duplicate node {self.node}: two senders of its feedback (interleaved alive counters); "
