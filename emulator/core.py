@@ -33,12 +33,12 @@ class EmulatorCore:
 
     def advance_to(self, t: float) -> None:
         target = int(t / self.h + 1e-9)
-        h, drives = self.h, tuple(self.drives.values())
-        while self._steps < target:
-            self._steps += 1
-            now = self._steps * h
-            for d in drives:
-                d.step(now, h)
+        n = target - self._steps
+        if n <= 0:
+            return
+        for d in self.drives.values():  # the drives' mechanics are independent of each other
+            d.advance(self._steps, n, self.h)
+        self._steps = target
 
     def on_frame(self, frame: can.Message, t: float) -> list[can.Message]:
         self.advance_to(t)

@@ -17,6 +17,7 @@ from gateway.protocol import (
 from gateway.protocol.alive import AliveCounter
 from emulator.actuator import TorqueActuator
 from emulator.encoder import Encoder
+from emulator.physics import advance as advance_physics
 from emulator.plant import TwoMassPlant
 
 
@@ -53,11 +54,16 @@ class DriveModel:
         self.alive_frozen = False  # a fault injection: the counter stops advancing (a hung firmware task)
         self.motor_torque = 0.0  # Tm applied in the last physics step
         self.counters = DriveCounters()
+        self.brake_on = False  # the holding brake is applied
+        self.brake_engages_at: float | None = 0.0  # when it will hold (None: released); at rest from the start
+        self._h: float | None = None  # the sub-step the lag's decay was computed for
+        self._decay = 0.0
 
     # --------------------------------------------------------------- control
     def start_enabled(self, torque: float, t: float) -> None:
         """Begin a run already enabled, holding this torque (a run that starts in steady state)."""
         self.state = DriveState.ENABLED
+        self._power_on()
         self.actuator.hold(torque)
         self.motor_torque = self.actuator.torque
         self.last_command_t = t
@@ -80,14 +86,17 @@ class DriveModel:
             if self.safe_torque_off:
                 self.state = DriveState.DISABLED
                 self.actuator.cut()
+                self._power_off()
                 return out
             self.state = DriveState.ENABLED
+            self._power_on()
             if not math.isfinite(cmd.torque):
                 return self._fault(ErrorCode.INTERNAL_SOFTWARE)
             self.actuator.command(t, cmd.torque)
         elif self.state == DriveState.ENABLED:
             self.state = DriveState.DISABLED
             self.actuator.cut()
+            self._power_off()
         return out
 
     def check_watchdog(self, t: float) -> list[Emergency]:
@@ -106,13 +115,47 @@ class DriveModel:
         self.state = DriveState.FAULT
         self.fault_code = code
         self.actuator.cut()
+        self._power_off()
         return [Emergency(self.node, int(code), 0x01)]
 
     # --------------------------------------------------------------- physics
-    def step(self, t: float, h: float) -> None:
-        """One physics sub-step ending at time t."""
-        self.motor_torque = self.actuator.advance(t, h) if self.state == DriveState.ENABLED else 0.0
-        self.plant.step(h, self.motor_torque)
+    def advance(self, first_step: int, n_steps: int, h: float) -> None:
+        """The physics over n_steps sub-steps of h on the core's grid, the first ending at
+        (first_step + 1)·h. The brake engages at its time, within the steps if it falls there."""
+        engage = self.brake_engages_at
+        if engage is not None and not self.brake_on:
+            ahead = int(math.ceil(engage / h - 1e-9)) - first_step  # steps before it holds
+            if ahead >= n_steps:
+                return self._advance(first_step, n_steps, h, False)
+            if ahead > 0:
+                self._advance(first_step, ahead, h, False)
+                first_step, n_steps = first_step + ahead, n_steps - ahead
+            self.brake_on = True
+        self._advance(first_step, n_steps, h, self.brake_on)
+
+    def _advance(self, first_step: int, n_steps: int, h: float, brake_on: bool) -> None:
+        p, a = self.plant, self.actuator
+        enabled = self.state == DriveState.ENABLED
+        if h != self._h:
+            self._h, self._decay = h, a.decay(h)
+        taken, contacts = advance_physics(p.x, p.p, p.steps, p.sines, a.x, a.p, a.queue, a.waiting if enabled else 0,
+                                          enabled, brake_on, first_step, n_steps, h, self._decay,
+                                          p.contact_buffer(n_steps))
+        if taken:
+            a.taken(taken)
+        if contacts:
+            p.note_contacts(contacts)
+        self.motor_torque = a.torque if enabled else 0.0
+
+    # ----------------------------------------------------------------- brake
+    def _power_on(self) -> None:
+        """The power stage is on: the brake releases."""
+        self.brake_on, self.brake_engages_at = False, None
+
+    def _power_off(self) -> None:
+        """The power stage went off (Disable, a fault, STO): the brake holds after its delay."""
+        if self.brake_engages_at is None:
+            self.brake_engages_at = self.plant.t + self.cfg.plant.brake.engage_delay
 
     # -------------------------------------------------------------- feedback
     def feedback(self, t: float) -> list:

@@ -1,35 +1,32 @@
 """Load torques: disturbance steps and sines, and the rod-crank weight minus its spring balance
-(Amara & Bordeneuve-Guibé)."""
+(Amara & Bordeneuve-Guibé; gateway.mechanics.gravity), as the arrays the physics kernel reads."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from emulator import physics as ph
 from gateway.config import LoadConfig
-from gateway.mechanics.gravity import GravityTorque
 
 
 class LoadTorque:
     """Td(t) + Tg(θl): torque opposing positive load motion, in N·m."""
 
     def __init__(self, cfg: LoadConfig):
-        self.gravity = GravityTorque(cfg.gravity)
-        self.w = cfg.gravity.weight_torque
-        self.steps = [(s.start, math.inf if s.end is None else s.end, s.torque) for s in cfg.steps]
-        self.sines = [(s.start, s.amplitude, 2.0 * math.pi * s.frequency, s.phase) for s in cfg.sines]
-        self.timed = bool(self.steps or self.sines)
+        g = cfg.gravity
+        self.steps = np.array([(s.start, math.inf if s.end is None else s.end, s.torque) for s in cfg.steps],
+                              dtype=float).reshape(-1, 3)
+        self.sines = np.array([(s.start, s.amplitude, 2.0 * math.pi * s.frequency, s.phase) for s in cfg.sines],
+                              dtype=float).reshape(-1, 4)
+        self.gravity = (g.weight_torque, g.crank_offset, g.balance, g.spring_rate)
 
-    def disturbance(self, t: float) -> float:
-        total = 0.0
-        for start, end, torque in self.steps:
-            if start <= t < end:
-                total += torque
-        for start, amplitude, w, phase in self.sines:
-            if t >= start:
-                total += amplitude * math.sin(w * (t - start) + phase)
-        return total
+    def fill(self, p: np.ndarray) -> None:
+        """Write the gravity parameters into a plant's parameter array."""
+        p[ph.W], p[ph.CRANK_OFFSET], p[ph.BALANCE], p[ph.SPRING_RATE] = self.gravity
 
     def __call__(self, t: float, theta: float) -> float:
-        if self.timed:
-            return self.disturbance(t) + self.gravity(theta)
-        return self.gravity(theta) if self.w else 0.0
+        p = np.zeros(ph.PLANT_PARAMS)
+        self.fill(p)
+        return float(ph.load_torque(p, self.steps, self.sines, t, theta))

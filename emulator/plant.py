@@ -1,11 +1,12 @@
-"""Two-mass drive with backlash (docs/algorithms.md §1), integrated by semi-implicit Euler.
+"""Two-mass drive with backlash: the plant's state and parameters, stepped by emulator.physics.
 
     Jm·ω̇m = Tm − cm·ωm − Fm·sgn(ωm) − Ts
     Jl·ω̇l = Ts − cl·ωl − Fl·sgn(ωl) − Td(t) − Tg(θl)
 
-Both angles are referred to the gearbox output. Coulomb friction uses a smooth sign
-(tanh(ω/ω_ε)) so the integration has no chattering at rest. The plant also keeps the figures the
-bench needs and only it can see: time spent in the gap and the closing speed at every contact.
+Both angles are referred to the gearbox output. The state lives in one float array (`x`, indexed
+by emulator.physics' names) that the compiled kernel updates in place; this class gives it names,
+puts the plant in steady state, and keeps the figures the bench needs and only it can see: time
+spent in the gap and the closing speed at every contact.
 """
 
 from __future__ import annotations
@@ -13,33 +14,100 @@ from __future__ import annotations
 import math
 from collections import deque
 
+import numpy as np
+
+from emulator import physics as ph
 from gateway.config import LoadConfig, PlantConfig
 from emulator.load import LoadTorque
-from emulator.shaft import make_shaft
 
-COULOMB_SPEED = 1e-3  # rad/s, ω_ε of the smooth Coulomb sign
+COULOMB_SPEED = ph.COULOMB_SPEED
+
+
+def _state(index: int, doc: str) -> property:
+    def get(self) -> float:
+        return float(self.x[index])
+
+    def put(self, value: float) -> None:
+        self.x[index] = value
+
+    return property(get, put, doc=doc)
+
+
+class Shaft:
+    """The shaft's view of the plant: its model's constants and contact state."""
+
+    def __init__(self, plant: "TwoMassPlant"):
+        self._x, self._p = plant.x, plant.p
+        self.ks, self.cs, self.alpha = float(plant.p[ph.KS]), float(plant.p[ph.CS]), float(plant.p[ph.ALPHA])
+
+    @property
+    def in_contact(self) -> bool:
+        return bool(self._x[ph.IN_CONTACT])
+
+    @property
+    def gap_position(self) -> float:
+        """Where inside the gap the shaft sits (θb), rad."""
+        return float(self._x[ph.GAP_POSITION])
+
+    def reset(self, theta_d: float) -> None:
+        ph.shaft_reset(self._x, self._p, theta_d)
+
+    def potential(self, theta_d: float) -> float:
+        return float(ph.shaft_potential(self._x, self._p, theta_d))
 
 
 class TwoMassPlant:
     MAX_CONTACTS = 100_000
+
+    theta_m = _state(ph.THETA_M, "motor angle at the output, rad")
+    omega_m = _state(ph.OMEGA_M, "motor speed at the output, rad/s")
+    theta_l = _state(ph.THETA_L, "load angle, rad")
+    omega_l = _state(ph.OMEGA_L, "load speed, rad/s")
+    t = _state(ph.TIME, "the plant's time, s")
+    shaft_torque = _state(ph.SHAFT_TORQUE, "Ts of the last step, N·m")
+    load_torque = _state(ph.LOAD_TORQUE, "Td + Tg of the last step, N·m")
+    motor_accel = _state(ph.MOTOR_ACCEL, "rad/s²")
+    load_accel = _state(ph.LOAD_ACCEL, "rad/s²")
+    time_in_gap = _state(ph.TIME_IN_GAP, "s spent with the gap open")
+    brake_torque = _state(ph.BRAKE_TORQUE, "the holding brake's torque on the motor, last step, N·m")
+    stop_torque = _state(ph.STOP_TORQUE, "the end stops' torque on the load, last step, N·m")
+    impact_speed = _state(ph.IMPACT_SPEED, "the fastest the load has met an end stop, rad/s")
+
+    @property
+    def impacts(self) -> int:
+        """How many times the load met an end stop."""
+        return int(self.x[ph.IMPACTS])
+
+    @property
+    def braked(self) -> bool:
+        """The brake holds the motor at rest."""
+        return bool(self.x[ph.BRAKE_STUCK])
 
     def __init__(self, cfg: PlantConfig, load: LoadConfig):
         self.cfg = cfg
         self.jm, self.jl = cfg.motor_inertia, cfg.load_inertia
         self.cm, self.cl = cfg.motor_viscous, cfg.load_viscous
         self.fm, self.fl = cfg.motor_coulomb, cfg.load_coulomb
-        self.shaft = make_shaft(cfg.shaft)
+        s = cfg.shaft
+        self.x = ph.plant_state()
+        self.p = np.zeros(ph.PLANT_PARAMS)
+        model = ph.SHAFT_MODELS[s.model] if s.backlash else ph.SPRING_DAMPER
+        for i, v in ((ph.JM, self.jm), (ph.JL, self.jl), (ph.CM, self.cm), (ph.CL, self.cl), (ph.FM, self.fm),
+                     (ph.FL, self.fl), (ph.KS, s.stiffness), (ph.CS, s.damping), (ph.ALPHA, s.backlash / 2.0),
+                     (ph.MODEL, model), (ph.BRAKE_HOLDING, cfg.brake.holding_torque),
+                     (ph.STOP_MIN, -math.inf if cfg.end_stops.min is None else cfg.end_stops.min),
+                     (ph.STOP_MAX, math.inf if cfg.end_stops.max is None else cfg.end_stops.max),
+                     (ph.STOP_STIFFNESS, cfg.end_stops.stiffness), (ph.STOP_DAMPING, cfg.end_stops.damping)):
+            self.p[i] = v
+        loads = LoadTorque(load)
+        loads.fill(self.p)
+        self.steps, self.sines = loads.steps, loads.sines
+        self.shaft = Shaft(self)
         self.alpha = self.shaft.alpha
-        self.load = LoadTorque(load)
-        self.theta_m = self.omega_m = self.theta_l = self.omega_l = 0.0
-        self.shaft_torque = 0.0
-        self.load_torque = 0.0
-        self.motor_accel = self.load_accel = 0.0
-        self.time_in_gap = 0.0
         # (time, closing speed |θ̇d|) at each contact, the latest MAX_CONTACTS: a bench run keeps
         # them all, an emulator running for days does not grow without end
         self.contacts: deque[tuple[float, float]] = deque(maxlen=self.MAX_CONTACTS)
-        self.t = 0.0
+        self._contact_rows = np.zeros((64, 2))
         self.shaft.reset(0.0)
 
     # ------------------------------------------------------------------ state
@@ -47,6 +115,10 @@ class TwoMassPlant:
     def twist(self) -> float:
         """θd = θm − θl."""
         return self.theta_m - self.theta_l
+
+    def load(self, t: float, theta: float) -> float:
+        """Td(t) + Tg(θ), N·m opposing positive load motion."""
+        return float(ph.load_torque(self.p, self.steps, self.sines, t, theta))
 
     def settle(self, position: float, speed: float = 0.0, t: float = 0.0) -> float:
         """Put the plant in steady state at this load position and speed; return the motor torque
@@ -73,28 +145,20 @@ class TwoMassPlant:
                 + self.shaft.potential(self.twist))
 
     # ------------------------------------------------------------- integrate
-    def step(self, h: float, motor_torque: float) -> None:
-        """Advance by one sub-step h with the motor torque Tm."""
-        wm, wl = self.omega_m, self.omega_l
-        shaft = self.shaft
-        was_in_contact = shaft.in_contact
-        ts = shaft.torque(self.theta_m - self.theta_l, wm - wl, h)
-        t = self.t + h
-        tl = self.load(t, self.theta_l)
-        fm = self.fm * math.tanh(wm / COULOMB_SPEED) if self.fm else 0.0
-        fl = self.fl * math.tanh(wl / COULOMB_SPEED) if self.fl else 0.0
-        am = (motor_torque - self.cm * wm - fm - ts) / self.jm
-        al = (ts - self.cl * wl - fl - tl) / self.jl
-        wm += h * am
-        wl += h * al
-        self.omega_m, self.omega_l = wm, wl
-        self.theta_m += h * wm
-        self.theta_l += h * wl
-        self.shaft_torque, self.load_torque = ts, tl
-        self.motor_accel, self.load_accel = am, al
-        self.t = t
-        if shaft.in_contact:
-            if not was_in_contact:
-                self.contacts.append((t, abs(wm - wl)))
-        else:
-            self.time_in_gap += h
+    def step(self, h: float, motor_torque: float, brake_on: bool = False) -> None:
+        """Advance by one sub-step h with the motor torque Tm (and the holding brake applied)."""
+        n = ph.plant_step(self.x, self.p, self.steps, self.sines, h, motor_torque, brake_on, self._contact_rows, 0)
+        self.note_contacts(n)
+
+    def contact_buffer(self, n_steps: int) -> np.ndarray:
+        """Rows for the contacts of n_steps sub-steps (at most one a step)."""
+        rows = self._contact_rows
+        if rows.shape[0] < n_steps:
+            rows = self._contact_rows = np.zeros((n_steps, 2))
+        return rows
+
+    def note_contacts(self, n: int) -> None:
+        """Keep the `n` contacts the kernel just wrote."""
+        rows = self._contact_rows
+        for k in range(n):
+            self.contacts.append((float(rows[k, 0]), float(rows[k, 1])))

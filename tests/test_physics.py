@@ -113,11 +113,32 @@ def test_physical_model_never_pulls_but_dead_zone_damping_can():
 
 
 def test_rod_crank_gravity_is_balanced_at_mid_stroke_and_under_balance_leaves_a_residual():
-    full = plant(load=LoadConfig(gravity=GravityConfig(weight_torque=441.0, balance=1.0)))
-    under = plant(load=LoadConfig(gravity=GravityConfig(weight_torque=441.0, balance=0.7)))
-    assert full.load.gravity(0.0) == pytest.approx(0.0)
-    assert full.load.gravity(0.15) == pytest.approx(441.0 * (math.cos(0.15) - 1.0))
-    assert under.load.gravity(0.0) == pytest.approx(0.3 * 441.0)
+    from gateway.mechanics.gravity import GravityTorque
+
+    full = GravityTorque(GravityConfig(weight_torque=441.0, balance=1.0))
+    under = GravityTorque(GravityConfig(weight_torque=441.0, balance=0.7))
+    assert full(0.0) == pytest.approx(0.0)
+    assert full(0.15) == pytest.approx(441.0 * (math.cos(0.15) - 1.0))
+    assert under(0.0) == pytest.approx(0.3 * 441.0)
+    # the plant's load is the same formula
+    p = plant(load=LoadConfig(gravity=GravityConfig(weight_torque=441.0, balance=0.7)))
+    assert p.load(0.0, 0.1) == pytest.approx(under(0.1))
+
+
+def test_balance_springs_push_and_never_pull():
+    """Compression springs preloaded to carry the weight at mid stroke, falling by k per rad as
+    the crank rises: below mid stroke they push more than the weight (the net torque lifts), above
+    it less, and past the angle where the preload is spent they leave their seat and carry nothing."""
+    from gateway.mechanics.gravity import GravityTorque
+
+    w, k = 441.0, 1000.0
+    g = GravityTorque(GravityConfig(weight_torque=w, balance=1.0, spring_rate=k))
+    spent = w / k  # 0.441 rad above mid stroke
+    assert g(-0.1) < 0.0 < g(0.1)  # restoring towards mid stroke from both sides
+    assert g(0.2) == pytest.approx(w * math.cos(0.2) - (w - k * 0.2))
+    for theta in (spent + 0.01, 1.0, 2.0):
+        assert g(theta) == pytest.approx(w * math.cos(theta)), theta  # the weight alone
+    assert g(-1.0) == pytest.approx(w * math.cos(-1.0) - (w + k))
 
 
 def test_settle_puts_the_plant_at_rest_in_contact():
@@ -131,12 +152,19 @@ def test_settle_puts_the_plant_at_rest_in_contact():
 
 
 def test_actuator_applies_dead_time_lag_and_saturation():
+    import numpy as np
+
+    from emulator import physics as ph
+
     act = TorqueActuator(delay=0.004, lag=0.006, peak_torque=100.0)
     act.command(0.0, 150.0)
-    h, t, out = 1e-4, 0.0, []
-    for _ in range(300):
-        t += h
-        out.append((t, act.advance(t, h)))
+    p = plant()
+    h, out, rows = 1e-4, [], np.zeros((1, 2))
+    for k in range(300):  # one sub-step at a time, as the drive's kernel runs them
+        taken, _ = ph.advance(p.x, p.p, p.steps, p.sines, act.x, act.p, act.queue, act.waiting, True, False, k, 1, h,
+                              act.decay(h), rows)
+        act.taken(taken)
+        out.append(((k + 1) * h, act.torque))
     assert all(tm == 0.0 for ts, tm in out if ts < 0.004 - 1e-9)
     after_one_tau = dict(out)[min(dict(out), key=lambda x: abs(x - 0.010))]
     assert after_one_tau == pytest.approx(100.0 * (1 - math.exp(-1)), rel=0.03)
@@ -161,3 +189,54 @@ def test_the_contact_record_is_bounded_for_an_emulator_that_runs_for_days():
     ax = load_preset("motion-base-3dof").axes["front"]
     p = TwoMassPlant(ax.plant, ax.load)
     assert isinstance(p.contacts, deque) and p.contacts.maxlen == TwoMassPlant.MAX_CONTACTS
+
+
+# ----------------------------------------------------------------- brake and end stops
+def braked_plant(holding=500.0, stops=(None, None), play=0.1):
+    from gateway.config.schema import BrakeConfig, EndStopConfig
+
+    cfg = PlantConfig(motor_inertia=0.4, load_inertia=5.6, shaft=ShaftConfig(model="physical", stiffness=3300.0,
+                                                                               backlash=play),
+                      brake=BrakeConfig(holding_torque=holding),
+                      end_stops=EndStopConfig(min=stops[0], max=stops[1], stiffness=1e6, damping=0.0))
+    return TwoMassPlant(cfg, LoadConfig())
+
+
+def test_the_brake_holds_below_its_torque_and_slips_above_it_at_the_closed_form_rate():
+    p = braked_plant()
+    for _ in range(int(0.5 / H)):
+        p.step(H, 300.0, brake_on=True)  # less than the holding torque; the motor is in the gap
+    assert p.omega_m == 0.0 and p.theta_m == 0.0 and p.braked
+    q = braked_plant()
+    t = 0.02  # stays inside the gap: 100 N·m over 0.4 kg·m² moves 50 mrad in 20 ms
+    for _ in range(round(t / H)):
+        q.step(H, 600.0, brake_on=True)
+    assert q.omega_m == pytest.approx((600.0 - 500.0) / 0.4 * t, rel=1e-3)
+    assert not q.braked and q.brake_torque == pytest.approx(-500.0)
+
+
+def test_the_brake_stops_a_spinning_motor_in_the_closed_form_time_and_then_holds():
+    p = braked_plant(play=10.0)  # a wide gap: the motor alone
+    p.omega_m = 2.0
+    t, stopped = 0.0, None
+    while t < 0.01:
+        p.step(H, 0.0, brake_on=True)
+        t += H
+        if stopped is None and p.braked:
+            stopped = t
+    assert stopped == pytest.approx(2.0 * 0.4 / 500.0, abs=2 * H)  # ω0·Jm / H
+    assert p.omega_m == 0.0
+    assert p.theta_m == pytest.approx(0.5 * 2.0 * (2.0 * 0.4 / 500.0), rel=0.02)  # ω0·t/2
+
+
+def test_an_end_stop_throws_the_load_back_at_its_impact_speed_with_the_contact_s_peak_torque():
+    p = braked_plant(holding=0.0, stops=(-0.1, 0.1), play=10.0)  # the load alone, no damping
+    p.theta_l, p.omega_l = 0.05, 1.0
+    peak = 0.0
+    for _ in range(int(0.2 / H)):
+        p.step(H, 0.0)
+        peak = max(peak, p.stop_torque)
+    assert p.impacts == 1 and p.impact_speed == pytest.approx(1.0, rel=1e-3)
+    assert p.omega_l == pytest.approx(-1.0, rel=1e-2)  # elastic: back at the same speed
+    assert peak == pytest.approx(1.0 * math.sqrt(1e6 * 5.6), rel=1e-2)  # v·√(k·J)
+    assert p.theta_l < 0.1

@@ -191,6 +191,13 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if ax.drive.command_timeout < 2.0 / cfg.cycle_hz:
             b.fail(f"{k}.drive.command_timeout", f"expected at least two cycles "
                    f"({2.0 / cfg.cycle_hz:g} s at {cfg.cycle_hz:g} Hz), got {ax.drive.command_timeout!r}")
+        stops = ax.plant.end_stops
+        if stops.min is not None and stops.max is not None and not stops.min < stops.max:
+            b.fail(f"{k}.plant.end_stops.max", f"expected more than end_stops.min {stops.min:g} rad, got {stops.max!r}")
+        if stops.min is not None and ax.motion.soft_min <= stops.min:
+            b.fail(f"{k}.motion.soft_min", f"expected inside the end stop at {stops.min:g} rad, got {ax.motion.soft_min!r}")
+        if stops.max is not None and ax.motion.soft_max >= stops.max:
+            b.fail(f"{k}.motion.soft_max", f"expected inside the end stop at {stops.max:g} rad, got {ax.motion.soft_max!r}")
         _check_controller(ax.controller, f"{k}.controller", b)
         adaptation = getattr(ax.controller, "adaptation", None)
         if adaptation is not None and adaptation.sensor == "load" and not ax.encoder.load_counts_per_rev:

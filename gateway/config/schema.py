@@ -41,6 +41,26 @@ class ShaftConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class BrakeConfig:
+    """The motor's holding brake: engages when the drive's power stage goes off (Disable, a
+    fault, STO) after engage_delay, releases on enable, and slips above its holding torque."""
+
+    holding_torque: float = q("N·m", "holding torque, referred to the output (0: no brake)", default=0.0, ge=0.0)
+    engage_delay: float = q("s", "from power off to the brake holding", default=0.05, ge=0.0, le=2.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EndStopConfig:
+    """Mechanical end stops at the crank's limits: a stiff, damped contact on the load angle
+    that only pushes. Absent limits: no stop on that side."""
+
+    min: Optional[float] = q("rad", "load angle of the lower stop (absent: none)", default=None)
+    max: Optional[float] = q("rad", "load angle of the upper stop (absent: none)", default=None)
+    stiffness: float = q("N·m/rad", "contact stiffness", default=1.0e6, gt=0.0)
+    damping: float = q("N·m·s/rad", "contact damping", default=4000.0, ge=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
 class PlantConfig:
     motor_inertia: float = q("kg·m²", "motor and gear input inertia Jm, referred to the output", required=True, gt=0.0)
     load_inertia: float = q("kg·m²", "load inertia Jl", required=True, gt=0.0)
@@ -49,6 +69,8 @@ class PlantConfig:
     motor_coulomb: float = q("N·m", "motor Coulomb friction", default=0.0, ge=0.0)
     load_coulomb: float = q("N·m", "load Coulomb friction", default=0.0, ge=0.0)
     shaft: ShaftConfig = field(metadata={"doc": "the shaft between the masses"})
+    brake: BrakeConfig = section(BrakeConfig, "the motor's holding brake")
+    end_stops: EndStopConfig = section(EndStopConfig, "mechanical end stops of the load")
 
 
 @dataclass(frozen=True, kw_only=True)

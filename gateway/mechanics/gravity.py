@@ -1,21 +1,39 @@
-"""The rod-crank weight minus its spring balance (Amara & Bordeneuve-Guibé), shared by the emulator's load and the
-compensators' model of it."""
+"""The rod-crank weight minus its spring balance (Amara & Bordeneuve-Guibé), shared by the emulator's
+load and the compensators' model of it.
+
+    Tg(θ) = W·cos(θ0 + θ) − b·max(0, W·cos θ0 − k·θ)     N·m opposing positive motion
+
+The first term is the cabin's weight on the crank at crank angle θ0 + θ. The second is the
+balance springs: compression springs preloaded to carry the fraction b of the weight at mid
+stroke (θ = 0); their torque falls by k per radian as the crank rises and grows as it falls.
+A compression spring can only push: once the crank has risen past the angle where its preload
+is spent (θ > W·cos θ0 / k), the spring leaves its seat and carries nothing. With k = 0 the
+springs are an ideal constant-force balance.
+"""
 
 from __future__ import annotations
 
 import math
 
 from gateway.config.schema import GravityConfig
+from gateway.mechanics.compiled import njit
+
+
+@njit(cache=True)
+def crank_torque(w: float, offset: float, balance: float, spring_rate: float, theta: float) -> float:
+    """Tg(θ) for weight torque W, crank offset θ0, balance b and spring rate k."""
+    if w == 0.0:
+        return 0.0
+    spring = w * math.cos(offset) - spring_rate * theta
+    return w * math.cos(offset + theta) - balance * (spring if spring > 0.0 else 0.0)
 
 
 class GravityTorque:
-    """Tg(θ) = W·cos(θ0 + θ) − b·(W·cos θ0 − k·θ), N·m opposing positive motion."""
+    """Tg(θ) of one axis' configuration (see the module's formula)."""
 
     def __init__(self, g: GravityConfig):
         self.w, self.offset, self.balance, self.k = g.weight_torque, g.crank_offset, g.balance, g.spring_rate
-        self._w_cos0 = g.weight_torque * math.cos(g.crank_offset)
+        self._f = getattr(crank_torque, "py_func", crank_torque)  # a call per cycle: no dispatch cost
 
     def __call__(self, theta: float) -> float:
-        if not self.w:
-            return 0.0
-        return self.w * math.cos(self.offset + theta) - self.balance * (self._w_cos0 - self.k * theta)
+        return self._f(self.w, self.offset, self.balance, self.k, theta)
