@@ -26,6 +26,8 @@ class EmulatorCore:
         self._steps = 0  # physics steps taken; time = steps * h
         self._next_heartbeat = {n: 0.0 for n in self.drives}
         self.port = Port(self.codec)
+        for d in self.drives.values():  # compile the physics now (or load it from numba's cache), not in the first cycle
+            d.advance(0, 0, self.h)
 
     @property
     def t(self) -> float:

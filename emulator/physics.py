@@ -22,8 +22,10 @@ import math
 
 import numpy as np
 
-from gateway.mechanics.compiled import njit
-from gateway.mechanics.gravity import crank_torque
+from emulator.compiled import njit
+from gateway.mechanics import gravity
+
+crank_torque = njit(cache=True)(gravity.crank_torque)  # the gateway's own formula, compiled
 
 COULOMB_SPEED = 1e-3  # rad/s, ω_ε of the smooth Coulomb sign
 

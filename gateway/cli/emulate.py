@@ -11,8 +11,6 @@ import click
 from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals
 from gateway.runners.bus import BusOpenError
 from gateway.runners.lifecycle import run_lifecycle
-from emulator.core import EmulatorCore
-from emulator.faults import FaultInjector, FaultSpecError, faults_from_tables, make_fault, parse_fault
 
 
 def _parse_faults(ctx, param, values) -> list[tuple[str, float]]:
@@ -31,6 +29,8 @@ def _parse_faults(ctx, param, values) -> list[tuple[str, float]]:
 
 def _read_faults(path: str) -> list:
     import tomllib
+
+    from emulator.faults import FaultSpecError, faults_from_tables
 
     try:
         with open(path, "rb") as fh:
@@ -70,6 +70,9 @@ def emulate(config: str | None, duration: float, faults: list[tuple[str, float]]
     The virtual interface reaches only this process: to drive it from another process use
     socketcan (vcan0) or udp_multicast in the config's [bus].
     """
+    from emulator.core import EmulatorCore
+    from emulator.faults import FaultInjector, FaultSpecError, make_fault, parse_fault
+
     cfg = resolve_config(config)
     if cfg.bus.interface == "virtual":
         click.echo("lashgate emulate: note: the virtual interface reaches only this process; to serve a "

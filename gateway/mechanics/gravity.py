@@ -16,12 +16,11 @@ from __future__ import annotations
 import math
 
 from gateway.config.schema import GravityConfig
-from gateway.mechanics.compiled import njit
 
 
-@njit(cache=True)
 def crank_torque(w: float, offset: float, balance: float, spring_rate: float, theta: float) -> float:
-    """Tg(θ) for weight torque W, crank offset θ0, balance b and spring rate k."""
+    """Tg(θ) for weight torque W, crank offset θ0, balance b and spring rate k (plain Python on
+    floats: the emulator compiles this same function into its physics kernel)."""
     if w == 0.0:
         return 0.0
     spring = w * math.cos(offset) - spring_rate * theta
@@ -33,7 +32,5 @@ class GravityTorque:
 
     def __init__(self, g: GravityConfig):
         self.w, self.offset, self.balance, self.k = g.weight_torque, g.crank_offset, g.balance, g.spring_rate
-        self._f = getattr(crank_torque, "py_func", crank_torque)  # a call per cycle: no dispatch cost
-
     def __call__(self, theta: float) -> float:
-        return self._f(self.w, self.offset, self.balance, self.k, theta)
+        return crank_torque(self.w, self.offset, self.balance, self.k, theta)

@@ -21,7 +21,6 @@ from gateway.config import MachineConfig
 from gateway.runners.bus import open_bus
 from gateway.runners.paced import PacedRunner
 from gateway.runners.realtime import RealTimeRunner
-from emulator.core import EmulatorCore
 
 
 
@@ -50,6 +49,8 @@ def session_runner(cfg: MachineConfig, core, with_emulator: bool, log: can.Liste
                    simulated: bool = False):
     """(runner, emulator core or None) for this core on the configured bus. `simulated`: with the
     built-in emulator on the virtual bus, run lock-step as fast as it goes, not paced."""
+    from emulator.core import EmulatorCore  # numba and the physics only where an emulator runs
+
     period = 1.0 / cfg.cycle_hz
     if paced(cfg, with_emulator):
         emulator = EmulatorCore(cfg)
@@ -74,6 +75,8 @@ def emulated(cfg: MachineConfig, with_emulator: bool):
     if not with_emulator:
         yield None
         return
+    from emulator.core import EmulatorCore
+
     period = 1.0 / cfg.cycle_hz
     switch_interval = sys.getswitchinterval()
     # two real-time loops share one interpreter: hand the GIL over well within a cycle

@@ -1,7 +1,8 @@
 """numba's njit where it is installed, else the functions run as the Python they are written in.
 
-The mechanics the emulator integrates and the gateway's model of them are written once, as
-plain functions on floats and arrays; compiled, the emulator's sub-step costs ~0.03 µs."""
+The emulator's mechanics are plain functions on floats and arrays (the crank's weight and springs
+shared with the gateway's model of them, gateway.mechanics, which never imports numba); compiled,
+a sub-step costs ~0.03 µs."""
 
 from __future__ import annotations
 
