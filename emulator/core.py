@@ -13,7 +13,9 @@ from gateway.config import MachineConfig
 from gateway.protocol import Codec, ErrorCode, Heartbeat, NmtState, Sync, TorqueCommand
 from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
+from emulator.cia402_drive import Cia402Drive
 from emulator.drive import DriveModel
+from gateway.protocol.cia402 import CanopenSync, Cia402Command, NmtControl
 
 
 class EmulatorCore:
@@ -26,6 +28,9 @@ class EmulatorCore:
         self._steps = 0  # physics steps taken; time = steps * h
         self._next_heartbeat = {n: 0.0 for n in self.drives}
         self.port = Port(self.codec)
+        profiles = {ax.drive.profile for ax in cfg.axes.values()}
+        # the CANopen face of each drive on the CiA 402 profile (None: the native protocol)
+        self.canopen = ({n: Cia402Drive(d) for n, d in self.drives.items()} if profiles == {"cia402"} else None)
         for d in self.drives.values():  # compile the physics now (or load it from numba's cache), not in the first cycle
             d.advance(0, 0, self.h)
 
@@ -46,7 +51,16 @@ class EmulatorCore:
         self.advance_to(t)
         msg = self.port.receive(frame)
         out: list = []
-        if isinstance(msg, Sync):
+        if self.canopen is not None:
+            if isinstance(msg, CanopenSync):
+                for c in self.canopen.values():
+                    out.extend(c.on_sync(t))
+            elif isinstance(msg, Cia402Command):
+                self.canopen[msg.node].on_rpdo(msg, t)
+            elif isinstance(msg, NmtControl):
+                for c in self.canopen.values():
+                    out.extend(c.on_nmt(msg))
+        elif isinstance(msg, Sync):
             for d in self.drives.values():
                 out.extend(d.feedback(t))
         elif isinstance(msg, TorqueCommand):
@@ -58,9 +72,11 @@ class EmulatorCore:
         out: list = []
         for node, d in self.drives.items():
             out.extend(d.check_watchdog(t))
+            if self.canopen is not None:
+                self.canopen[node].follow_drive()  # a watchdog's fault shows in the statusword at once
             if t >= self._next_heartbeat[node]:
-                state = NmtState.OPERATIONAL
-                out.append(Heartbeat(node, state))
+                out.append(self.canopen[node].heartbeat() if self.canopen is not None
+                           else Heartbeat(node, NmtState.OPERATIONAL))
                 self._next_heartbeat[node] = t + d.cfg.drive.heartbeat_period
         return self.port.send(out, t)
 

@@ -69,35 +69,59 @@ class DriveModel:
         self.last_command_t = t
 
     def on_command(self, cmd: TorqueCommand, t: float) -> list[Emergency]:
-        """Apply a command frame. Returns the EMCY messages it causes."""
-        c = self.counters
-        c.commands += 1
-        c.command_alive.take(cmd.alive)
-        self.last_command_t = t
-        out: list[Emergency] = []
+        """Apply a native command frame. Returns the EMCY messages it causes."""
+        self.counters.command_alive.take(cmd.alive)
+        self.commanded(t)
         if self.state == DriveState.FAULT:
-            if cmd.fault_reset:
-                self.state = DriveState.DISABLED
-                self.fault_code = ErrorCode.NO_ERROR
-                self.watchdog_tripped = False
-                out.append(Emergency(self.node, ErrorCode.NO_ERROR, 0))
-            return out
+            return self.reset_fault() if cmd.fault_reset else []
         if cmd.enable:
-            if self.safe_torque_off:
-                self.state = DriveState.DISABLED
-                self.actuator.cut()
-                self._power_off()
-                return out
-            self.state = DriveState.ENABLED
-            self._power_on()
-            if not math.isfinite(cmd.torque):
-                return self._fault(ErrorCode.INTERNAL_SOFTWARE)
-            self.actuator.command(t, cmd.torque)
-        elif self.state == DriveState.ENABLED:
+            out = self.power_on()
+            return out or self.command_torque(t, cmd.torque)
+        self.power_off()
+        return []
+
+    # the drive's power stage, whatever protocol asks for it
+    def commanded(self, t: float) -> None:
+        """A command frame arrived: it feeds the command watchdog."""
+        self.counters.commands += 1
+        self.last_command_t = t
+
+    def reset_fault(self) -> list[Emergency]:
+        """Clear a latched fault (the drive returns to Disabled); an EMCY with code 0 says so."""
+        if self.state != DriveState.FAULT:
+            return []
+        self.state = DriveState.DISABLED
+        self.fault_code = ErrorCode.NO_ERROR
+        self.watchdog_tripped = False
+        return [Emergency(self.node, ErrorCode.NO_ERROR, 0)]
+
+    def power_on(self) -> list[Emergency]:
+        """Enable the power stage (not while STO is active or in fault)."""
+        if self.state == DriveState.FAULT:
+            return []
+        if self.safe_torque_off:
             self.state = DriveState.DISABLED
             self.actuator.cut()
             self._power_off()
-        return out
+            return []
+        self.state = DriveState.ENABLED
+        self._power_on()
+        return []
+
+    def power_off(self) -> None:
+        if self.state == DriveState.ENABLED:
+            self.state = DriveState.DISABLED
+            self.actuator.cut()
+            self._power_off()
+
+    def command_torque(self, t: float, torque: float) -> list[Emergency]:
+        """A torque reference for the enabled power stage (N·m at the output)."""
+        if self.state != DriveState.ENABLED:
+            return []
+        if not math.isfinite(torque):
+            return self._fault(ErrorCode.INTERNAL_SOFTWARE)
+        self.actuator.command(t, torque)
+        return []
 
     def check_watchdog(self, t: float) -> list[Emergency]:
         if (self.state == DriveState.ENABLED and self.last_command_t is not None

@@ -39,6 +39,7 @@ from gateway.protocol import (
 from gateway.protocol.echo import OwnFrames
 from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
+from gateway.fieldbus.links import link_for
 
 
 class ReferenceSource(Protocol):
@@ -61,6 +62,7 @@ class GatewayCore:
         self.cycles = 0
         self._next_heartbeat = 0.0
         self.port = Port(self.codec)
+        self.link = link_for(cfg)  # the drive profile's frames to and from the axes' messages
         self.drive_heartbeats: dict[int, NmtState] = {}
         self.on_setpoint: Callable[[str, AxisSetpoint, float], None] | None = None  # CAN setpoints go here
         self.stopping = False
@@ -69,7 +71,7 @@ class GatewayCore:
         # our SYNC and COMMAND frames of the last 64 cycles, so that an echo of one, even taken late
         # on a busy host, is not taken for another master
         master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
-                               [("SYNC", 0)] + [("COMMAND", a.node) for a in self.axes.values()])
+                               [("SYNC", 0)] + [(self.link.command_kind, a.node) for a in self.axes.values()])
         self._own = OwnFrames(master_ids, 64 * (len(self.axes) + 1))
 
     # -------------------------------------------------------------- requests
@@ -99,10 +101,8 @@ class GatewayCore:
 
     def failsafe(self, t: float) -> list[can.Message]:
         """Zero torque with Enable=0 for every drive, built from nothing but the nodes and the codec."""
-        frames = []
-        for a in self.axes.values():
-            frames.append(self.codec.encode(TorqueCommand(a.node, 0.0, False, False, a.next_alive()), t))
-        return frames
+        commands = [TorqueCommand(a.node, 0.0, False, False, a.next_alive()) for a in self.axes.values()]
+        return [self.codec.encode(m, t) for m in self.link.outgoing(commands)]
 
     def reset(self) -> None:
         for a in self.axes.values():
@@ -134,7 +134,10 @@ class GatewayCore:
         if t >= self._next_heartbeat:
             out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state))
             self._next_heartbeat = t + self.cfg.heartbeat_period
-        return self._own.remember(self.port.send(out, t))
+        return self._send(out, t)
+
+    def _send(self, msgs: list, t: float) -> list[can.Message]:
+        return self._own.remember(self.port.send(self.link.outgoing(msgs), t))
 
     def _another_master(self, frame: can.Message, msg) -> None:
         if self._own.is_echo(frame):  # our own frame, echoed by the transport
@@ -148,13 +151,19 @@ class GatewayCore:
         msg = self.port.receive(frame)
         if msg is None:
             return []
+        out: list[can.Message] = []
+        for m in self.link.incoming(msg, t):
+            out += self._take(m, frame, t)
+        return out
+
+    def _take(self, msg, frame: can.Message, t: float) -> list[can.Message]:
         if isinstance(msg, (DriveFeedback, LoadFeedback)):
             a = self.by_node[msg.node]
             if isinstance(msg, DriveFeedback):
                 a.on_feedback(msg, t)
             else:
                 a.on_load_feedback(msg, t)
-            return self._own.remember(self.port.send([self._command(a)], t)) if a.ready else []
+            return self._send([self._command(a)], t) if a.ready else []
         if isinstance(msg, Emergency):
             self.by_node[msg.node].on_emergency(msg, t)
         elif isinstance(msg, Heartbeat):

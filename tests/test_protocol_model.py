@@ -114,7 +114,8 @@ def test_the_wire_limits_come_from_the_description():
 def test_profiles_whose_ids_collide_are_named_both():
     from gateway.protocol import profiles
 
-    profiles.PROFILES["shifted"] = profiles.Profile("shifted", SHIFTED, "test")
+    profiles.PROFILES["shifted"] = profiles.Profile("shifted", SHIFTED, "test", command="STATUS", feedback=(),
+                                                    load_feedback=None)
     try:
         # native node 1's EMCY is 0x081; the shifted protocol's STATUS of node 4 is 4 << 5 | 1 = 0x081
         problems = id_collisions([("pitch", "native", 1), ("roll", "shifted", 4)])
@@ -122,6 +123,9 @@ def test_profiles_whose_ids_collide_are_named_both():
                             "STATUS_4 of axis 'roll' (shifted)"]
         assert id_collisions([("pitch", "native", 1), ("roll", "shifted", 5)]) == []
         assert id_collisions([("a", "native", 1), ("b", "native", 2)]) == []
+        # native and CiA 402 use the predefined connection set's IDs alike: nodes must differ
+        assert "COMMAND_2 of axis 'b' (native) and RPDO1_2 of axis 'c' (cia402)" in " ".join(
+            id_collisions([("b", "native", 2), ("c", "cia402", 2)]))
     finally:
         del profiles.PROFILES["shifted"]
 

@@ -17,7 +17,7 @@ from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 from gateway.config.schema import AxisConfig, AxisModelConfig, ControllerConfig, MachineConfig
 from gateway.protocol import NATIVE
 from gateway.protocol.profiles import id_collisions, profile
-from gateway.resources import preset_path
+from gateway.resources import preset_names, preset_path
 
 
 class ConfigError(ValueError):
@@ -159,6 +159,10 @@ def _check_profiles(cfg: MachineConfig, b: _Builder) -> None:
         known.append((name, ax.drive.profile, ax.node))
     for problem in id_collisions(known):
         b.fail("axis", problem)
+    for name in {p for _, p, _ in known}:
+        if cfg.input.source == "can" and not any(m.name == "SETPOINT" for m in profile(name).protocol.messages):
+            b.fail("input.source", f"setpoints over CAN are lashgate's SETPOINT frames, which the {name} "
+                   "profile does not have; use the UDP input (input.source = \"udp\")")
     if len({p for _, p, _ in known}) > 1:
         b.fail("axis", "every axis must speak the same drive profile for now (the cyclic path runs one); got "
                + ", ".join(f"{n}: {p}" for n, p, _ in known))
@@ -268,7 +272,12 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
 
 
 def load_config(path: str | Path) -> MachineConfig:
-    path = Path(path)
+    """A machine file; one with `base = "PRESET"` (or a path, relative to the file) is that
+    document with this one's keys laid over it, table by table."""
+    return parse_config(_document(Path(path), []), str(path))
+
+
+def _document(path: Path, chain: list[Path]) -> dict:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -279,7 +288,25 @@ def load_config(path: str | Path) -> MachineConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(str(path), "", f"not valid TOML: {exc}") from None
-    return parse_config(data, str(path))
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str) or not base:
+        raise ConfigError(str(path), "base", f"expected a preset name or a file, got {_describe(base)}")
+    candidate = path.parent / base
+    base_path = candidate if base.endswith(".toml") and candidate.is_file() else preset_path(base)
+    if not base_path.is_file():
+        raise ConfigError(str(path), "base", f"no preset or file {base!r} (presets: {', '.join(preset_names())})")
+    if base_path.resolve() in [p.resolve() for p in chain + [path]]:
+        raise ConfigError(str(path), "base", f"{base!r} is based on this file again (a cycle)")
+    return _overlay(_document(base_path, chain + [path]), data)
+
+
+def _overlay(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for key, value in over.items():
+        out[key] = _overlay(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
 
 
 def load_preset(name: str) -> MachineConfig:

@@ -88,6 +88,8 @@ def reference() -> Iterator[Key]:
     """Every key of a machine configuration, section by section."""
     from gateway.control.registry import controller_kinds
 
+    yield Key("", "base", "string", "", "", "", "a preset's name or a .toml file (relative to this one) that this "
+              "file's keys are laid over, table by table (read by the file loader)")
     yield from _walk(MachineConfig, "")
     yield from _walk(AxisConfig, "axis.NAME")
     for kind in controller_kinds().values():

@@ -41,9 +41,10 @@ def cycle_frames(cfg: MachineConfig) -> list[tuple[str, int, str]]:
     """The frames of one cycle: (message kind, node, axis name); SYNC has node 0 and no axis."""
     frames = [("SYNC", 0, "")]
     for name, ax in cfg.axes.items():
-        frames += [("COMMAND", ax.node, name), ("FEEDBACK", ax.node, name)]
-        if ax.encoder.load_counts_per_rev:
-            frames.append(("LOAD_FEEDBACK", ax.node, name))
+        p = profile(ax.drive.profile)
+        frames.append((p.command, ax.node, name))
+        frames += [(kind, ax.node, name) for kind in p.feedback
+                   if kind != p.load_feedback or ax.encoder.load_counts_per_rev]
     return frames
 
 

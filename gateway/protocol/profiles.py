@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from gateway.protocol.cia402.messages import CIA402
 from gateway.protocol.model import Protocol
 from gateway.protocol.native import NATIVE
 
@@ -18,12 +19,19 @@ class Profile:
     name: str
     protocol: Protocol
     summary: str
+    command: str  # the message a cycle sends each drive
+    feedback: tuple[str, ...]  # the messages each drive answers a SYNC with (the load's where it has one)
+    load_feedback: str | None  # the one of them that exists only with a load encoder
 
 
 PROFILES: dict[str, Profile] = {
     p.name: p for p in (
         Profile("native", NATIVE, "lashgate's own frame set (dbc/lashgate.dbc): SYNC, FEEDBACK, COMMAND, "
-                                  "LOAD_FEEDBACK, EMCY, heartbeats"),
+                                  "LOAD_FEEDBACK, EMCY, heartbeats",
+                command="COMMAND", feedback=("FEEDBACK", "LOAD_FEEDBACK"), load_feedback="LOAD_FEEDBACK"),
+        Profile("cia402", CIA402, "CANopen CiA 402 drives in cyclic synchronous torque: RPDO1 controlword and "
+                                  "target torque, TPDO1 statusword and position, TPDO2 velocity and load encoder",
+                command="RPDO1", feedback=("TPDO1", "TPDO2"), load_feedback=None),
     )
 }
 

@@ -1,0 +1,147 @@
+"""The CiA 402 profile: its state machine (one table, both sides), the link between its frames
+and the axes, and the default machine on emulated CiA 402 drives."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from gateway.axis import AxisState
+from gateway.config import ConfigError, load_preset
+from gateway.fieldbus.links import Cia402Link
+from gateway.protocol import DriveFeedback, DriveState, LoadFeedback, Sync, TorqueCommand
+from gateway.protocol.cia402 import (
+    CanopenSync, Cia402Command, Cia402Motion, Cia402Status, MasterHeartbeat, NmtCommand, NmtControl,
+)
+from gateway.protocol.cia402 import states as s402
+from harness import Machine
+
+S = s402.Cia402State
+CFG = load_preset("motion-base-3dof-cia402")
+
+
+# ------------------------------------------------------------------- the state machine
+@pytest.mark.parametrize("state", list(S))
+def test_every_state_survives_its_statusword(state):
+    assert s402.state_of(s402.statusword(state)) is state
+    assert s402.state_of(s402.statusword(state, limit=True, warning=True)) is state
+
+
+def test_the_gateway_walks_a_drive_to_operation_enabled_in_three_controlwords_and_back_off():
+    state, previous, words = S.SWITCH_ON_DISABLED, 0, []
+    for _ in range(4):
+        word = s402.controlword_for(state, enable=True, fault_reset=False)
+        words.append(word)
+        state, previous = s402.after(state, word, previous), word
+    assert words[:3] == [0x06, 0x07, 0x0F] and state is S.OPERATION_ENABLED
+    off = s402.controlword_for(state, enable=False, fault_reset=False)
+    assert s402.after(state, off, previous) not in s402.POWERED
+
+
+def test_a_fault_is_reset_only_by_the_rising_edge_of_bit_7():
+    assert s402.after(S.FAULT, 0x80, 0x80) is S.FAULT  # held high: no edge
+    assert s402.after(S.FAULT, 0x80, 0x00) is S.SWITCH_ON_DISABLED
+    assert s402.controlword_for(S.FAULT, enable=True, fault_reset=False) == 0x00  # never enables a fault
+    assert s402.controlword_for(S.FAULT, enable=False, fault_reset=True) == 0x80
+
+
+def test_quick_stop_from_operation_enabled_and_its_way_out():
+    assert s402.after(S.OPERATION_ENABLED, 0x02, 0x0F) is S.QUICK_STOP_ACTIVE
+    assert s402.controlword_for(S.QUICK_STOP_ACTIVE, enable=False, fault_reset=False) == 0x00
+    assert s402.after(S.QUICK_STOP_ACTIVE, 0x00, 0x02) is S.SWITCH_ON_DISABLED
+
+
+# ----------------------------------------------------------------------------- the link
+def test_two_tpdos_of_one_sync_make_one_feedback_counted_by_the_sync_they_answer():
+    link = Cia402Link({1: True})
+    first = link.outgoing([Sync(7)])
+    assert isinstance(first[0], NmtControl) and first[0].command == NmtCommand.START
+    assert isinstance(first[1], CanopenSync) and first[1].counter == 1
+    enabled = s402.statusword(S.OPERATION_ENABLED, limit=True)
+    assert link.incoming(Cia402Status(1, enabled, 0.5), 0.001) == []
+    fb, lf = link.incoming(Cia402Motion(1, 0.25, 0.49), 0.001)
+    assert fb == DriveFeedback(1, 0.5, 0.25, DriveState.ENABLED, True, False, 7)
+    assert lf == LoadFeedback(1, 0.49, 7)
+    assert link.incoming(Cia402Motion(1, 0.25, 0.49), 0.001) == []  # a repeat without its TPDO1: nothing
+    link.outgoing([Sync(8)])
+    assert link.incoming(Cia402Motion(1, 0.3, 0.5), 0.003) == []  # TPDO1 missing this cycle: no feedback
+
+
+def test_a_command_becomes_the_controlword_of_the_drive_s_state_and_no_torque_before_operation():
+    link = Cia402Link({1: False})
+    link.incoming(Cia402Status(1, s402.statusword(S.SWITCHED_ON), 0.0), 0.0)
+    (cmd,) = link.outgoing([TorqueCommand(1, 50.0, True, False, 0)])
+    assert cmd == Cia402Command(1, 0x0F, 0.0)
+    link.incoming(Cia402Status(1, s402.statusword(S.OPERATION_ENABLED), 0.0), 0.002)
+    assert link.outgoing([TorqueCommand(1, 50.0, True, False, 1)]) == [Cia402Command(1, 0x0F, 50.0)]
+    assert link.outgoing([TorqueCommand(1, 50.0, False, False, 2)]) == [Cia402Command(1, 0x06, 0.0)]
+
+
+def test_the_gateway_heartbeat_is_the_canopen_one():
+    from gateway.protocol import GatewayHeartbeat, GatewayState, NmtState
+
+    assert Cia402Link({}).outgoing([GatewayHeartbeat(NmtState.OPERATIONAL, GatewayState.RUNNING)]) == [
+        MasterHeartbeat(NmtState.OPERATIONAL)]
+
+
+# ------------------------------------------------------------- the machine on CiA 402
+def test_the_default_machine_on_cia402_drives_enables_and_follows_its_cue_like_the_native_one():
+    runs = {}
+    for name in ("motion-base-3dof", "motion-base-3dof-cia402"):
+        m = Machine(load_preset(name))
+        m.gateway.enable(0.0)
+        m.run(6.0)
+        assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values()), name
+        runs[name] = {n: a.stats.rms_error for n, a in m.gateway.axes.items()}
+    for axis, native in runs["motion-base-3dof"].items():
+        # the RPDO's cycle of delay and the per-mille torque quantum cost a little, never much
+        assert runs["motion-base-3dof-cia402"][axis] < 1.5 * native + 2e-4, axis
+
+
+def test_a_drive_fault_on_cia402_faults_its_axis_at_zero_torque_and_a_reset_brings_it_back():
+    m = Machine(CFG, faults=["drive_fault:axis=front@1.0"])
+    m.gateway.enable(0.0)
+    m.run(1.5)
+    front = m.gateway.axes["front"]
+    assert front.state == AxisState.FAULT and "EMCY 0x2310" in front.fault_reason
+    d = m.emulator.by_name["front"]
+    assert d.motor_torque == 0.0 and m.emulator.canopen[d.node].state is S.FAULT
+    assert m.gateway.axes["rear_left"].state == AxisState.ENABLED
+    m.gateway.reset()
+    m.run(1.7)
+    assert m.emulator.canopen[d.node].state is S.SWITCH_ON_DISABLED and front.state == AxisState.DISABLED
+    front.request_enable(m.runner.t)
+    m.run(2.5)
+    assert front.state == AxisState.ENABLED and m.emulator.canopen[d.node].state is S.OPERATION_ENABLED
+
+
+def test_a_killed_gateway_on_cia402_ends_in_a_drive_fault_and_the_brake():
+    m = Machine(CFG, gateway_silent_after=1.0)
+    m.gateway.enable(0.0)
+    m.run(3.0)
+    for n, c in m.emulator.canopen.items():
+        assert c.state is S.FAULT and c.drive.brake_on, n
+
+
+def test_cia402_refuses_setpoints_over_can_and_the_gateway_s_own_node(tmp_path):
+    from gateway.config import load_config
+
+    path = tmp_path / "m.toml"
+    path.write_text('base = "motion-base-3dof-cia402"\n[input]\nsource = "can"\n')
+    with pytest.raises(ConfigError, match="SETPOINT"):
+        load_config(path)
+    path.write_text('base = "motion-base-3dof-cia402"\n[axis.front]\nnode = 127\n')
+    with pytest.raises(ConfigError, match="axis.front.node"):
+        load_config(path)
+
+
+def test_run_on_the_cia402_preset_exits_0_with_every_axis_tracking():
+    proc = subprocess.run([sys.executable, "-m", "gateway", "run", "-c", "motion-base-3dof-cia402", "-d", "3",
+                           "--json"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    for a in doc["axes"].values():
+        assert a["fault"] is None and a["rms_error"] < 0.01 and a["feedback_received"] > 1000
