@@ -27,6 +27,12 @@ class Cia402Drive:
         self._received: tuple[int, float] | None = None  # the RPDO waiting for the next SYNC
         self.booted = False
 
+    def start_operation_enabled(self) -> None:
+        """Operational and in operation enabled from the start (a run that begins in steady state)."""
+        self.nmt, self.booted = NmtState.OPERATIONAL, True
+        self.state = s402.Cia402State.OPERATION_ENABLED
+        self._controlword = s402.Command.ENABLE_OPERATION.value
+
     def on_nmt(self, msg: NmtControl) -> list:
         if msg.target not in (0, self.node):
             return []

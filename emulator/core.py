@@ -80,6 +80,13 @@ class EmulatorCore:
                 self._next_heartbeat[node] = t + d.cfg.drive.heartbeat_period
         return self.port.send(out, t)
 
+    def start_enabled(self, axis: str, torque: float, t: float) -> None:
+        """Begin a run with this drive already enabled, holding this torque (a run that starts in
+        steady state); a CiA 402 drive also operational and in operation enabled."""
+        self.by_name[axis].start_enabled(torque, t)
+        if self.canopen is not None:
+            self.canopen[self.by_name[axis].node].start_operation_enabled()
+
     def inject_fault(self, axis: str, code: ErrorCode, t: float) -> list[can.Message]:
         """Latch a fault in one drive now; returns the EMCY frame it sends."""
         self.advance_to(t)

@@ -70,7 +70,7 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
         ref = cue.reference(name, 0.0)
         drive = emulator.by_name[name]
         torque = drive.settle(ref.position, ref.velocity, 0.0)
-        drive.start_enabled(torque, 0.0)
+        emulator.start_enabled(name, torque, 0.0)
         axis.start_enabled(torque, 0.0)
     period = 1.0 / cfg.cycle_hz
     runner = LockStep(link)
