@@ -187,6 +187,9 @@ class FaultInjector:
             axis = f.params.get("axis")
             if axis is not None and axis not in core.by_name:
                 raise FaultSpecError(f"{f.kind}: no axis {axis!r} (axes: {', '.join(core.by_name)})")
+            if f.kind == "stale_alive" and getattr(core, "canopen", None) is not None:
+                raise FaultSpecError("stale_alive: the cia402 profile's frames carry no alive counter to freeze "
+                                     "(the gateway counts each TPDO by the SYNC it answers)")
         self._frame_faults = any(f.kind in FRAME_FAULTS or f.kind == "bus_off" for f in self.faults)
         self._nodes = [core.by_name[f["axis"]].node if f["axis"] is not None else None for f in self.faults]
         self._rng = random.Random(seed)

@@ -145,3 +145,61 @@ def test_run_on_the_cia402_preset_exits_0_with_every_axis_tracking():
     doc = json.loads(proc.stdout)
     for a in doc["axes"].values():
         assert a["fault"] is None and a["rms_error"] < 0.01 and a["feedback_received"] > 1000
+
+
+FAULT_OUTCOMES = [  # (fault, the axes that must end faulted, with a word of the reason)
+    ("loss:p=0.05", {}),
+    ("duplicate:p=0.05", {}),
+    ("delay:mean=0.0003,jitter=0.0012", {}),
+    ("dlc:p=0.03", {}),
+    ("stuck_encoder:axis=front,which=load@1.0", {"front": "disagree"}),
+    ("encoder_jump:axis=front,step=0.05@1.0", {"front": "jumped"}),
+    ("bus_off:axis=rear_left@1.0", {"rear_left": "feedback silent"}),
+    ("drive_fault:axis=rear_right@1.0", {"rear_right": "EMCY"}),
+]
+
+
+@pytest.mark.parametrize("preset", ["motion-base-3dof", "motion-base-3dof-cia402"])
+@pytest.mark.parametrize("fault, faulted", FAULT_OUTCOMES, ids=[f for f, _ in FAULT_OUTCOMES])
+def test_faults_end_alike_on_both_profiles(preset, fault, faulted):
+    m = Machine(load_preset(preset), faults=[fault], seed=1)
+    m.gateway.enable(0.0)
+    m.run(3.0)
+    for name, a in m.gateway.axes.items():
+        if name in faulted:
+            assert a.state == AxisState.FAULT and faulted[name] in a.fault_reason, (name, a.fault_reason)
+            assert m.emulator.by_name[name].motor_torque == 0.0
+        else:
+            assert a.state == AxisState.ENABLED, (name, a.fault_reason)
+
+
+def test_a_frozen_alive_counter_is_refused_on_cia402_with_the_reason():
+    from emulator.core import EmulatorCore
+    from emulator.faults import FaultInjector, FaultSpecError, parse_fault
+
+    with pytest.raises(FaultSpecError, match="no alive counter"):
+        FaultInjector(EmulatorCore(CFG), [parse_fault("stale_alive:axis=front@1.0")])
+
+
+def test_the_service_flow_on_cia402_drives_parks_arms_follows_estops_and_resets():
+    from gateway.machine import MachineState
+    from tests.test_machine import Sender
+
+    m = Machine(CFG, supervised=True)
+    send = Sender(m)
+    m.run(1.5, send)
+    sup = m.supervised.supervisor
+    assert sup.state == MachineState.PARKED, sup.reason
+    sup.arm(m.runner.t)
+    m.run(5.0, send)
+    front = m.gateway.axes["front"]
+    assert sup.state == MachineState.RUNNING
+    assert abs(front.reference.position - m.supervised.input.targets["front"]) < 0.01
+    assert abs(front.load_position - front.reference.position) < 0.005
+    sup.estop(m.runner.t)
+    m.run(5.1, send)
+    assert all(c.state not in s402.POWERED for c in m.emulator.canopen.values())  # power off at once
+    sup.reset(m.runner.t)
+    m.run(8.0, send)
+    assert sup.state == MachineState.PARKED, sup.reason
+    assert all(c.state is S.OPERATION_ENABLED for c in m.emulator.canopen.values())
