@@ -34,6 +34,7 @@ from gateway.bench.metrics import score  # noqa: E402
 from gateway.bench.simulate import simulate, zero_play  # noqa: E402
 from gateway.bench.variants import with_controller  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
+from timing import time_spent_in  # noqa: E402
 
 FINER = 20
 # (preset, axis, controller from the preset's [controllers] or None for the axis' own)
@@ -49,19 +50,9 @@ def speed(seconds: float) -> dict:
 
     cfg = load_preset("motion-base-3dof")
     simulate(cfg, 0.1)  # compile or load the kernel first
-    cpu = [0.0]
-    for name in ("on_frame", "on_tick"):
-        original = getattr(EmulatorCore, name)
-
-        def timed(self, *args, _f=original):
-            c0 = time.process_time()
-            try:
-                return _f(self, *args)
-            finally:
-                cpu[0] += time.process_time() - c0
-        setattr(EmulatorCore, name, timed)
     t0 = time.perf_counter()
-    simulate(cfg, seconds)
+    with time_spent_in(EmulatorCore, ("on_frame", "on_tick"), time.process_time) as cpu:
+        simulate(cfg, seconds)
     wall = time.perf_counter() - t0
     return {"axis_seconds_per_wall_second": seconds * len(cfg.axes) / wall,
             "emulator_core_share_in_real_time": cpu[0] / seconds, "wall_s": wall}

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -20,6 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from gateway.bench.simulate import simulate  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
 from gateway.core import GatewayCore  # noqa: E402
+from timing import time_spent_in  # noqa: E402
 
 PRESETS = {"native": "motion-base-3dof", "cia402": "motion-base-3dof-cia402"}
 
@@ -27,24 +27,10 @@ PRESETS = {"native": "motion-base-3dof", "cia402": "motion-base-3dof-cia402"}
 def cost(preset: str, seconds: float) -> tuple[float, int]:
     cfg = load_preset(preset)
     simulate(cfg, 0.2)  # warm up
-    spent = [0.0]
-    originals = {name: getattr(GatewayCore, name) for name in ("on_tick", "on_frame")}
-    try:
-        for name, f in originals.items():
-            def timed(self, *args, _f=f):
-                c0 = time.perf_counter()
-                try:
-                    return _f(self, *args)
-                finally:
-                    spent[0] += time.perf_counter() - c0
-            setattr(GatewayCore, name, timed)
-        frames_before = 0
+    with time_spent_in(GatewayCore, ("on_tick", "on_frame")) as spent:
         simulate(cfg, seconds)
-    finally:
-        for name, f in originals.items():
-            setattr(GatewayCore, name, f)
     per_cycle = 1 + 3 * len(cfg.axes)  # SYNC, and each axis' command and two feedback frames
-    frames = int(seconds * cfg.cycle_hz) * per_cycle + frames_before
+    frames = int(seconds * cfg.cycle_hz) * per_cycle
     return spent[0], frames
 
 

@@ -24,19 +24,9 @@ class TorqueActuator:
         self._decay_h: float | None = None
         self._decay = 0.0
 
-    @property
-    def torque(self) -> float:
-        """Tm, the motor torque."""
-        return float(self.x[ph.ACT_TORQUE])
-
-    @property
-    def reference(self) -> float:
-        """The saturated reference now in effect."""
-        return float(self.x[ph.ACT_REFERENCE])
-
-    @property
-    def saturated(self) -> bool:
-        return bool(self.x[ph.ACT_SATURATED])
+    torque = ph.state_field(ph.ACT_TORQUE, "Tm, the motor torque")
+    reference = ph.state_field(ph.ACT_REFERENCE, "the saturated reference now in effect")
+    saturated = ph.state_field(ph.ACT_SATURATED, "the reference is clipped at the peak torque", bool)
 
     def command(self, t: float, torque_ref: float) -> None:
         """A new torque reference arrived at time t."""

@@ -24,36 +24,24 @@ COULOMB_SPEED = ph.COULOMB_SPEED
 
 
 def _state(index: int, doc: str) -> property:
-    def get(self) -> float:
-        return float(self.x[index])
-
-    def put(self, value: float) -> None:
-        self.x[index] = value
-
-    return property(get, put, doc=doc)
+    return ph.state_field(index, doc, writable=True)
 
 
 class Shaft:
     """The shaft's view of the plant: its model's constants and contact state."""
 
+    in_contact = ph.state_field(ph.IN_CONTACT, "the gap is closed", bool)
+    gap_position = ph.state_field(ph.GAP_POSITION, "where inside the gap the shaft sits (θb), rad")
+
     def __init__(self, plant: "TwoMassPlant"):
-        self._x, self._p = plant.x, plant.p
+        self.x, self._p = plant.x, plant.p
         self.ks, self.cs, self.alpha = float(plant.p[ph.KS]), float(plant.p[ph.CS]), float(plant.p[ph.ALPHA])
 
-    @property
-    def in_contact(self) -> bool:
-        return bool(self._x[ph.IN_CONTACT])
-
-    @property
-    def gap_position(self) -> float:
-        """Where inside the gap the shaft sits (θb), rad."""
-        return float(self._x[ph.GAP_POSITION])
-
     def reset(self, theta_d: float) -> None:
-        ph.shaft_reset(self._x, self._p, theta_d)
+        ph.shaft_reset(self.x, self._p, theta_d)
 
     def potential(self, theta_d: float) -> float:
-        return float(ph.shaft_potential(self._x, self._p, theta_d))
+        return float(ph.shaft_potential(self.x, self._p, theta_d))
 
 
 class TwoMassPlant:
@@ -73,15 +61,8 @@ class TwoMassPlant:
     stop_torque = _state(ph.STOP_TORQUE, "the end stops' torque on the load, last step, N·m")
     impact_speed = _state(ph.IMPACT_SPEED, "the fastest the load has met an end stop, rad/s")
 
-    @property
-    def impacts(self) -> int:
-        """How many times the load met an end stop."""
-        return int(self.x[ph.IMPACTS])
-
-    @property
-    def braked(self) -> bool:
-        """The brake holds the motor at rest."""
-        return bool(self.x[ph.BRAKE_STUCK])
+    impacts = ph.state_field(ph.IMPACTS, "how many times the load met an end stop", int)
+    braked = ph.state_field(ph.BRAKE_STUCK, "the brake holds the motor at rest", bool)
 
     def __init__(self, cfg: PlantConfig, load: LoadConfig):
         self.cfg = cfg
