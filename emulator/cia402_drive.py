@@ -9,18 +9,28 @@ heartbeat. The power stage, torque loop, watchdog, brake and mechanics are the n
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from gateway.protocol import DriveState, Heartbeat, NmtState
-from gateway.protocol.cia402 import Cia402Command, Cia402Motion, Cia402Status, NmtCommand, NmtControl
+from gateway.protocol.cia402 import Cia402Command, Cia402Motion, Cia402Status, NmtCommand, NmtControl, SdoResponse
 from gateway.protocol.cia402 import states as s402
 from emulator.drive import DriveModel
+from emulator.sdo_server import SdoServer, load_dictionary
+
+EMULATED_EDS = Path(__file__).with_name("eds") / "lashgate-cst-drive.eds"
+CST = 10  # modes of operation: cyclic synchronous torque
+CANNOT_MAP, VALUE_RANGE = 0x06040041, 0x06090030
+MAPPINGS = (0x1600, 0x1A00, 0x1A01)  # the PDO mappings this drive can take: lashgate's
 
 
 class Cia402Drive:
     """The CANopen face of one DriveModel."""
 
-    def __init__(self, drive: DriveModel):
+    def __init__(self, drive: DriveModel, eds: str | Path | None = None):
         self.drive = drive
         self.node = drive.node
+        self.sdo = SdoServer(load_dictionary(str(eds or EMULATED_EDS), drive.node), self._live, self._check)
+        self._last_motion = (0, 0, 0)  # the last TPDO values, in counts: position, velocity, load
         self.nmt = NmtState.PRE_OPERATIONAL
         self.state = s402.Cia402State.SWITCH_ON_DISABLED
         self._controlword = 0  # the controlword in effect (taken at the last SYNC)
@@ -49,6 +59,48 @@ class Cia402Drive:
             return [Heartbeat(self.node, NmtState.BOOT_UP)]
         return []
 
+    # ----------------------------------------------------------------- SDO
+    def on_sdo(self, payload: int) -> list:
+        reply = self.sdo.on_request(payload.to_bytes(8, "little"))
+        return [SdoResponse(self.node, int.from_bytes(reply, "little"))] if reply else []
+
+    def _live(self, index: int, sub: int):
+        if index == 0x6041:
+            return s402.statusword(self.state)
+        if index == 0x6061:
+            return self.sdo.value(0x6060) if self.cst_supported else 0
+        if index == 0x6064:
+            return self._last_motion[0]
+        if index == 0x606C:
+            return self._last_motion[1]
+        if index == 0x60E4 and sub == 1:
+            return self._last_motion[2]
+        if index == 0x1001:
+            return 0x01 if self.state in s402.FAULTED else 0
+        return None
+
+    @property
+    def cst_supported(self) -> bool:
+        return bool(self.sdo.value(0x6502) & (1 << 9))
+
+    def _check(self, index: int, sub: int, value) -> int | None:
+        if index == 0x6060 and value == CST and not self.cst_supported:
+            return VALUE_RANGE
+        if index == 0x6060 and value != CST:
+            return VALUE_RANGE  # the only mode it has
+        if index in MAPPINGS:
+            default = self.sdo.variable(index, sub).default
+            if sub == 0 and value not in (0, default):
+                return CANNOT_MAP
+            if sub > 0 and value not in (0, default):
+                return CANNOT_MAP  # it speaks only lashgate's mapping
+        return None
+
+    @property
+    def torque_mode(self) -> bool:
+        """In cyclic synchronous torque: the target torque is followed."""
+        return self.cst_supported and self.sdo.value(0x6060) == CST
+
     def on_rpdo(self, msg: Cia402Command, t: float) -> None:
         if self.nmt == NmtState.OPERATIONAL:
             self._received = (msg.controlword, msg.torque)
@@ -74,13 +126,16 @@ class Cia402Drive:
             elif self.state not in s402.POWERED and before in s402.POWERED:
                 d.power_off()
             if self.state is s402.Cia402State.OPERATION_ENABLED:
-                out += d.command_torque(t, torque)
+                out += d.command_torque(t, torque if self.torque_mode else 0.0)
             elif self.state is s402.Cia402State.QUICK_STOP_ACTIVE:
                 out += d.command_torque(t, 0.0)  # torque mode's quick stop: torque to zero
             self.follow_drive()
         fb = d.feedback(t)
         motor = fb[0]
         load = fb[1].position if len(fb) > 1 else 0.0
+        enc = d.motor_encoder  # the counts the TPDOs carry, for an SDO read of the same objects
+        self._last_motion = (round(motor.position / enc.q), round(motor.velocity / enc.q),
+                             round(load / d.load_encoder.q) if d.load_encoder is not None else 0)
         word = s402.statusword(self.state, limit=motor.torque_saturated)
         out += [Cia402Status(self.node, word, motor.position), Cia402Motion(self.node, motor.velocity, load)]
         return out

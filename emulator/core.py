@@ -15,7 +15,7 @@ from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
 from emulator.cia402_drive import Cia402Drive
 from emulator.drive import DriveModel
-from gateway.protocol.cia402 import CanopenSync, Cia402Command, NmtControl
+from gateway.protocol.cia402 import CanopenSync, Cia402Command, NmtControl, SdoRequest
 
 
 class EmulatorCore:
@@ -30,7 +30,8 @@ class EmulatorCore:
         self.port = Port(self.codec)
         profiles = {ax.drive.profile for ax in cfg.axes.values()}
         # the CANopen face of each drive on the CiA 402 profile (None: the native protocol)
-        self.canopen = ({n: Cia402Drive(d) for n, d in self.drives.items()} if profiles == {"cia402"} else None)
+        self.canopen = ({n: Cia402Drive(d, d.cfg.drive.eds) for n, d in self.drives.items()}
+                        if profiles == {"cia402"} else None)
         for d in self.drives.values():  # compile the physics now (or load it from numba's cache), not in the first cycle
             d.advance(0, 0, self.h)
 
@@ -60,6 +61,8 @@ class EmulatorCore:
             elif isinstance(msg, NmtControl):
                 for c in self.canopen.values():
                     out.extend(c.on_nmt(msg))
+            elif isinstance(msg, SdoRequest):
+                out.extend(self.canopen[msg.node].on_sdo(msg.payload))
         elif isinstance(msg, Sync):
             for d in self.drives.values():
                 out.extend(d.feedback(t))

@@ -77,6 +77,8 @@ class PlantConfig:
 class DriveConfig:
     profile: str = q("", "the protocol the drive speaks (`lashgate config schema drive` lists them): native",
                      default="native")
+    eds: Optional[str] = q("", "cia402: the drive's EDS or DCF file (absent: the emulated drive's, shipped with "
+                               "lashgate); a relative path is from the working directory", default=None)
     gear_ratio: float = q("1", "motor revolutions per output revolution", default=1.0, gt=0.0)
     rated_torque: float = q("N·m", "rated output torque; the wire torque is in per mille of it", required=True, gt=0.0)
     peak_torque: float = q("N·m", "largest output torque the drive delivers", required=True, gt=0.0)

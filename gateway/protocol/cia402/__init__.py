@@ -2,8 +2,8 @@
 
 from gateway.protocol.cia402.messages import (
     CIA402, SYNC_OVERFLOW, CanopenSync, Cia402Command, Cia402Motion, Cia402Status, MasterHeartbeat, NmtCommand,
-    NmtControl,
+    NmtControl, SdoRequest, SdoResponse,
 )
 
 __all__ = ["CIA402", "SYNC_OVERFLOW", "CanopenSync", "Cia402Command", "Cia402Motion", "Cia402Status",
-           "MasterHeartbeat", "NmtCommand", "NmtControl"]
+           "MasterHeartbeat", "NmtCommand", "NmtControl", "SdoRequest", "SdoResponse"]

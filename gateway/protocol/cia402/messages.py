@@ -13,7 +13,7 @@ lashgate writes this mapping into each drive when it commissions it (the PDO map
 
 Positions and speeds are at the motor, in encoder counts, and the torque in per mille of the
 motor's rated torque; the codec refers them to the gearbox output with each axis' gear ratio,
-as for the native protocol. SDO (0x600+n, 0x580+n) is off the cyclic path (commissioning).
+as for the native protocol. SDO (0x600+n, 0x580+n) is off the cyclic path (commissioning); its payload travels whole.
 """
 
 from __future__ import annotations
@@ -88,13 +88,25 @@ class Cia402Motion:
         comment="0x60E4.1, the load encoder (0 without one).")
 
 
+@wire_message("SDO_REQUEST", 0x600, 8, sender="GATEWAY", comment="SDO client to server (commissioning).")
+class SdoRequest:
+    node: int
+    payload: int = signal("Payload", 0, 64, comment="The SDO frame's 8 bytes, little-endian (CiA 301).")
+
+
+@wire_message("SDO_RESPONSE", 0x580, 8, sender="DRIVE", comment="SDO server to client (commissioning).")
+class SdoResponse:
+    node: int
+    payload: int = signal("Payload", 0, 64, comment="The SDO frame's 8 bytes, little-endian (CiA 301).")
+
+
 Cia402Message = Union[CanopenSync, NmtControl, MasterHeartbeat, Cia402Command, Cia402Status, Cia402Motion,
                       Emergency, Heartbeat]
 
 CIA402 = Protocol(
     "cia402",
     tuple(c.WIRE for c in (CanopenSync, NmtControl, MasterHeartbeat, Cia402Status, Cia402Motion, Cia402Command,
-                           Emergency, Heartbeat)),
+                           Emergency, Heartbeat, SdoRequest, SdoResponse)),
     nodes=range(1, GATEWAY_NODE),  # 127 is the gateway's own
     frame_id=lambda ident, node: ident + node,
     comment="lashgate's CiA 402 cyclic synchronous torque mapping. Classic CAN, 11-bit IDs, little-endian.",
