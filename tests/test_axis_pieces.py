@@ -61,8 +61,9 @@ def test_the_other_watchdogs_name_what_they_saw():
     assert watchdogs.drive_report(True, DriveState.DISABLED, False) == "drive left Enabled on its own (now DISABLED)"
     assert "command watchdog tripped" in watchdogs.drive_report(False, DriveState.FAULT, True)
     assert watchdogs.emergency(ErrorCode.NO_ERROR) is None
-    assert watchdogs.emergency(0x8611) == "drive EMCY 0x8611 (FOLLOWING_ERROR)"
-    assert watchdogs.emergency(0x1234) == "drive EMCY 0x1234 (unknown)"
+    assert watchdogs.emergency(0x8611) == "drive EMCY 0x8611 (following error)"
+    assert watchdogs.emergency(0x2345) == "drive EMCY 0x2345 (current (unlisted code))"
+    assert watchdogs.emergency(0xFF01) == "drive EMCY 0xFF01 (device specific)"
     assert watchdogs.following_error(False, 0.05, 0.05, 1.0) is None
     assert watchdogs.following_error(False, -0.051, 0.05, 1.0) == "following error -0.0510 rad beyond 0.05 rad"
     assert watchdogs.following_error(True, 1.5, 0.05, 1.0) == "speed error +1.500 rad/s beyond 1 rad/s"

@@ -4,6 +4,7 @@ fault, or None. The axis calls them and takes the FAULT transition with the reas
 from __future__ import annotations
 
 from gateway.protocol import DriveState, ErrorCode
+from gateway.protocol.emcy import emcy_words
 
 _EPS = 1e-9  # a timeout reached exactly on a cycle boundary is not yet exceeded
 
@@ -44,11 +45,7 @@ def drive_report(enabled: bool, state: DriveState, watchdog_tripped: bool) -> st
 def emergency(error_code: int) -> str | None:
     if error_code == ErrorCode.NO_ERROR:
         return None
-    try:
-        name = ErrorCode(error_code).name
-    except ValueError:
-        name = "unknown"
-    return f"drive EMCY 0x{error_code:04X} ({name})"
+    return f"drive EMCY 0x{error_code:04X} ({emcy_words(error_code)})"
 
 
 def following_error(speed_loop: bool, error: float, max_position_error: float, max_speed_error: float) -> str | None:

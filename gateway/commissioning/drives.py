@@ -1,0 +1,196 @@
+"""Find, inspect, check and configure the CiA 402 drives of a machine over SDO and NMT.
+
+Blocking and off the cyclic path: it runs before a session starts, on a canopen Network. Every
+refusal names the drive (axis and node) and the object, and decodes SDO abort codes to words.
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import can
+import canopen
+from canopen.sdo import SdoArray, SdoRecord
+from canopen.sdo.exceptions import SdoAbortedError, SdoCommunicationError
+
+from gateway.commissioning.objects import COMMUNICATION, CST, CST_BIT, MAPPING
+from gateway.config import AxisConfig, MachineConfig
+
+
+class CommissioningError(RuntimeError):
+    """A drive that cannot be used as configured, with the reason."""
+
+
+def default_eds() -> str:
+    from emulator.cia402_drive import EMULATED_EDS
+
+    return str(EMULATED_EDS)
+
+
+def eds_of(ax: AxisConfig) -> str:
+    return ax.drive.eds or default_eds()
+
+
+def load_eds(name: str, ax: AxisConfig):
+    try:
+        return canopen.import_od(eds_of(ax), ax.node)
+    except FileNotFoundError:
+        raise CommissioningError(f"axis {name}: no EDS file {eds_of(ax)}") from None
+    except Exception as exc:  # noqa: BLE001: canopen raises many kinds for a malformed file
+        raise CommissioningError(f"axis {name}: the EDS {eds_of(ax)} cannot be read: {exc}") from None
+
+
+@dataclass
+class DriveReport:
+    axis: str
+    node: int
+    identity: dict = field(default_factory=dict)
+    facts: dict = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+class Commissioner:
+    def __init__(self, network: canopen.Network, cfg: MachineConfig, timeout: float = 1.0):
+        self.network, self.cfg, self.timeout = network, cfg, timeout
+        self.nodes = {}
+        for name, ax in cfg.axes.items():
+            node = network.add_node(ax.node, load_eds(name, ax))
+            node.sdo.RESPONSE_TIMEOUT = timeout
+            self.nodes[name] = node
+
+    # ------------------------------------------------------------------ access
+    def _variable(self, name: str, index: int, sub: int):
+        obj = self.nodes[name].sdo[index]
+        return obj[sub] if isinstance(obj, (SdoRecord, SdoArray)) else obj
+
+    def _read(self, name: str, index: int, sub: int = 0):
+        node = self.nodes[name]
+        try:
+            return self._variable(name, index, sub).raw
+        except KeyError:
+            raise CommissioningError(f"axis {name} (node {node.id}): its EDS has no object 0x{index:04X}.{sub}") from None
+        except SdoAbortedError as exc:
+            raise CommissioningError(f"axis {name} (node {node.id}): reading 0x{index:04X}.{sub} was refused: "
+                                     f"{exc}") from None
+        except SdoCommunicationError:
+            raise CommissioningError(f"axis {name} (node {node.id}): no answer to an SDO read of 0x{index:04X}.{sub} "
+                                     f"within {self.timeout:g} s (is the drive on the bus with node ID {node.id}?)") \
+                from None
+
+    def _write(self, name: str, index: int, sub: int, value) -> None:
+        node = self.nodes[name]
+        try:
+            self._variable(name, index, sub).raw = value
+        except KeyError:
+            raise CommissioningError(f"axis {name} (node {node.id}): its EDS has no object 0x{index:04X}.{sub}") from None
+        except SdoAbortedError as exc:
+            raise CommissioningError(f"axis {name} (node {node.id}): writing {value!r} to 0x{index:04X}.{sub} was "
+                                     f"refused: {exc}") from None
+        except SdoCommunicationError:
+            raise CommissioningError(f"axis {name} (node {node.id}): no answer to an SDO write of 0x{index:04X}.{sub} "
+                                     f"within {self.timeout:g} s") from None
+
+    # ---------------------------------------------------------------- the jobs
+    def scan(self, listen: float = 0.3) -> dict[int, str | None]:
+        """Every node that answers on the bus, with the configured axis it is (None: not configured)."""
+        self.network.scanner.reset()
+        self.network.scanner.search()
+        time.sleep(listen)
+        by_node = {ax.node: name for name, ax in self.cfg.axes.items()}
+        return {n: by_node.get(n) for n in sorted(self.network.scanner.nodes)}
+
+    def info(self, name: str) -> DriveReport:
+        ax = self.cfg.axes[name]
+        r = DriveReport(name, ax.node)
+        r.identity = {"device_type": self._read(name, 0x1000), "vendor_id": self._read(name, 0x1018, 1),
+                      "product_code": self._read(name, 0x1018, 2), "revision": self._read(name, 0x1018, 3),
+                      "serial": self._read(name, 0x1018, 4)}
+        r.facts = {"supported_modes": self._read(name, 0x6502), "rated_torque_mNm": self._read(name, 0x6076),
+                   "encoder_increments": self._read(name, 0x608F, 1), "mode": self._read(name, 0x6061)}
+        return r
+
+    def check(self, name: str) -> DriveReport:
+        """What stands between this drive and the configuration (problems), and what was taken from where."""
+        ax = self.cfg.axes[name]
+        r = self.info(name)
+        od = self.nodes[name].object_dictionary
+        if r.identity["device_type"] & 0xFFFF != 402:
+            r.problems.append(f"0x1000 device type 0x{r.identity['device_type']:08X}: not a CiA 402 drive")
+        if not r.facts["supported_modes"] & CST_BIT:
+            r.problems.append(f"0x6502 supported drive modes 0x{r.facts['supported_modes']:08X}: bit 9, cyclic "
+                              "synchronous torque, is missing")
+        for mapping, entries in MAPPING.items():
+            bits = 0
+            for index, sub, size in entries:
+                var = od.get_variable(index, sub)
+                if var is None:
+                    r.problems.append(f"0x{mapping:04X}: the drive has no object 0x{index:04X}.{sub} to map")
+                    continue
+                if not getattr(var, "pdo_mappable", True):
+                    r.problems.append(f"0x{mapping:04X}: 0x{index:04X}.{sub} cannot be mapped to a PDO")
+                bits += size
+            if bits > 64:
+                r.problems.append(f"0x{mapping:04X}: the mapping needs {bits} bits, over a PDO's 64")
+        rated = r.facts["rated_torque_mNm"] * 1e-3 * ax.drive.gear_ratio
+        if rated and abs(rated - ax.drive.rated_torque) > 0.01 * ax.drive.rated_torque:
+            r.problems.append(f"0x6076 rated torque {r.facts['rated_torque_mNm']} mN·m at the motor is "
+                              f"{rated:g} N·m at the output through {ax.drive.gear_ratio:g}:1, but drive.rated_torque "
+                              f"is {ax.drive.rated_torque:g} N·m: correct one of them")
+        else:
+            r.notes.append(f"rated torque {ax.drive.rated_torque:g} N·m at the output (0x6076 agrees)")
+        if r.facts["encoder_increments"] != ax.encoder.motor_counts_per_rev:
+            r.problems.append(f"0x608F.1 encoder increments {r.facts['encoder_increments']}, but "
+                              f"encoder.motor_counts_per_rev is {ax.encoder.motor_counts_per_rev}")
+        return r
+
+    def configure(self, name: str) -> DriveReport:
+        """Write the mapping, the cycle, CST, the heartbeats and the stop reactions; then NMT start."""
+        r = self.check(name)
+        if r.problems:
+            raise CommissioningError(f"axis {name} (node {r.node}): " + "; ".join(r.problems))
+        cfg, node = self.cfg, self.nodes[name]
+        node.nmt.state = "PRE-OPERATIONAL"
+        for mapping, entries in MAPPING.items():
+            comm = COMMUNICATION[mapping]
+            self._write(name, mapping, 0, 0)
+            for k, (index, sub, size) in enumerate(entries, start=1):
+                self._write(name, mapping, k, index << 16 | sub << 8 | size)
+            self._write(name, mapping, 0, len(entries))
+            self._write(name, comm, 2, 1 if mapping != 0x1600 else 255)  # TPDOs on every SYNC
+        period_ms = round(1000.0 / cfg.cycle_hz)
+        self._write(name, 0x60C2, 1, period_ms)
+        self._write(name, 0x60C2, 2, -3)
+        self._write(name, 0x6060, 0, CST)
+        shown = self._read(name, 0x6061)
+        if shown != CST:
+            raise CommissioningError(f"axis {name} (node {r.node}): 0x6060 = 10 (CST) was written but 0x6061 shows "
+                                     f"{shown}: the drive did not take the mode")
+        self._write(name, 0x1017, 0, round(cfg.axes[name].drive.heartbeat_period * 1000))
+        self._write(name, 0x1016, 1, 0x7F << 16 | round(3000 * cfg.heartbeat_period))
+        self._write(name, 0x605A, 0, 2)
+        self._write(name, 0x605E, 0, 2)
+        node.nmt.state = "OPERATIONAL"
+        r.notes.append(f"configured: lashgate's PDO mapping, {period_ms} ms cycle, CST confirmed, heartbeats, "
+                       "stop reactions; NMT started")
+        return r
+
+
+@contextmanager
+def commissioning(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0):
+    """A Commissioner on the configured bus (with the built-in emulator in its own thread, in real
+    time, when asked)."""
+    from gateway.runners.session import emulated
+
+    with emulated(cfg, with_emulator):
+        network = canopen.Network()
+        try:
+            network.connect(interface=cfg.bus.interface, channel=cfg.bus.channel, bitrate=cfg.bus.bitrate)
+        except (OSError, can.CanError, ValueError) as exc:
+            raise CommissioningError(f"cannot open the bus {cfg.bus.interface}:{cfg.bus.channel}: {exc}") from None
+        try:
+            yield Commissioner(network, cfg, timeout)
+        finally:
+            network.disconnect()

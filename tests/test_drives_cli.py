@@ -1,0 +1,88 @@
+"""lashgate drives scan | info | check | configure against emulated CiA 402 drives, and the
+refusals a user meets: an EDS without CST, a malformed EDS, a node that does not answer, a drive
+on another node than configured."""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+
+import can
+import pytest
+from click.testing import CliRunner
+
+from emulator.cia402_drive import EMULATED_EDS
+from emulator.core import EmulatorCore
+from gateway.cli import main
+from gateway.config import load_config
+from gateway.runners.realtime import RealTimeRunner
+
+
+def machine(tmp_path: Path, extra: str = "", channel: str = "lashgate-drives-test") -> Path:
+    path = tmp_path / "m.toml"
+    path.write_text(f'base = "motion-base-3dof-cia402"\n[bus]\nchannel = "{channel}"\n{extra}')
+    return path
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, ["drives", *args])
+
+
+def test_scan_info_check_and_configure_against_the_emulated_drives(tmp_path):
+    path = machine(tmp_path)
+    r = invoke("scan", "-c", str(path), "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout) == {"nodes": {"1": "front", "2": "rear_left", "3": "rear_right"}, "missing": {}}
+    r = invoke("check", "-c", str(path), "--json")
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)["drives"]
+    assert [d["problems"] for d in doc] == [[], [], []] and doc[0]["identity"]["serial"] == 0x1001
+    r = invoke("configure", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 0, r.output
+    assert "CST confirmed" in r.output and "NMT started" in r.output
+
+
+def test_a_drive_whose_eds_lacks_cst_is_refused_naming_the_object(tmp_path):
+    eds = tmp_path / "no-cst.eds"
+    eds.write_text(EMULATED_EDS.read_text().replace("DefaultValue=0x00000200", "DefaultValue=0x00000000"))
+    path = machine(tmp_path, f'[axis_defaults.drive]\neds = "{eds}"\n')
+    r = invoke("check", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 1 and "0x6502" in r.output and "bit 9" in r.output, r.output
+    r = invoke("configure", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 1 and "0x6502" in r.output and "Traceback" not in r.output, r.output
+
+
+def test_a_malformed_eds_is_a_usage_error_in_one_line(tmp_path):
+    eds = tmp_path / "bad.eds"
+    eds.write_text("[1000]\nParameterName=x\nObjectType=0x7\nDataType=zz\n")
+    path = machine(tmp_path, f'[axis_defaults.drive]\neds = "{eds}"\n')
+    r = invoke("info", "-c", str(path), "--no-emulator")
+    assert r.exit_code == 2 and "cannot be read" in r.output and "Traceback" not in r.output, r.output
+
+
+def test_a_node_that_does_not_answer_is_a_runtime_error(tmp_path):
+    r = invoke("info", "-c", str(machine(tmp_path, channel="lashgate-nobody")), "--no-emulator", "--timeout", "0.2")
+    assert r.exit_code == 1 and "no answer" in r.output and "node 1" in r.output, r.output
+
+
+def test_a_drive_on_another_node_than_configured_is_found_and_named(tmp_path):
+    channel = "lashgate-drives-elsewhere"
+    real = load_config(machine(tmp_path, channel=channel))
+    emulator = EmulatorCore(real)  # the drives on nodes 1..3
+    bus = can.Bus(interface="virtual", channel=channel)
+    stop = threading.Event()
+    thread = threading.Thread(target=RealTimeRunner(emulator, bus, 0.002).run, kwargs={"stop": stop}, daemon=True)
+    thread.start()
+    try:
+        wrong = tmp_path / "wrong"
+        wrong.mkdir()
+        r = invoke("scan", "-c", str(machine(wrong, "[axis.front]\nnode = 5\n", channel=channel)), "--no-emulator",
+                   "--json")
+    finally:
+        stop.set()
+        thread.join(2.0)
+        bus.shutdown()
+    assert r.exit_code == 1, r.output
+    doc = json.loads(r.stdout)
+    assert doc["nodes"]["1"] is None and doc["missing"] == {"front": 5}
