@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gateway.protocol import DriveState, Heartbeat, NmtState
+from gateway.protocol import DriveState, ErrorCode, Heartbeat, NmtState
 from gateway.protocol.cia402 import Cia402Command, Cia402Motion, Cia402Status, NmtCommand, NmtControl, SdoResponse
 from gateway.protocol.cia402 import states as s402
 from emulator.drive import DriveModel
@@ -31,6 +31,7 @@ class Cia402Drive:
         self.node = drive.node
         self.sdo = SdoServer(load_dictionary(str(eds or EMULATED_EDS), drive.node), self._live, self._check)
         self._last_motion = (0, 0, 0)  # the last TPDO values, in counts: position, velocity, load
+        self._master_seen: float | None = None  # when the gateway's heartbeat last came
         self.nmt = NmtState.PRE_OPERATIONAL
         self.state = s402.Cia402State.SWITCH_ON_DISABLED
         self._controlword = 0  # the controlword in effect (taken at the last SYNC)
@@ -147,6 +148,28 @@ class Cia402Drive:
             self.state = s402.Cia402State.FAULT
         elif d.state == DriveState.DISABLED and self.state in s402.POWERED:
             self.state = s402.Cia402State.SWITCH_ON_DISABLED
+
+    # ------------------------------------------------------------ heartbeats
+    def on_master_heartbeat(self, t: float) -> None:
+        self._master_seen = t
+
+    def check_master(self, t: float) -> list:
+        """The heartbeat consumer (0x1016.1: the gateway's node and a time in ms): a gateway whose
+        heartbeat stops for that long faults a powered drive (EMCY 0x8130, the fault reaction)."""
+        entry = int(self.sdo.value(0x1016, 1))
+        limit = (entry & 0xFFFF) * 1e-3
+        if not limit or self._master_seen is None or self.nmt != NmtState.OPERATIONAL:
+            return []
+        if t - self._master_seen > limit + 1e-9 and self.drive.state == DriveState.ENABLED:
+            out = self.drive.inject_fault(ErrorCode.COMMAND_TIMEOUT)  # 0x8130: life guard or heartbeat error
+            self.follow_drive()
+            return out
+        return []
+
+    def heartbeat_period(self, configured: float) -> float:
+        """The producer heartbeat time 0x1017 (ms), or the configuration's when it is 0."""
+        ms = int(self.sdo.value(0x1017))
+        return ms * 1e-3 if ms > 0 else configured
 
     def heartbeat(self) -> Heartbeat:
         if not self.booted:

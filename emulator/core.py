@@ -15,7 +15,7 @@ from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
 from emulator.cia402_drive import Cia402Drive
 from emulator.drive import DriveModel
-from gateway.protocol.cia402 import CanopenSync, Cia402Command, NmtControl, SdoRequest
+from gateway.protocol.cia402 import CanopenSync, Cia402Command, MasterHeartbeat, NmtControl, SdoRequest
 
 
 class EmulatorCore:
@@ -61,6 +61,9 @@ class EmulatorCore:
             elif isinstance(msg, NmtControl):
                 for c in self.canopen.values():
                     out.extend(c.on_nmt(msg))
+            elif isinstance(msg, MasterHeartbeat):
+                for c in self.canopen.values():
+                    c.on_master_heartbeat(t)
             elif isinstance(msg, SdoRequest):
                 out.extend(self.canopen[msg.node].on_sdo(msg.payload))
         elif isinstance(msg, Sync):
@@ -75,12 +78,16 @@ class EmulatorCore:
         out: list = []
         for node, d in self.drives.items():
             out.extend(d.check_watchdog(t))
+            period = d.cfg.drive.heartbeat_period
             if self.canopen is not None:
-                self.canopen[node].follow_drive()  # a watchdog's fault shows in the statusword at once
+                c = self.canopen[node]
+                c.follow_drive()  # a watchdog's fault shows in the statusword at once
+                out.extend(c.check_master(t))
+                period = c.heartbeat_period(period)
             if t >= self._next_heartbeat[node]:
                 out.append(self.canopen[node].heartbeat() if self.canopen is not None
                            else Heartbeat(node, NmtState.OPERATIONAL))
-                self._next_heartbeat[node] = t + d.cfg.drive.heartbeat_period
+                self._next_heartbeat[node] = t + period
         return self.port.send(out, t)
 
     def start_enabled(self, axis: str, torque: float, t: float) -> None:

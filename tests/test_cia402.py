@@ -203,3 +203,24 @@ def test_the_service_flow_on_cia402_drives_parks_arms_follows_estops_and_resets(
     m.run(8.0, send)
     assert sup.state == MachineState.PARKED, sup.reason
     assert all(c.state is S.OPERATION_ENABLED for c in m.emulator.canopen.values())
+
+
+def test_a_drive_watching_the_gateway_s_heartbeat_faults_when_it_stops_before_its_command_watchdog():
+    """With the heartbeat consumer set (0x1016.1 = node 127, 30 ms; as `drives configure` writes
+    it, shorter here) and the command watchdog long, a gateway whose heartbeat stops (but whose
+    commands go on) ends in EMCY 0x8130 and a drive fault."""
+    import dataclasses
+
+    cfg = dataclasses.replace(CFG, heartbeat_period=0.01, axes={n: dataclasses.replace(
+        a, drive=dataclasses.replace(a.drive, command_timeout=5.0)) for n, a in CFG.axes.items()})
+    m = Machine(cfg)
+    for c in m.emulator.canopen.values():
+        c.sdo.values[(0x1016, 1)] = 0x7F << 16 | 30
+    m.gateway.enable(0.0)
+    m.run(1.0)
+    assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
+    m.gateway._next_heartbeat = float("inf")  # the gateway's heartbeat stops; its commands go on
+    m.run(1.2)
+    for name, a in m.gateway.axes.items():
+        assert a.state == AxisState.FAULT and "0x8130" in a.fault_reason, (name, a.fault_reason)
+        assert m.emulator.canopen[a.node].state is S.FAULT

@@ -52,6 +52,21 @@ class _Progress:
             click.echo("", err=True)
 
 
+def _check_drives(cfg, with_emulator: bool) -> None:
+    import logging
+
+    from gateway.commissioning.drives import CommissioningError, preflight
+
+    logging.getLogger("canopen").setLevel(logging.ERROR)
+    try:
+        problems = preflight(cfg, with_emulator)
+    except CommissioningError as exc:
+        fail_runtime(f"{exc} (--no-drive-check skips this check)")
+    if problems:
+        fail_runtime("the drives cannot run this configuration: " + "; ".join(problems)
+                     + " (lashgate drives check; --no-drive-check skips this check)")
+
+
 def _check_bus_budget(cfg) -> None:
     load = bus_load(cfg)
     if load.worst > cfg.bus.load_limit:
@@ -81,10 +96,12 @@ def _check_bus_budget(cfg) -> None:
               help="Run the built-in emulator in this process. Default: on for the virtual bus, off otherwise.")
 @click.option("--reset-faults", is_flag=True,
               help="Clear faults the drives report (e.g. a watchdog trip left by a killed session) before enabling.")
+@click.option("--drive-check/--no-drive-check", default=True, show_default=True,
+              help="CiA 402 drives: check each over SDO before starting (lashgate drives check).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")
 def run(config: str | None, duration: float | None, input_port: int | None, status_socket: str | None,
         log_max_bytes: int, log_path: Path | None, emulator: bool | None, reset_faults: bool,
-        as_json: bool) -> None:
+        drive_check: bool, as_json: bool) -> None:
     """Run the gateway in real time: enable every axis, follow the built-in motion cue, and
     print a per-axis summary (tracking error, peak torque, frames, late cycles).
 
@@ -102,6 +119,8 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
     if input_port is not None:
         cfg = dataclasses.replace(cfg, input=dataclasses.replace(cfg.input, port=input_port))
     with_emulator = cfg.bus.interface == "virtual" if emulator is None else emulator
+    if drive_check:
+        _check_drives(cfg, with_emulator)
     if cfg.input.port or cfg.input.source == "can":
         from gateway.cli.service import run_service
 

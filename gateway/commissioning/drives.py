@@ -194,3 +194,12 @@ def commissioning(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0)
             yield Commissioner(network, cfg, timeout)
         finally:
             network.disconnect()
+
+
+def preflight(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0) -> list[str]:
+    """Before a session on CiA 402 drives: every drive answers and can do what the axis needs.
+    The problems found, each naming the axis and the object (empty: go)."""
+    if not any(ax.drive.profile == "cia402" for ax in cfg.axes.values()):
+        return []
+    with commissioning(cfg, with_emulator, timeout) as c:
+        return [f"axis {name} (node {ax.node}): {p}" for name, ax in cfg.axes.items() for p in c.check(name).problems]
