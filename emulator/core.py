@@ -15,6 +15,7 @@ from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
 from emulator.cia402_drive import Cia402Drive
 from emulator.drive import DriveModel
+from emulator.odrive_drive import OdriveDrive
 from gateway.protocol.cia402 import CanopenSync, Cia402Command, MasterHeartbeat, NmtControl, SdoRequest
 
 
@@ -32,6 +33,10 @@ class EmulatorCore:
         # the CANopen face of each drive on the CiA 402 profile (None: the native protocol)
         self.canopen = ({n: Cia402Drive(d, d.cfg.drive.eds) for n, d in self.drives.items()}
                         if profiles == {"cia402"} else None)
+        # the CANSimple face of each drive on the ODrive profile (None: another protocol)
+        self.odrive = {n: OdriveDrive(d) for n, d in self.drives.items()} if profiles == {"odrive"} else None
+        periods = [o.estimate_period for o in (self.odrive or {}).values() if o.estimate_period]
+        self.tick_period = min([1.0 / cfg.cycle_hz] + periods)  # a drive with its own rate ticks at it
         for d in self.drives.values():  # compile the physics now (or load it from numba's cache), not in the first cycle
             d.advance(0, 0, self.h)
 
@@ -52,7 +57,11 @@ class EmulatorCore:
         self.advance_to(t)
         msg = self.port.receive(frame)
         out: list = []
-        if self.canopen is not None:
+        if self.odrive is not None:
+            node = getattr(msg, "node", None)
+            if node in self.odrive:
+                out.extend(self.odrive[node].on_message(msg, t))
+        elif self.canopen is not None:
             if isinstance(msg, CanopenSync):
                 for c in self.canopen.values():
                     out.extend(c.on_sync(t))
@@ -77,8 +86,16 @@ class EmulatorCore:
         self.advance_to(t)
         out: list = []
         for node, d in self.drives.items():
-            out.extend(d.check_watchdog(t))
+            emergencies = d.check_watchdog(t)
             period = d.cfg.drive.heartbeat_period
+            if self.odrive is not None:  # no EMCY on CANSimple: the heartbeat's axis error says it
+                o = self.odrive[node]
+                out.extend(o.on_tick(t))
+                if t >= self._next_heartbeat[node]:
+                    out.append(o.heartbeat())
+                    self._next_heartbeat[node] = t + period
+                continue
+            out.extend(emergencies)
             if self.canopen is not None:
                 c = self.canopen[node]
                 c.follow_drive()  # a watchdog's fault shows in the statusword at once
@@ -98,6 +115,14 @@ class EmulatorCore:
             self.canopen[self.by_name[axis].node].start_operation_enabled()
 
     def inject_fault(self, axis: str, code: ErrorCode, t: float) -> list[can.Message]:
-        """Latch a fault in one drive now; returns the EMCY frame it sends."""
+        """Latch a fault in one drive now; returns the EMCY frame it sends (an ODrive sends none: its
+        heartbeat's axis error says it)."""
         self.advance_to(t)
-        return self.port.send(self.by_name[axis].inject_fault(code), t)
+        drive = self.by_name[axis]
+        emergencies = drive.inject_fault(code)
+        if self.odrive is not None:
+            self.odrive[drive.node].follow_drive()
+            return []
+        if self.canopen is not None:
+            self.canopen[drive.node].follow_drive()
+        return self.port.send(emergencies, t)

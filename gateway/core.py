@@ -39,7 +39,8 @@ from gateway.protocol import (
 from gateway.protocol.echo import OwnFrames
 from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
-from gateway.fieldbus.links import link_for
+from gateway.fieldbus.links import LinkFault, link_for
+from gateway.protocol.profiles import profile
 
 
 class ReferenceSource(Protocol):
@@ -52,9 +53,10 @@ class GatewayCore:
         self.codec = codec or codec_for(cfg)
         self.references = references
         self.period = 1.0 / cfg.cycle_hz
-        self.axes = {
+        synchronous = all(profile(ax.drive.profile).synchronous for ax in cfg.axes.values())
+        self.axes = {  # feedback that answers SYNC is sampled once a cycle; other feedback is timed by arrival
             name: Axis(name, ax, make_controller(ax, self.period), self.codec.position_span(ax.node),
-                       self.codec.load_position_span(ax.node), self.period)
+                       self.codec.load_position_span(ax.node), self.period if synchronous else None)
             for name, ax in cfg.axes.items()
         }
         self.by_node = {a.node: a for a in self.axes.values()}
@@ -70,8 +72,10 @@ class GatewayCore:
         self.last_foreign_master: str | None = None
         # our SYNC and COMMAND frames of the last 64 cycles, so that an echo of one, even taken late
         # on a busy host, is not taken for another master
+        kinds = {m.name for m in self.codec.protocol.messages}
         master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
-                               [("SYNC", 0)] + [(self.link.command_kind, a.node) for a in self.axes.values()])
+                               ([("SYNC", 0)] if "SYNC" in kinds else [])
+                               + [(self.link.command_kind, a.node) for a in self.axes.values()])
         self._own = OwnFrames(master_ids, 64 * (len(self.axes) + 1))
 
     # -------------------------------------------------------------- requests
@@ -157,6 +161,9 @@ class GatewayCore:
         return out
 
     def _take(self, msg, frame: can.Message, t: float) -> list[can.Message]:
+        if isinstance(msg, LinkFault):
+            self.by_node[msg.node].fault(msg.reason)
+            return []
         if isinstance(msg, (DriveFeedback, LoadFeedback)):
             a = self.by_node[msg.node]
             if isinstance(msg, DriveFeedback):

@@ -47,7 +47,7 @@ class Machine:
         em = self.injector or self.emulator
         em = em if emulator_silent_after is None else Silenced(em, emulator_silent_after)
         self.runner.add(gw, period)
-        self.runner.add(em, period, phase=period / 2)
+        self.runner.add(em, self.emulator.tick_period, phase=period / 2)
         self.frames = []  # (t, sender index, frame)
         self.runner.trace = lambda t, sender, f: self.frames.append((t, sender, f))
 

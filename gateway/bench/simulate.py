@@ -75,7 +75,7 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
     period = 1.0 / cfg.cycle_hz
     runner = LockStep(link)
     gw_idx = runner.add(gateway, period)
-    runner.add(emulator, period, phase=period / 2)
+    runner.add(emulator, emulator.tick_period, phase=period / 2)
     rows: dict[str, list[tuple]] = {n: [] for n in gateway.axes}
 
     def record(idx: int, t: float) -> None:

@@ -156,6 +156,9 @@ def _check_profiles(cfg: MachineConfig, b: _Builder) -> None:
             b.fail(f"axis.{name}.node", f"expected a node from {nodes.start} to {nodes.stop - 1} on the "
                    f"{ax.drive.profile} profile, got {ax.node!r}")
             continue
+        if ax.encoder.load_counts_per_rev and not profile(ax.drive.profile).load_encoder:
+            b.fail(f"axis.{name}.encoder.load_counts_per_rev", f"the {ax.drive.profile} profile carries one encoder: "
+                   "expected 0 (no load encoder)")
         known.append((name, ax.drive.profile, ax.node))
     for problem in id_collisions(known):
         b.fail("axis", problem)

@@ -39,12 +39,14 @@ class BusLoad:
 
 def cycle_frames(cfg: MachineConfig) -> list[tuple[str, int, str]]:
     """The frames of one cycle: (message kind, node, axis name); SYNC has node 0 and no axis."""
-    frames = [("SYNC", 0, "")]
+    synchronous = any(profile(ax.drive.profile).synchronous for ax in cfg.axes.values())
+    frames = [("SYNC", 0, "")] if synchronous else []
     for name, ax in cfg.axes.items():
         p = profile(ax.drive.profile)
         frames.append((p.command, ax.node, name))
-        frames += [(kind, ax.node, name) for kind in p.feedback
-                   if kind != p.load_feedback or ax.encoder.load_counts_per_rev]
+        if p.synchronous:  # feedback at the drive's own rate is counted beside the cycle (bus_load)
+            frames += [(kind, ax.node, name) for kind in p.feedback
+                       if kind != p.load_feedback or ax.encoder.load_counts_per_rev]
     return frames
 
 
@@ -53,8 +55,13 @@ def bus_load(cfg: MachineConfig) -> BusLoad:
     kinds = [kind for kind, _, _ in cycle_frames(cfg)]
     worst = sum(frame_bits(dlc[k], True) for k in kinds)
     typical = sum(frame_bits(dlc[k], False) for k in kinds)
-    hb = frame_bits(dlc["GATEWAY_HEARTBEAT"]) / cfg.heartbeat_period + sum(
+    hb = (frame_bits(dlc["GATEWAY_HEARTBEAT"]) / cfg.heartbeat_period if "GATEWAY_HEARTBEAT" in dlc else 0.0) + sum(
         frame_bits(dlc["HEARTBEAT"]) / ax.drive.heartbeat_period for ax in cfg.axes.values())
+    for ax in cfg.axes.values():  # feedback a drive sends at its own rate
+        p = profile(ax.drive.profile)
+        if not p.synchronous:
+            rate = ax.drive.feedback_rate or cfg.cycle_hz
+            hb += sum(frame_bits(dlc[kind]) for kind in p.feedback) * rate
     if cfg.input.source == "can":  # the motion software's SETPOINT frames, at their own rate
         hb += len(cfg.axes) * frame_bits(dlc["SETPOINT"]) * cfg.input.can_rate
     return BusLoad(worst, typical, len(kinds), cfg.cycle_hz, cfg.bus.bitrate, hb)

@@ -19,11 +19,17 @@ The CiA 402 link (cyclic synchronous torque):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from gateway.protocol import DriveFeedback, DriveState, GatewayHeartbeat, LoadFeedback, Sync, TorqueCommand
 from gateway.protocol.cia402 import (
     SYNC_OVERFLOW, CanopenSync, Cia402Command, Cia402Motion, Cia402Status, MasterHeartbeat, NmtCommand, NmtControl,
 )
 from gateway.protocol.cia402 import states as s402
+from gateway.protocol.odrive import (
+    SUPPORTED_FIRMWARE, AxisState, ClearErrors, ControlMode, EncoderEstimates, InputMode, OdriveHeartbeat,
+    SetAxisState, SetControllerMode, SetInputTorque, Version, VersionRequest, error_words,
+)
 
 
 class NativeLink:
@@ -100,8 +106,100 @@ class Cia402Link:
         return out
 
 
+@dataclass
+class LinkFault:
+    """A drive the link cannot use (e.g. a firmware it does not support): its axis faults."""
+
+    node: int
+    reason: str
+
+
+_ODRIVE_STATE_RESEND = 10  # cycles between repeats of a state request the drive has not yet followed
+
+
+class OdriveLink:
+    """ODrive CANSimple (0.6.x). No SYNC: each encoder estimate is a FEEDBACK, counted by the
+    link (the drive sends no counter; the axes measure steps by their arrival times), with the
+    state of the drive's last heartbeat (closed loop control: Enabled; an error: Fault; any other:
+    Disabled). A COMMAND becomes Set_Input_Torque every cycle (it feeds the drive's watchdog),
+    and a Set_Axis_State when the drive is not yet where the axis wants it; a fault reset is
+    Clear_Errors. Before the first cycle: Get_Version (a firmware other than 0.6.x faults its axis
+    with the version in the reason) and Set_Controller_Mode (torque control, passthrough)."""
+
+    command_kind = "SET_INPUT_TORQUE"
+
+    def __init__(self, nodes: list[int]):
+        self.nodes = nodes
+        self.heartbeats: dict[int, OdriveHeartbeat] = {}
+        self.versions: dict[int, str] = {}
+        self._counts = {n: 0 for n in nodes}
+        self._requested: dict[int, tuple[AxisState, int]] = {}  # node -> (state asked, cycles since)
+        self.started = False
+
+    def state(self, node: int) -> DriveState:
+        hb = self.heartbeats.get(node)
+        if hb is None:
+            return DriveState.DISABLED
+        if hb.axis_error:
+            return DriveState.FAULT
+        return DriveState.ENABLED if hb.axis_state == AxisState.CLOSED_LOOP_CONTROL else DriveState.DISABLED
+
+    def incoming(self, msg, t: float) -> list:
+        if isinstance(msg, EncoderEstimates):
+            count = self._counts[msg.node] = (self._counts[msg.node] + 1) % 256
+            return [DriveFeedback(msg.node, msg.position, msg.velocity, self.state(msg.node), False, False, count)]
+        if isinstance(msg, OdriveHeartbeat):
+            before = self.heartbeats.get(msg.node)
+            self.heartbeats[msg.node] = msg
+            if msg.axis_error and (before is None or not before.axis_error):
+                return [LinkFault(msg.node, f"ODrive error 0x{msg.axis_error:08X} ({error_words(msg.axis_error)})")]
+            return []
+        if isinstance(msg, Version):
+            version = f"{msg.fw_major}.{msg.fw_minor}.{msg.fw_revision}"
+            self.versions[msg.node] = version
+            if (msg.fw_major, msg.fw_minor) != SUPPORTED_FIRMWARE:
+                return [LinkFault(msg.node, f"ODrive firmware {version} is not supported (lashgate speaks "
+                                            f"{SUPPORTED_FIRMWARE[0]}.{SUPPORTED_FIRMWARE[1]}.x CANSimple)")]
+            return []
+        if isinstance(msg, SetInputTorque):  # someone else's (or our echo): the master check
+            return [TorqueCommand(msg.node, msg.torque, False, False, 0)]
+        return []
+
+    def outgoing(self, msgs: list) -> list:
+        out: list = []
+        for m in msgs:
+            if isinstance(m, Sync):
+                if not self.started:
+                    self.started = True
+                    for n in self.nodes:
+                        out += [VersionRequest(n), SetControllerMode(n, ControlMode.TORQUE_CONTROL, InputMode.PASSTHROUGH)]
+            elif isinstance(m, TorqueCommand):
+                out += self._command(m)
+        return out
+
+    def _command(self, m: TorqueCommand) -> list:
+        out: list = []
+        state = self.state(m.node)
+        if m.fault_reset:
+            out.append(ClearErrors(m.node, 0))
+        want = AxisState.CLOSED_LOOP_CONTROL if m.enable and state != DriveState.FAULT else AxisState.IDLE
+        hb = self.heartbeats.get(m.node)
+        now = hb.axis_state if hb is not None else None
+        asked, since = self._requested.get(m.node, (None, 0))
+        if now != want and (asked != want or since >= _ODRIVE_STATE_RESEND):
+            out.append(SetAxisState(m.node, want))
+            self._requested[m.node] = (want, 0)
+        else:
+            self._requested[m.node] = (asked, since + 1)
+        torque = m.torque if m.enable and state == DriveState.ENABLED else 0.0
+        out.append(SetInputTorque(m.node, torque))
+        return out
+
+
 def link_for(cfg):
     names = {ax.drive.profile for ax in cfg.axes.values()}
     if names == {"cia402"}:
         return Cia402Link({ax.node: ax.encoder.load_counts_per_rev > 0 for ax in cfg.axes.values()})
+    if names == {"odrive"}:
+        return OdriveLink([ax.node for ax in cfg.axes.values()])
     return NativeLink()

@@ -17,10 +17,11 @@ from typing import Callable, Mapping
 
 import can
 
-from gateway.protocol.model import DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol, Signal
+from gateway.protocol.model import (
+    LOAD_ANGLE, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol, Signal,
+)
 from gateway.protocol.native import NATIVE, Message
 
-_INT32_SPAN = 1 << 32
 _FLOAT = struct.Struct("<f")
 
 
@@ -37,8 +38,13 @@ class Codec:
         self._ids: dict[int, tuple[str, int]] = {}  # every protocol ID: (message name, node)
         self._lengths: dict[int, int] = {}
         self._decoders: dict[int, tuple[str, int, Callable]] = {}  # configured IDs only
+        self._requests: dict[int, tuple[str, int, Callable]] = {}  # remote frames: the requests of an ID
         self._encoders: dict[tuple[type, int], tuple[int, int, Callable]] = {}
         for spec in protocol.messages:
+            if spec.remote:
+                for node in self.scalings if spec.per_node else [0]:
+                    self._bind_request(spec, node)
+                continue
             if not spec.per_node:
                 self._ids[protocol.frame_id(spec.ident, 0)] = (spec.name, 0)
                 self._lengths[protocol.frame_id(spec.ident, 0)] = spec.length
@@ -49,6 +55,13 @@ class Codec:
                 self._lengths[protocol.frame_id(spec.ident, node)] = spec.length
             for node, scaling in self.scalings.items():
                 self._bind(spec, node, scaling)
+
+    def _bind_request(self, spec: MessageSpec, node: int) -> None:
+        frame_id = self.protocol.frame_id(spec.ident, node)
+        label = f"{spec.name}_{node}" if spec.per_node else spec.name
+        args = (node,) if spec.per_node else ()
+        self._requests[frame_id] = (label, spec.length, lambda _data, _a=args, _c=spec.cls: _c(*_a))
+        self._encoders[(spec.cls, node)] = (frame_id, spec.length, None)
 
     def _bind(self, spec: MessageSpec, node: int, scaling: NodeScaling | None) -> None:
         frame_id = self.protocol.frame_id(spec.ident, node)
@@ -68,11 +81,19 @@ class Codec:
 
     # ------------------------------------------------------------------ spans
     def position_span(self, node: int) -> float:
-        """Output angle (rad) after which the 32-bit motor position wraps."""
-        return _INT32_SPAN * self._scaling(node).motor_rad_per_count
+        """Output angle (rad) after which the motor position wraps (0: it does not, e.g. a float)."""
+        return self._span(MOTOR_ANGLE) * self._scaling(node).motor_rad_per_count
 
     def load_position_span(self, node: int) -> float:
-        return _INT32_SPAN * self._scaling(node).load_rad_per_count
+        return self._span(LOAD_ANGLE) * self._scaling(node).load_rad_per_count
+
+    def _span(self, conversion) -> int:
+        """Counts after which a wrapping counter signal of this conversion wraps (0: none has it)."""
+        for spec in self.protocol.messages:
+            for s in spec.signals:
+                if s.conversion is conversion and conversion.wraps and not s.is_float:
+                    return 1 << s.length
+        return 0
 
     def _scaling(self, node: int) -> NodeScaling:
         try:
@@ -101,6 +122,9 @@ class Codec:
 
         Raises DecodeError for a frame with the protocol's ID but the wrong length, flags or values.
         """
+        if frame.is_remote_frame and not frame.is_extended_id and frame.arbitration_id in self._requests:
+            label, length, request = self._requests[frame.arbitration_id]
+            return request(None)
         entry = self._decoders.get(frame.arbitration_id)
         if entry is None or frame.is_extended_id:
             return None
@@ -122,6 +146,9 @@ class Codec:
                 raise EncodeError(f"not a {self.protocol.name} message: {msg!r}")
             raise EncodeError(f"{spec.name}: node {msg.node} is not configured")
         frame_id, length, encode = entry
+        if encode is None:  # a request: a remote frame asking for `length` bytes
+            return can.Message(arbitration_id=frame_id, is_remote_frame=True, is_extended_id=False,
+                               timestamp=timestamp, dlc=length)
         return can.Message(arbitration_id=frame_id, data=encode(msg), is_extended_id=False,
                            timestamp=timestamp, dlc=length)
 

@@ -40,11 +40,12 @@ def render(protocol: Protocol) -> str:
         lines.append("")
         comments.append(f'CM_ BO_ {frame_id} "{msg.comment}";')
 
-    for m in protocol.messages:
+    messages = [m for m in protocol.messages if not m.remote]  # requests are remote frames, not messages
+    for m in messages:
         if not m.per_node:
             emit(m, protocol.frame_id(m.ident, 0), m.name, m.sender, ",".join(drives))
     for n in nodes:
-        for m in protocol.messages:
+        for m in messages:
             if m.per_node:
                 sender = f"DRIVE{n}" if m.sender == "DRIVE" else m.sender
                 receiver = f"DRIVE{n}" if m.sender == "GATEWAY" else "GATEWAY"

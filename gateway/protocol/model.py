@@ -153,6 +153,7 @@ class MessageSpec:
     signals: tuple[Signal, ...]
     cls: type
     per_node: bool  # the class has a `node` field that the frame ID carries
+    remote: bool = False  # a request sent as a remote frame (no data, DLC = length)
 
     def signal(self, name: str) -> Signal:
         for s in self.signals:
@@ -161,10 +162,12 @@ class MessageSpec:
         raise KeyError(f"{self.name} has no signal {name!r}")
 
 
-def wire_message(name: str, ident: int, length: int, *, sender: str, comment: str):
+def wire_message(name: str, ident: int, length: int, *, sender: str, comment: str, remote: bool = False):
     """Class decorator: make the class a slotted dataclass and attach its MessageSpec as `WIRE`.
 
-    Every field but `node` must be declared with `signal(...)`, in the order of the signals.
+    Every field but `node` must be declared with `signal(...)`, in the order of the signals. A
+    `remote` message is a request sent as a remote frame: no signals, its DLC the length of the
+    answer it asks for (which has the same ID).
     """
     def wrap(cls: type) -> type:
         cls = dataclass(slots=True)(cls)
@@ -177,8 +180,10 @@ def wire_message(name: str, ident: int, length: int, *, sender: str, comment: st
             if sig is None:
                 raise TypeError(f"{cls.__name__}.{f.name}: a message field must be a signal(...)")
             signals.append(dataclasses.replace(sig, field=f.name))
+        if remote and signals:
+            raise TypeError(f"{name}: a remote request carries no signals")
         _check_layout(name, length, signals)
-        cls.WIRE = MessageSpec(name, ident, length, sender, comment, tuple(signals), cls, per_node)
+        cls.WIRE = MessageSpec(name, ident, length, sender, comment, tuple(signals), cls, per_node, remote)
         return cls
     return wrap
 
@@ -223,8 +228,8 @@ class Protocol:
 
     def frame_ids(self, node: int) -> dict[int, str]:
         """Every frame ID this protocol uses for one node (its per-node messages), with its name."""
-        return {self.frame_id(m.ident, node): f"{m.name}_{node}" for m in self.messages if m.per_node}
+        return {self.frame_id(m.ident, node): f"{m.name}_{node}" for m in self.messages if m.per_node and not m.remote}
 
     def shared_ids(self) -> dict[int, str]:
         """The frame IDs of the gateway-level messages, the same for every node."""
-        return {self.frame_id(m.ident, 0): m.name for m in self.messages if not m.per_node}
+        return {self.frame_id(m.ident, 0): m.name for m in self.messages if not m.per_node and not m.remote}

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from gateway.protocol.cia402.messages import CIA402
 from gateway.protocol.model import Protocol
 from gateway.protocol.native import NATIVE
+from gateway.protocol.odrive.messages import ODRIVE
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,8 @@ class Profile:
     command: str  # the message a cycle sends each drive
     feedback: tuple[str, ...]  # the messages each drive answers a SYNC with (the load's where it has one)
     load_feedback: str | None  # the one of them that exists only with a load encoder
+    synchronous: bool = True  # feedback answers the gateway's SYNC (else it comes at the drive's own rate)
+    load_encoder: bool = True  # the protocol can carry a load encoder
 
 
 PROFILES: dict[str, Profile] = {
@@ -32,6 +35,10 @@ PROFILES: dict[str, Profile] = {
         Profile("cia402", CIA402, "CANopen CiA 402 drives in cyclic synchronous torque: RPDO1 controlword and "
                                   "target torque, TPDO1 statusword and position, TPDO2 velocity and load encoder",
                 command="RPDO1", feedback=("TPDO1", "TPDO2"), load_feedback=None),
+        Profile("odrive", ODRIVE, "ODrive CANSimple (firmware 0.6.x): Set_Input_Torque, encoder estimates at the "
+                                  "drive's own rate, heartbeats; no SYNC",
+                command="SET_INPUT_TORQUE", feedback=("GET_ENCODER_ESTIMATES",), load_feedback=None,
+                synchronous=False, load_encoder=False),
     )
 }
 

@@ -39,7 +39,7 @@ class PacedRunner:
         self.failure: str | None = None
         self.lockstep = LockStep()
         self._gw = self.lockstep.add(core, period)
-        self.lockstep.add(emulator, period, phase=period / 2)
+        self.lockstep.add(emulator, getattr(emulator, "tick_period", period), phase=period / 2)
         self.lockstep.trace = self._trace
         self._wall0: float | None = None  # wall time at simulated time 0 (moves on after a stall)
         self._epoch = 0.0

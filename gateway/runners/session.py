@@ -85,7 +85,7 @@ def emulated(cfg: MachineConfig, with_emulator: bool):
     emu_stop = threading.Event()
     emu_bus = open_bus(cfg.bus)
     emulator = EmulatorCore(cfg)
-    thread = threading.Thread(target=RealTimeRunner(emulator, emu_bus, period).run, kwargs={"stop": emu_stop},
+    thread = threading.Thread(target=RealTimeRunner(emulator, emu_bus, emulator.tick_period).run, kwargs={"stop": emu_stop},
                               name="lashgate-emulator", daemon=True)
     thread.start()
     try:

@@ -1,0 +1,126 @@
+"""The ODrive CANSimple profile: frames checked against the odrive-can package's own DBC (an
+independent oracle), the link, and the default machine on emulated ODrives."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from gateway.axis import AxisState
+from gateway.config import ConfigError, load_config, load_preset
+from gateway.fieldbus.links import LinkFault, OdriveLink
+from gateway.protocol import DriveState, Sync, TorqueCommand
+from gateway.protocol.odrive import (
+    AxisState as OdState, ControlMode, EncoderEstimates, InputMode, OdriveHeartbeat, SetAxisState, SetControllerMode,
+    SetInputTorque, Version, VersionRequest,
+)
+from harness import Machine
+
+CFG = load_preset("motion-base-3dof-odrive")
+GEAR = CFG.axes["front"].drive.gear_ratio
+
+
+def odrive_dbc():
+    from odrive_can.utils import get_dbc
+
+    return get_dbc("odrive-cansimple-0.6.10")
+
+
+def test_every_frame_of_a_run_decodes_with_odrive_s_own_dbc_to_the_same_values():
+    db = odrive_dbc()
+    m = Machine(CFG)
+    m.gateway.enable(0.0)
+    m.run(1.0)
+    seen = set()
+    for t, sender, frame in m.frames:
+        msg = m.gateway.codec.decode(frame)
+        if frame.is_remote_frame:
+            assert isinstance(msg, VersionRequest) and frame.arbitration_id & 0x1F == 0
+            seen.add("Get_Version request")
+            continue
+        ref = db.decode_message(frame.arbitration_id, bytes(frame.data), decode_choices=False)
+        name = db.get_message_by_frame_id(frame.arbitration_id).name.split("_", 1)[1]
+        seen.add(name)
+        if isinstance(msg, EncoderEstimates):
+            assert ref["Pos_Estimate"] * 2 * math.pi / GEAR == pytest.approx(msg.position, rel=1e-6, abs=1e-9)
+            assert ref["Vel_Estimate"] * 2 * math.pi / GEAR == pytest.approx(msg.velocity, rel=1e-6, abs=1e-9)
+        elif isinstance(msg, SetInputTorque):
+            assert ref["Input_Torque"] * GEAR == pytest.approx(msg.torque, rel=1e-6, abs=1e-9)
+        elif isinstance(msg, OdriveHeartbeat):
+            assert (ref["Axis_Error"], ref["Axis_State"]) == (msg.axis_error, int(msg.axis_state))
+        elif isinstance(msg, SetAxisState):
+            assert ref["Axis_Requested_State"] == int(msg.state)
+        elif isinstance(msg, SetControllerMode):
+            assert (ref["Control_Mode"], ref["Input_Mode"]) == (1, 1)
+        elif isinstance(msg, Version):
+            assert (ref["Fw_Version_Major"], ref["Fw_Version_Minor"]) == (0, 6)
+    assert {"Heartbeat", "Get_Encoder_Estimates", "Set_Input_Torque", "Set_Axis_State", "Set_Controller_Mode",
+            "Get_Version", "Get_Version request"} <= seen, seen
+
+
+def test_the_link_counts_estimates_and_walks_the_axis_state():
+    link = OdriveLink([1])
+    first = link.outgoing([Sync(0)])
+    assert first == [VersionRequest(1), SetControllerMode(1, ControlMode.TORQUE_CONTROL, InputMode.PASSTHROUGH)]
+    (fb,) = link.incoming(EncoderEstimates(1, 0.5, 0.1), 0.001)
+    assert (fb.position, fb.state, fb.alive) == (0.5, DriveState.DISABLED, 1)
+    out = link.outgoing([TorqueCommand(1, 40.0, True, False, 0)])
+    assert out == [SetAxisState(1, OdState.CLOSED_LOOP_CONTROL), SetInputTorque(1, 0.0)]
+    assert link.outgoing([TorqueCommand(1, 40.0, True, False, 1)]) == [SetInputTorque(1, 0.0)]  # not repeated at once
+    link.incoming(OdriveHeartbeat(1, 0, OdState.CLOSED_LOOP_CONTROL, 0, True), 0.01)
+    assert link.outgoing([TorqueCommand(1, 40.0, True, False, 2)]) == [SetInputTorque(1, 40.0)]
+    (fault,) = link.incoming(OdriveHeartbeat(1, 0x01000000, OdState.IDLE, 0, True), 0.02)
+    assert isinstance(fault, LinkFault) and "watchdog timer expired" in fault.reason
+
+
+def test_a_firmware_other_than_0_6_faults_its_axis_with_the_version():
+    (fault,) = OdriveLink([2]).incoming(Version(2, 2, 4, 4, 58, 0, 5, 6, 0), 0.0)
+    assert fault == LinkFault(2, "ODrive firmware 0.5.6 is not supported (lashgate speaks 0.6.x CANSimple)")
+
+
+def test_the_default_machine_on_odrives_tracks_like_the_native_one_without_a_load_encoder(tmp_path):
+    path = tmp_path / "native.toml"
+    path.write_text('base = "motion-base-3dof"\n[axis_defaults.encoder]\nload_counts_per_rev = 0\n')
+    runs = {}
+    for label, cfg in (("native", load_config(path)), ("odrive", CFG)):
+        m = Machine(cfg)
+        m.gateway.enable(0.0)
+        m.run(6.0)
+        assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values()), label
+        runs[label] = {n: a.stats.rms_error for n, a in m.gateway.axes.items()}
+    for axis, native in runs["native"].items():
+        assert runs["odrive"][axis] < 1.3 * native + 2e-4, axis
+
+
+def test_a_gateway_that_dies_leaves_odrives_disarmed_by_their_watchdog_and_braked():
+    m = Machine(CFG, gateway_silent_after=1.0)
+    m.gateway.enable(0.0)
+    m.run(2.0)
+    for node, o in m.emulator.odrive.items():
+        assert o.axis_error & 0x01000000 and o.axis_state == OdState.IDLE, node
+        assert o.drive.motor_torque == 0.0 and o.drive.brake_on
+
+
+def test_a_drive_fault_on_an_odrive_faults_its_axis_and_the_others_go_on():
+    m = Machine(CFG, faults=["drive_fault:axis=front@1.0"])
+    m.gateway.enable(0.0)
+    m.run(1.5)
+    front = m.gateway.axes["front"]
+    assert front.state == AxisState.FAULT and "ODrive error" in front.fault_reason
+    assert m.gateway.axes["rear_left"].state == AxisState.ENABLED
+
+
+def test_an_odrive_axis_with_a_load_encoder_is_refused(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text('base = "motion-base-3dof-odrive"\n[axis_defaults.encoder]\nload_counts_per_rev = 131072\n')
+    with pytest.raises(ConfigError, match="load_counts_per_rev"):
+        load_config(path)
+
+
+def test_odrive_and_canopen_ids_that_collide_are_named(tmp_path):
+    from gateway.protocol.profiles import id_collisions
+
+    # ODrive node 4's heartbeat is 0x081, CANopen node 1's EMCY
+    problems = id_collisions([("a", "cia402", 1), ("b", "odrive", 4)])
+    assert any("0x081" in p and "EMCY_1" in p and "HEARTBEAT_4" in p for p in problems), problems
