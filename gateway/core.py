@@ -56,7 +56,8 @@ class GatewayCore:
         synchronous = all(profile(ax.drive.profile).synchronous for ax in cfg.axes.values())
         self.axes = {  # feedback that answers SYNC is sampled once a cycle; other feedback is timed by arrival
             name: Axis(name, ax, make_controller(ax, self.period), self.codec.position_span(ax.node),
-                       self.codec.load_position_span(ax.node), self.period if synchronous else None)
+                       self.codec.load_position_span(ax.node), self.period if synchronous else None,
+                       profile(ax.drive.profile).command_delay_cycles * self.period)
             for name, ax in cfg.axes.items()
         }
         self.by_node = {a.node: a for a in self.axes.values()}

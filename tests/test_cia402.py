@@ -224,3 +224,29 @@ def test_a_drive_watching_the_gateway_s_heartbeat_faults_when_it_stops_before_it
     for name, a in m.gateway.axes.items():
         assert a.state == AxisState.FAULT and "0x8130" in a.fault_reason, (name, a.fault_reason)
         assert m.emulator.canopen[a.node].state is S.FAULT
+
+
+def test_a_bench_scenario_on_cia402_drives_gives_the_native_figures_within_the_cycle_of_delay():
+    """ensica-balanced on both profiles: the RPDO's extra cycle and the per-mille torque quantum
+    move the figures a little, never the best compensator. The motor-side adaptations' play
+    estimates hang on crossing timing, and so their tracking moves more (here it improved: 0.74
+    against 1.21 mrad for torque_inverse_motor): for them only a bound is promised."""
+    import gateway.bench.scenarios  # noqa: F401  (registers the scenarios)
+    from gateway.bench.scenario import SCENARIOS
+    from gateway.bench.variants import bench_profile
+
+    results = {}
+    for profile in ("native", "cia402"):
+        with bench_profile(profile):
+            runs = SCENARIOS["ensica-balanced"].run(lambda text: None)["runs"]
+        results[profile] = {r["controller"]: r["metrics"] for r in runs if r["plant"] == "backlash"}
+    native, cia = results["native"], results["cia402"]
+    for controller, m in native.items():
+        if controller.endswith("_motor"):
+            assert cia[controller]["rms_error"] < 1.2 * m["rms_error"], controller
+        else:
+            assert cia[controller]["rms_error"] == pytest.approx(m["rms_error"], rel=0.15), controller
+        assert cia[controller]["shock_peak"] == pytest.approx(m["shock_peak"], rel=0.2), controller
+        assert cia[controller]["torque_rms"] == pytest.approx(m["torque_rms"], rel=0.03), controller
+    by_error = sorted(native, key=lambda c: native[c]["rms_error"])
+    assert by_error[0] == sorted(cia, key=lambda c: cia[c]["rms_error"])[0]

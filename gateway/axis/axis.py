@@ -71,7 +71,8 @@ def _tracked(name: str, doc: str) -> property:
 
 class Axis:
     def __init__(self, name: str, cfg: AxisConfig, controller: Controller,
-                 position_span: float = 0.0, load_position_span: float = 0.0, period: float | None = None):
+                 position_span: float = 0.0, load_position_span: float = 0.0, period: float | None = None,
+                 command_delay: float = 0.0):
         self.name, self.cfg, self.node = name, cfg, cfg.node
         self.period = period
         self.controller = controller
@@ -86,7 +87,7 @@ class Axis:
                                         cfg.watchdog.max_encoder_step, self.has_load_encoder)
         self.feedback.feedback_alive, self.feedback.load_alive = self.stats.feedback_alive, self.stats.load_alive
         self.cross_check = EncoderCrossCheck(self.model, cfg.drive, self.encoder_disagreement_limit,
-                                             cfg.watchdog.encoder_disagreement_time)
+                                             cfg.watchdog.encoder_disagreement_time, command_delay)
         self.reference = Reference()  # the reference the controller followed last cycle
         self.approach = 0.0  # offset from the commanded reference still to be closed (rad or rad/s)
         self.torque = 0.0

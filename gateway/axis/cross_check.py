@@ -17,8 +17,10 @@ from gateway.config.schema import AxisModelConfig, DriveConfig
 
 
 class EncoderCrossCheck:
-    def __init__(self, model: AxisModelConfig, drive: DriveConfig, limit: float, allowed_time: float):
+    def __init__(self, model: AxisModelConfig, drive: DriveConfig, limit: float, allowed_time: float,
+                 extra_delay: float = 0.0):
         self.model, self.drive = model, drive
+        self.tau = drive.delay + drive.lag + extra_delay  # the command to the shaft: dead time, lag, the bus's wait
         self.limit = limit  # rad the residual may reach
         self.allowed_time = allowed_time  # s it may exceed that
         self._twist0: float | None = None  # motor − load angle when the axis enabled
@@ -36,11 +38,11 @@ class EncoderCrossCheck:
     def update(self, torque: float, motor_velocity: float, motor_position: float, load_position: float | None,
                dt: float) -> str | None:
         """One enabled cycle (`torque`: last cycle's command); the reason to fault, or None."""
-        model, drive = self.model, self.drive
+        model = self.model
         acceleration = (motor_velocity - self._last_velocity) / dt if dt > 0.0 else 0.0
         self._last_velocity = motor_velocity
         applied = self._applied_torque
-        tau = drive.delay + drive.lag
+        tau = self.tau
         self._applied_torque += (torque - applied) * (1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0)
         if self._twist0 is None:
             if load_position is not None:

@@ -3,8 +3,43 @@
 from __future__ import annotations
 
 import dataclasses
+from contextlib import contextmanager
+from contextvars import ContextVar
 
-from gateway.config import AxisConfig, MachineConfig
+from gateway.config import AxisConfig, MachineConfig, load_preset
+
+# the drive profile the bench's machines speak (None: each preset's own); `lashgate bench --profile`
+BENCH_PROFILE: ContextVar[str | None] = ContextVar("bench_profile", default=None)
+
+
+@contextmanager
+def bench_profile(name: str | None):
+    token = BENCH_PROFILE.set(name)
+    try:
+        yield
+    finally:
+        BENCH_PROFILE.reset(token)
+
+
+def preset(name: str) -> MachineConfig:
+    """A preset for a scenario, on the bench's drive profile when one is set."""
+    cfg = load_preset(name)
+    profile = BENCH_PROFILE.get()
+    return cfg if profile is None else with_profile(cfg, profile)
+
+
+def with_profile(cfg: MachineConfig, profile: str) -> MachineConfig:
+    """Every axis' drive on this profile (a profile without a load encoder loses it)."""
+    from gateway.protocol.profiles import profile as lookup
+
+    p = lookup(profile)
+
+    def change(a: AxisConfig) -> AxisConfig:
+        a = dataclasses.replace(a, drive=dataclasses.replace(a.drive, profile=profile))
+        if not p.load_encoder:
+            a = dataclasses.replace(a, encoder=dataclasses.replace(a.encoder, load_counts_per_rev=0))
+        return a
+    return map_axes(cfg, change)
 
 
 def map_axes(cfg: MachineConfig, fn) -> MachineConfig:

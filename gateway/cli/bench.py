@@ -15,7 +15,11 @@ from gateway.cli.common import EXIT_OK, EXIT_USAGE, fail_runtime, table
 @click.option("--json", "as_json", is_flag=True, help="Print the full result as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True),
               help="Draw the scenario's figures to this PNG (needs the 'plot' extra: matplotlib).")
-def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: str | None) -> None:
+@click.option("--profile", type=click.Choice(["native", "cia402", "odrive"]), default=None,
+              help="Run every machine of the scenario on this drive profile (default: each preset's own; "
+                   "odrive has no load encoder).")
+def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: str | None,
+          profile: str | None) -> None:
     """Run SCENARIO in lock-step simulated time (deterministic: the same run gives the same JSON).
 
     Every run is scored on the backlash plant and on a zero-play twin with the same controller
@@ -41,7 +45,12 @@ def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: 
         except ImportError:
             click.echo("lashgate: --plot needs matplotlib: pip install 'lashgate[plot]'", err=True)
             sys.exit(EXIT_USAGE)
-    result = sc.run(lambda text: click.echo(f"{sc.name}: {text}", err=True))
+    from gateway.bench.variants import bench_profile
+
+    with bench_profile(profile):
+        result = sc.run(lambda text: click.echo(f"{sc.name}: {text}", err=True))
+    if profile:
+        result["profile"] = profile
     if as_json:
         click.echo(to_json(result))
     else:

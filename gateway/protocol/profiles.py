@@ -25,6 +25,7 @@ class Profile:
     load_feedback: str | None  # the one of them that exists only with a load encoder
     synchronous: bool = True  # feedback answers the gateway's SYNC (else it comes at the drive's own rate)
     load_encoder: bool = True  # the protocol can carry a load encoder
+    command_delay_cycles: int = 0  # cycles a command waits in the drive before it takes effect (CiA 402: the next SYNC)
 
 
 PROFILES: dict[str, Profile] = {
@@ -34,7 +35,7 @@ PROFILES: dict[str, Profile] = {
                 command="COMMAND", feedback=("FEEDBACK", "LOAD_FEEDBACK"), load_feedback="LOAD_FEEDBACK"),
         Profile("cia402", CIA402, "CANopen CiA 402 drives in cyclic synchronous torque: RPDO1 controlword and "
                                   "target torque, TPDO1 statusword and position, TPDO2 velocity and load encoder",
-                command="RPDO1", feedback=("TPDO1", "TPDO2"), load_feedback=None),
+                command="RPDO1", feedback=("TPDO1", "TPDO2"), load_feedback=None, command_delay_cycles=1),
         Profile("odrive", ODRIVE, "ODrive CANSimple (firmware 0.6.x): Set_Input_Torque, encoder estimates at the "
                                   "drive's own rate, heartbeats; no SYNC",
                 command="SET_INPUT_TORQUE", feedback=("GET_ENCODER_ESTIMATES",), load_feedback=None,

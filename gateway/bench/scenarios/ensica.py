@@ -14,8 +14,7 @@ import dataclasses
 from gateway.bench.compare import compare, metric
 from gateway.bench.plots import plot_runs
 from gateway.bench.scenario import scenario
-from gateway.bench.variants import map_axes, only_axis
-from gateway.config import load_preset
+from gateway.bench.variants import map_axes, only_axis, preset
 
 DURATION = 10.0
 START = 2.0  # after the fade-in
@@ -44,7 +43,7 @@ def position_controllers(cfg) -> dict:
 
 
 def balanced_axis():
-    return only_axis(load_preset("motion-base-3dof"), AXIS)
+    return only_axis(preset("motion-base-3dof"), AXIS)
 
 
 def with_balance(cfg, balance: float):

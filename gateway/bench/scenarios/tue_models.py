@@ -15,8 +15,7 @@ import numpy as np
 from gateway.bench.metrics import score
 from gateway.bench.scenario import scenario
 from gateway.bench.simulate import simulate, zero_play
-from gateway.bench.variants import with_shaft
-from gateway.config import load_preset
+from gateway.bench.variants import with_shaft, preset
 
 DURATION = 5.0
 DAMPINGS = {"low": 1.0, "high": 300.0}
@@ -24,7 +23,7 @@ MODELS = ("dead_zone", "physical")
 
 
 def _run(progress) -> dict:
-    base = load_preset("tue-dct-2006")
+    base = preset("tue-dct-2006")
     runs, traces, comparison = [], {}, []
     total, done = len(DAMPINGS) * len(MODELS) * 2, 0
     for level, cs in DAMPINGS.items():

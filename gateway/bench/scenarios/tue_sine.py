@@ -12,8 +12,8 @@ import dataclasses
 from gateway.bench.compare import compare, metric
 from gateway.bench.plots import plot_runs
 from gateway.bench.scenario import scenario
-from gateway.bench.variants import map_axes
-from gateway.config import CueConfig, LoadConfig, SineComponent, load_preset
+from gateway.bench.variants import map_axes, preset
+from gateway.config import CueConfig, LoadConfig, SineComponent
 
 DURATION = 8.0
 
@@ -22,7 +22,7 @@ def machine():
     """The report's plant without load steps, following the sine; the following-error watchdog is
     widened to 1 rad (the play alone is 0.1 rad, 5.7°)."""
     cue = CueConfig(kind="position", fade_in=1.0, sines=(SineComponent(amplitude=0.5, frequency=0.5),))
-    return map_axes(load_preset("tue-dct-2006"), lambda a: dataclasses.replace(
+    return map_axes(preset("tue-dct-2006"), lambda a: dataclasses.replace(
         a, cue=cue, load=LoadConfig(), watchdog=dataclasses.replace(a.watchdog, max_position_error=1.0)))
 
 

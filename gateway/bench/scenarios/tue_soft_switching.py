@@ -7,10 +7,11 @@ Tmax 300 N·m), `soft_switching_paper` the report's Tmin 0, Tmax = ks·α = 165 
 
 from __future__ import annotations
 
+from gateway.bench.variants import preset
+
 from gateway.bench.compare import compare, metric
 from gateway.bench.plots import plot_runs
 from gateway.bench.scenario import scenario
-from gateway.config import load_preset
 
 DURATION = 5.0
 CONTROLLERS = ("g_high", "g_low", "soft_switching", "soft_switching_paper")
@@ -18,7 +19,7 @@ SETTLED = 0.05  # rad/s: osc_p2p below this is "settled"
 
 
 def _run(progress) -> dict:
-    cfg = load_preset("tue-dct-2006")
+    cfg = preset("tue-dct-2006")
     runs, traces = compare(cfg, "motor", {n: cfg.controllers[n] for n in CONTROLLERS}, DURATION,
                            progress=progress, loaded=(1.0, 2.0))
     osc = {n: metric(runs, n, "osc_p2p") for n in CONTROLLERS}

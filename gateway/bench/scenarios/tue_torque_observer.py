@@ -11,15 +11,15 @@ import dataclasses
 from gateway.bench.compare import compare, metric
 from gateway.bench.plots import plot_runs
 from gateway.bench.scenario import scenario
-from gateway.bench.variants import map_axes, with_drive
-from gateway.config import TorqueStep, load_preset
+from gateway.bench.variants import map_axes, with_drive, preset
+from gateway.config import TorqueStep
 
 DURATION = 9.0
 CONTROLLERS = ("pi", "pi_observer")
 
 
 def machine():
-    cfg = with_drive(load_preset("tue-dct-2006"), delay=0.0006, lag=0.0008)
+    cfg = with_drive(preset("tue-dct-2006"), delay=0.0006, lag=0.0008)
     step = TorqueStep(torque=400.0, start=5.0, end=7.0)
     return map_axes(cfg, lambda a: dataclasses.replace(a, load=dataclasses.replace(a.load, steps=(step,))))
 
