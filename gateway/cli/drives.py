@@ -30,7 +30,8 @@ def drives() -> None:
 def _run(job: str, config, axes, emulator, timeout, as_json) -> None:
     import logging
 
-    from gateway.commissioning.drives import CommissioningError, commissioning
+    from gateway.commissioning.checks import CommissioningError
+    from gateway.runners.commissioning import commissioning
 
     logging.getLogger("canopen").setLevel(logging.ERROR)  # its warnings repeat what the error below says
     cfg = resolve_config(config)

@@ -55,7 +55,8 @@ class _Progress:
 def _check_drives(cfg, with_emulator: bool) -> None:
     import logging
 
-    from gateway.commissioning.drives import CommissioningError, preflight
+    from gateway.commissioning.checks import CommissioningError
+    from gateway.runners.commissioning import preflight
 
     logging.getLogger("canopen").setLevel(logging.ERROR)
     try:

@@ -1,6 +1,7 @@
 """Find, inspect, check and configure the CiA 402 drives of a machine over SDO and NMT.
 
-Blocking and off the cyclic path: it runs before a session starts, on a canopen Network. Every
+The I/O of commissioning: blocking and off the cyclic path, it runs before a session starts, on
+a canopen Network. What a drive's answers mean is judged in gateway.commissioning.checks. Every
 refusal names the drive (axis and node) and the object, and decodes SDO abort codes to words.
 """
 
@@ -8,48 +9,15 @@ from __future__ import annotations
 
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 
 import can
 import canopen
 from canopen.sdo import SdoArray, SdoRecord
 from canopen.sdo.exceptions import SdoAbortedError, SdoCommunicationError
 
-from gateway.commissioning.objects import COMMUNICATION, CST, CST_BIT, MAPPING
-from gateway.config import AxisConfig, MachineConfig
-
-
-class CommissioningError(RuntimeError):
-    """A drive that cannot be used as configured, with the reason."""
-
-
-def default_eds() -> str:
-    from emulator.cia402_drive import EMULATED_EDS
-
-    return str(EMULATED_EDS)
-
-
-def eds_of(ax: AxisConfig) -> str:
-    return ax.drive.eds or default_eds()
-
-
-def load_eds(name: str, ax: AxisConfig):
-    try:
-        return canopen.import_od(eds_of(ax), ax.node)
-    except FileNotFoundError:
-        raise CommissioningError(f"axis {name}: no EDS file {eds_of(ax)}") from None
-    except Exception as exc:  # noqa: BLE001: canopen raises many kinds for a malformed file
-        raise CommissioningError(f"axis {name}: the EDS {eds_of(ax)} cannot be read: {exc}") from None
-
-
-@dataclass
-class DriveReport:
-    axis: str
-    node: int
-    identity: dict = field(default_factory=dict)
-    facts: dict = field(default_factory=dict)
-    problems: list[str] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
+from gateway.commissioning.checks import CommissioningError, DriveReport, judge, load_eds
+from gateway.commissioning.objects import COMMUNICATION, CST, MAPPING
+from gateway.config import MachineConfig
 
 
 class Commissioner:
@@ -67,31 +35,26 @@ class Commissioner:
         return obj[sub] if isinstance(obj, (SdoRecord, SdoArray)) else obj
 
     def _read(self, name: str, index: int, sub: int = 0):
-        node = self.nodes[name]
-        try:
-            return self._variable(name, index, sub).raw
-        except KeyError:
-            raise CommissioningError(f"axis {name} (node {node.id}): its EDS has no object 0x{index:04X}.{sub}") from None
-        except SdoAbortedError as exc:
-            raise CommissioningError(f"axis {name} (node {node.id}): reading 0x{index:04X}.{sub} was refused: "
-                                     f"{exc}") from None
-        except SdoCommunicationError:
-            raise CommissioningError(f"axis {name} (node {node.id}): no answer to an SDO read of 0x{index:04X}.{sub} "
-                                     f"within {self.timeout:g} s (is the drive on the bus with node ID {node.id}?)") \
-                from None
+        return self._sdo(name, "read", index, sub, lambda var: var.raw)
 
     def _write(self, name: str, index: int, sub: int, value) -> None:
+        def write(var):
+            var.raw = value
+        self._sdo(name, f"write of {value!r} to", index, sub, write)
+
+    def _sdo(self, name: str, what: str, index: int, sub: int, action):
+        """One SDO transfer on an object, its failures told in words naming the drive and the object."""
         node = self.nodes[name]
+        where = f"axis {name} (node {node.id})"
         try:
-            self._variable(name, index, sub).raw = value
+            return action(self._variable(name, index, sub))
         except KeyError:
-            raise CommissioningError(f"axis {name} (node {node.id}): its EDS has no object 0x{index:04X}.{sub}") from None
+            raise CommissioningError(f"{where}: its EDS has no object 0x{index:04X}.{sub}") from None
         except SdoAbortedError as exc:
-            raise CommissioningError(f"axis {name} (node {node.id}): writing {value!r} to 0x{index:04X}.{sub} was "
-                                     f"refused: {exc}") from None
+            raise CommissioningError(f"{where}: the SDO {what} 0x{index:04X}.{sub} was refused: {exc}") from None
         except SdoCommunicationError:
-            raise CommissioningError(f"axis {name} (node {node.id}): no answer to an SDO write of 0x{index:04X}.{sub} "
-                                     f"within {self.timeout:g} s") from None
+            raise CommissioningError(f"{where}: no answer to an SDO {what} 0x{index:04X}.{sub} within "
+                                     f"{self.timeout:g} s (is the drive on the bus with node ID {node.id}?)") from None
 
     # ---------------------------------------------------------------- the jobs
     def scan(self, listen: float = 0.3) -> dict[int, str | None]:
@@ -114,36 +77,8 @@ class Commissioner:
 
     def check(self, name: str) -> DriveReport:
         """What stands between this drive and the configuration (problems), and what was taken from where."""
-        ax = self.cfg.axes[name]
         r = self.info(name)
-        od = self.nodes[name].object_dictionary
-        if r.identity["device_type"] & 0xFFFF != 402:
-            r.problems.append(f"0x1000 device type 0x{r.identity['device_type']:08X}: not a CiA 402 drive")
-        if not r.facts["supported_modes"] & CST_BIT:
-            r.problems.append(f"0x6502 supported drive modes 0x{r.facts['supported_modes']:08X}: bit 9, cyclic "
-                              "synchronous torque, is missing")
-        for mapping, entries in MAPPING.items():
-            bits = 0
-            for index, sub, size in entries:
-                var = od.get_variable(index, sub)
-                if var is None:
-                    r.problems.append(f"0x{mapping:04X}: the drive has no object 0x{index:04X}.{sub} to map")
-                    continue
-                if not getattr(var, "pdo_mappable", True):
-                    r.problems.append(f"0x{mapping:04X}: 0x{index:04X}.{sub} cannot be mapped to a PDO")
-                bits += size
-            if bits > 64:
-                r.problems.append(f"0x{mapping:04X}: the mapping needs {bits} bits, over a PDO's 64")
-        rated = r.facts["rated_torque_mNm"] * 1e-3 * ax.drive.gear_ratio
-        if rated and abs(rated - ax.drive.rated_torque) > 0.01 * ax.drive.rated_torque:
-            r.problems.append(f"0x6076 rated torque {r.facts['rated_torque_mNm']} mN·m at the motor is "
-                              f"{rated:g} N·m at the output through {ax.drive.gear_ratio:g}:1, but drive.rated_torque "
-                              f"is {ax.drive.rated_torque:g} N·m: correct one of them")
-        else:
-            r.notes.append(f"rated torque {ax.drive.rated_torque:g} N·m at the output (0x6076 agrees)")
-        if r.facts["encoder_increments"] != ax.encoder.motor_counts_per_rev:
-            r.problems.append(f"0x608F.1 encoder increments {r.facts['encoder_increments']}, but "
-                              f"encoder.motor_counts_per_rev is {ax.encoder.motor_counts_per_rev}")
+        judge(r, self.nodes[name].object_dictionary, self.cfg.axes[name])
         return r
 
     def configure(self, name: str) -> DriveReport:
