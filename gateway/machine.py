@@ -67,9 +67,14 @@ class Supervisor:
     def arm(self, t: float) -> None:
         if self.state != MachineState.PARKED:
             raise CommandRefused(f"arm needs the machine parked; it is {self.state.value}")
+        if self.input.exposed:
+            raise CommandRefused(f"the motion input listens on {self.input.cfg.host} with neither input.allow "
+                                 "(the motion PC's address) nor input.key_file: anyone on that network could "
+                                 "move the cabin")
         if not self.input.fresh(t):
+            refused = f" (last refused: {self.input.last_refused})" if self.input.last_refused else ""
             raise CommandRefused("arm needs a live motion input stream; no valid datagram within "
-                                 f"{self.input.cfg.timeout:g} s")
+                                 f"{self.input.cfg.timeout:g} s" + refused)
         self._to(MachineState.RUNNING, "armed", t)
 
     def park(self, t: float) -> None:
@@ -118,8 +123,12 @@ class Supervisor:
                 gw.enable(t)
                 self._to(MachineState.PARKING, "parking from where the cabin stands", t)
             return
-        if self.state == MachineState.RUNNING and not self.input.fresh(t):
+        if self.state == MachineState.RUNNING and self.input.interruption:
+            self._to(MachineState.PARKING, self.input.interruption, t)
+        elif self.state == MachineState.RUNNING and not self.input.fresh(t):
             self._to(MachineState.PARKING, f"motion input silent for more than {self.input.cfg.timeout:g} s", t)
+        self.input.interruption = None
+        self.input.locked = self.state == MachineState.RUNNING
         for n, ramp in self.ramps.items():
             m = self.motion[n]
             if self.state == MachineState.RUNNING:
@@ -161,8 +170,8 @@ class Supervisor:
 class SupervisedGateway:
     """The gateway core under the supervisor: one core for the runners (real time or lock-step)."""
 
-    def __init__(self, cfg):
-        self.input = SetpointInput(cfg)
+    def __init__(self, cfg, key: bytes | None = None):
+        self.input = SetpointInput(cfg, key)
         self.supervisor = Supervisor(cfg, self.input)
         self.gateway = GatewayCore(cfg, self.supervisor)
         self.supervisor.bind(self.gateway)

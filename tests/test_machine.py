@@ -128,9 +128,10 @@ def test_native_datagrams_decode_and_bad_ones_are_counted():
     assert not inp.on_datagram(b"\xff" * 3, 0.05)
     assert inp.dropped == {"stale": 1, "wrong_axis_count": 1, "not_finite": 1, "unsupported_version": 1,
                            "malformed": 1}
-    assert inp.on_datagram(encode_native([9.0, -9.0, 0.0], 4), 0.06)  # far outside: clipped, never beyond
-    m = CFG.axes["front"].motion
-    assert inp.targets["front"] == m.soft_max and inp.targets["rear_left"] == m.soft_min and inp.clipped == 2
+    before = dict(inp.targets)
+    assert not inp.on_datagram(encode_native([9.0, -9.0, 0.0], 4), 0.06)  # far outside: refused, never clipped
+    assert not inp.on_datagram(encode_native([1e30, 0.0, 0.0], 5), 0.07)
+    assert inp.dropped["out_of_range"] == 2 and inp.targets == before and "soft limits" in inp.last_refused
 
 
 def test_text_datagrams_as_flypt_and_simtools_send_them():
@@ -150,7 +151,7 @@ def test_text_datagrams_as_flypt_and_simtools_send_them():
 @given(st.binary(max_size=64))
 def test_any_datagram_is_taken_within_limits_or_counted(data):
     inp = SetpointInput(CFG)
-    taken = inp.on_datagram(data, 0.0)
+    taken = inp.on_datagram(data, 0.0, ("127.0.0.1", 5000))
     assert taken == (inp.accepted == 1) and taken != (inp.dropped_total == 1)
     if taken:
         for n, v in inp.targets.items():

@@ -47,6 +47,12 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
                + (f"; setpoints on udp {cfg.input.host}:{cfg.input.port}" if cfg.input.port else
                   "; setpoints from SETPOINT frames on the bus")
                + (f"; status socket {status_socket}" if status_socket else ""), err=True)
+    from gateway.motion.setpoint_input import exposed
+
+    if exposed(cfg.input, cfg.input.key_file is not None):
+        click.echo(f"lashgate: WARNING: the motion input listens on {cfg.input.host}:{cfg.input.port} with neither "
+                   "input.allow (the motion PC's address) nor input.key_file; datagrams from other hosts are "
+                   "refused and arming is refused until one is set", err=True)
     stop = threading.Event()
     started = time.monotonic()
     with stop_on_signals(stop):

@@ -387,6 +387,11 @@ class InputConfig:
     intensity: float = q("1", "scale applied to every target before the soft limits", default=1.0, ge=0.0, le=1.0)
     status_socket: str = q("", "Unix socket of the status and command interface ('' for none)",
                            default="/run/lashgate/lashgate.sock")
+    allow: tuple[str, ...] = q("", "the sender addresses datagrams are taken from (default: this host only)",
+                               default=("127.0.0.1", "::1"))
+    key_file: Optional[str] = q("", "a file (mode 0600) holding the shared key: every native datagram must then "
+                                    "carry its HMAC-SHA256 (version 2), and text datagrams are refused",
+                                default=None)
 
 
 @dataclass(frozen=True, kw_only=True)

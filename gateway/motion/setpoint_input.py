@@ -1,11 +1,17 @@
 """The motion software's stream of targets, checked and scaled. Sans-I/O: datagrams (or CAN
 SETPOINT messages) and times in.
 
-Every datagram is either taken or counted under the reason it was dropped (malformed,
-wrong_axis_count, not_finite, out_of_range, unsupported_version, stale). A taken target is
-scaled by the intensity about the park position and clipped to the soft limits (clips are
-counted); it never moves the cabin outside them. The stream is fresh while the last taken
-datagram is younger than the timeout.
+Every datagram is either taken or counted under the reason it was dropped (not_allowed,
+unauthenticated, malformed, wrong_axis_count, not_finite, out_of_range, unsupported_version,
+stale, other_source). A target outside its axis' soft limits is refused, never clipped into
+motion; a taken one is scaled by the intensity about the park position. The stream is fresh
+while the last taken datagram is younger than the timeout.
+
+Who may move the cabin: datagrams only from the allowed addresses (input.allow, default this
+host), and with a shared key (input.key_file) only signed ones with the right tag. One sender
+owns the stream: while the machine runs (`locked`), datagrams from another address are refused
+and a sequence restart is refused, and either is an `interruption` the supervisor parks on;
+while it does not run, a new sender or a restarted sequence simply starts a new stream.
 """
 
 from __future__ import annotations
@@ -21,9 +27,25 @@ def _newer(seq: int, last: int) -> bool:
     return 0 < (seq - last) % (1 << 32) < (1 << 31)
 
 
+RESTART_WINDOW = 64  # a sequence number this small, behind the last one, is the sender starting again
+LOOPBACK = frozenset({"127.0.0.1", "::1", "localhost"})
+
+
+def exposed(cfg, keyed: bool) -> bool:
+    """An input (InputConfig) bound beyond this host with neither an allow-list beyond it nor a key."""
+    return (cfg.port != 0 and cfg.source == "udp" and cfg.host not in LOOPBACK and not keyed
+            and frozenset(cfg.allow) <= LOOPBACK)
+
+
 class SetpointInput:
-    def __init__(self, cfg: MachineConfig):
+    def __init__(self, cfg: MachineConfig, key: bytes | None = None):
         self.cfg = cfg.input
+        self.key = key
+        self.allow = frozenset(cfg.input.allow)
+        self.owner: tuple | None = None  # the sender of the current stream
+        self.locked = False  # the machine runs on this stream: no other sender, no restart
+        self.interruption: str | None = None  # why the running stream was broken (the supervisor parks)
+        self.last_refused: str | None = None  # the last datagram refused, with its sender
         self.names = list(cfg.axes)
         self.motion = {n: a.motion for n, a in cfg.axes.items()}
         self.targets: dict[str, float] | None = None
@@ -36,22 +58,52 @@ class SetpointInput:
         self.clipped = 0
         self.dropped: Counter[str] = Counter()
 
-    def on_datagram(self, data: bytes, t: float) -> bool:
-        """A UDP datagram with every axis' target."""
+    @property
+    def exposed(self) -> bool:
+        """Listening beyond this host with nothing to tell the motion software from anyone else."""
+        return exposed(self.cfg, self.key is not None)
+
+    def _refuse(self, reason: str, source, detail: str = "") -> bool:
+        self.dropped[reason] += 1
+        self.last_refused = f"{reason}" + (f" from {source[0]}:{source[1]}" if source else "") + \
+            (f": {detail}" if detail else "")
+        return False
+
+    def on_datagram(self, data: bytes, t: float, source: tuple | None = None) -> bool:
+        """A UDP datagram with every axis' target, from `source` (address, port; None: unknown)."""
+        if source is not None and source[0] not in self.allow:
+            return self._refuse("not_allowed", source, f"not in input.allow ({', '.join(sorted(self.allow))})")
         try:
-            sp = decode(data, len(self.names), self.cfg.format)
+            sp = decode(data, len(self.names), self.cfg.format, self.key)
         except SetpointError as exc:
-            self.dropped[exc.reason] += 1
-            return False
-        if sp.sequence is not None:
-            if self.last_sequence is not None and not _newer(sp.sequence, self.last_sequence):
-                self.dropped["stale"] += 1
-                return False
-            self.last_sequence = sp.sequence
+            return self._refuse(exc.reason, source, str(exc))
+        host = source[0] if source is not None else None
+        if self.owner is not None and host != self.owner:
+            if self.locked:
+                self.interruption = f"datagrams from a second sender ({host}) while running on {self.owner}'s"
+                return self._refuse("other_source", source)
+            self.last_sequence = None  # parked: a new sender starts a new stream
+        if sp.sequence is not None and self.last_sequence is not None and not _newer(sp.sequence, self.last_sequence):
+            restart = sp.sequence < RESTART_WINDOW <= self.last_sequence
+            if restart and not self.locked:
+                self.last_sequence = None  # the motion software started again: a new stream
+            else:
+                if restart:
+                    self.interruption = "the motion software restarted its sequence numbers while running"
+                return self._refuse("stale", source, f"sequence {sp.sequence} after {self.last_sequence}")
+        values = []
         for name, value in zip(self.names, sp.targets):
             m = self.motion[name]
             if sp.kind == "text":
                 value = m.soft_min + (value + 1.0) * 0.5 * (m.soft_max - m.soft_min)
+            elif not m.soft_min <= value <= m.soft_max:
+                return self._refuse("out_of_range", source, f"{name} {value:+.4f} rad is outside its soft limits "
+                                    f"[{m.soft_min:g}, {m.soft_max:g}]")
+            values.append(value)
+        if sp.sequence is not None:
+            self.last_sequence = sp.sequence
+        self.owner = host
+        for name, value in zip(self.names, values):
             self._take(name, value, t)
         self.last_t = t
         self.accepted += 1
@@ -62,6 +114,9 @@ class SetpointInput:
         if not self._counters[name].take(counter):
             self.dropped["stale"] += 1
             return False
+        m = self.motion[name]
+        if not m.soft_min <= position <= m.soft_max:
+            return self._refuse("out_of_range", None, f"{name} {position:+.4f} rad is outside its soft limits")
         self._take(name, position, t)
         self.last_t = min(self._axis_t.values()) if len(self._axis_t) == len(self.names) else None
         self.accepted += 1

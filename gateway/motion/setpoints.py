@@ -10,6 +10,10 @@ Native datagram, version 1 (little-endian, 12 + 4·n bytes):
     8       4     sequence number (u32, increasing; wraps)
     12      4·n   targets, float32, rad at the load side relative to the axis' zero
 
+Native datagram, version 2: version 1's fields with version = 2, followed by a 16-byte tag, the
+first 16 bytes of HMAC-SHA256(key, every byte before the tag). A gateway with a shared key
+(input.key_file) takes only these, and only with the right tag.
+
 Text form (what FlyPT Mover and SimTools can be set to send): ASCII numbers, one per axis in
 the config's order, separated by commas, semicolons, spaces or tabs, optionally labelled
 (`A1=0.25`), ended by CR/LF or nothing. Each is the fraction of the axis' stroke in [−1, 1]
@@ -19,6 +23,8 @@ in arrival order.
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import math
 import re
 import struct
@@ -26,6 +32,8 @@ from dataclasses import dataclass
 
 MAGIC = b"LGSP"
 VERSION = 1
+SIGNED_VERSION = 2
+TAG = 16  # bytes of HMAC-SHA256 a signed datagram carries
 HEADER = struct.Struct("<4sBBHI")
 MAX_AXES = 6
 MAX_TEXT = 512
@@ -47,26 +55,47 @@ class Setpoint:
     kind: str  # "native" or "text"
 
 
-def encode_native(targets, sequence: int) -> bytes:
-    """The native datagram (for senders and tests)."""
-    return HEADER.pack(MAGIC, VERSION, len(targets), 0, sequence & 0xFFFFFFFF) + struct.pack(
+def encode_native(targets, sequence: int, key: bytes | None = None) -> bytes:
+    """The native datagram (for senders and tests); signed (version 2) with a key."""
+    version = VERSION if key is None else SIGNED_VERSION
+    body = HEADER.pack(MAGIC, version, len(targets), 0, sequence & 0xFFFFFFFF) + struct.pack(
         f"<{len(targets)}f", *targets)
+    return body if key is None else body + tag(key, body)
 
 
-def decode(data: bytes, axes: int, fmt: str = "auto") -> Setpoint:
+def tag(key: bytes, body: bytes) -> bytes:
+    return hmac.new(key, body, hashlib.sha256).digest()[:TAG]
+
+
+def decode(data: bytes, axes: int, fmt: str = "auto", key: bytes | None = None) -> Setpoint:
+    """The setpoint of a datagram; with a key only a signed native datagram with the right tag."""
     if fmt == "native" or (fmt == "auto" and data[:4] == MAGIC):
+        if key is not None:
+            return _native(_verified(data, key), axes, SIGNED_VERSION)
         return _native(data, axes)
+    if key is not None:
+        raise SetpointError("unauthenticated", "a text datagram carries no tag, and this input has a shared key")
     return _text(data, axes)
 
 
-def _native(data: bytes, axes: int) -> Setpoint:
+def _verified(data: bytes, key: bytes) -> bytes:
+    if len(data) < HEADER.size + TAG or data[4] != SIGNED_VERSION:
+        raise SetpointError("unauthenticated", "not a signed datagram (version 2), and this input has a shared key")
+    body, got = data[:-TAG], data[-TAG:]
+    if not hmac.compare_digest(tag(key, body), got):
+        raise SetpointError("unauthenticated", "the tag does not match: another key, or a changed datagram")
+    return body
+
+
+def _native(data: bytes, axes: int, expected: int = VERSION) -> Setpoint:
     if len(data) < HEADER.size:
         raise SetpointError("malformed", f"{len(data)} bytes, shorter than the {HEADER.size}-byte header")
     magic, version, n, _flags, seq = HEADER.unpack_from(data)
     if magic != MAGIC:
         raise SetpointError("malformed", "not a lashgate datagram (magic)")
-    if version != VERSION:
-        raise SetpointError("unsupported_version", f"version {version}, this gateway speaks {VERSION}")
+    if version != expected:
+        raise SetpointError("unsupported_version", f"version {version}, this gateway speaks {expected}"
+                            + (" (2 is a signed datagram: give the gateway input.key_file)" if version == 2 else ""))
     if n != axes:
         raise SetpointError("wrong_axis_count", f"{n} axes, the machine has {axes}")
     if len(data) != HEADER.size + 4 * n:

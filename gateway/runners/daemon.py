@@ -23,7 +23,7 @@ from gateway.runners.realtime import RealTimeRunner
 from gateway.runners.sd_notify import Notifier
 from gateway.runners.lifecycle import Result, run_lifecycle
 from gateway.runners.session import open_log
-from gateway.runners.udp_input import UdpListener
+from gateway.runners.udp_input import UdpListener, load_key
 
 PARK_TIMEOUT_MAX = 30.0  # s: the longest a stop waits for the cabin to park
 
@@ -42,7 +42,8 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
                log_path: Path | None = None, log_max_bytes: int = 0, stop: threading.Event | None = None,
                progress: Callable[[float, SupervisedGateway], None] | None = None) -> DaemonResult:
     stop = stop or threading.Event()
-    core = SupervisedGateway(cfg)
+    key = load_key(cfg.input.key_file) if cfg.input.key_file else None
+    core = SupervisedGateway(cfg, key)
     sup = core.supervisor
     notifier = Notifier()
     with ExitStack() as stack:

@@ -30,7 +30,7 @@ class UdpListener:
         n = 0
         while n < MAX_PER_POLL:
             try:
-                data = self.sock.recv(MAX_DATAGRAM + 1)
+                data, source = self.sock.recvfrom(MAX_DATAGRAM + 1)
             except (BlockingIOError, InterruptedError):
                 break
             except OSError:
@@ -40,8 +40,27 @@ class UdpListener:
                 self.oversize += 1
                 sink.dropped["malformed"] += 1
                 continue
-            sink.on_datagram(data, t)
+            sink.on_datagram(data, t, source[:2])
         return n
 
     def close(self) -> None:
         self.sock.close()
+
+
+def load_key(path: str) -> bytes:
+    """The shared key of input.key_file: readable by its owner only (mode 0600), not empty."""
+    import os
+    import stat
+
+    try:
+        st = os.stat(path)
+        with open(path, "rb") as fh:
+            key = fh.read().strip()
+    except OSError as exc:
+        raise UdpInputError(f"input.key_file {path}: {exc.strerror}") from None
+    if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise UdpInputError(f"input.key_file {path}: readable by others (mode {stat.S_IMODE(st.st_mode):04o}); "
+                            f"chmod 600 {path}")
+    if len(key) < 16:
+        raise UdpInputError(f"input.key_file {path}: {len(key)} bytes; a key needs at least 16")
+    return key
