@@ -180,3 +180,14 @@ def test_a_key_file_others_can_read_is_refused_in_one_line(tmp_path):
     proc = service(tmp_path, 47023, f'key_file = "{key_file}"\n')
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1 and "chmod 600" in err and "Traceback" not in err, err
+
+
+def test_a_built_in_cue_beyond_the_soft_limits_is_refused_by_the_config_check(tmp_path):
+    from gateway.config import ConfigError
+
+    path = tmp_path / "m.toml"
+    path.write_text('base = "motion-base-3dof"\n[axis.front.motion]\nsoft_min = -0.15\nsoft_max = 0.15\n')
+    with pytest.raises(ConfigError, match=r"axis.front.cue.*-0.169"):
+        load_config(path)
+    for name in ("motion-base-3dof", "ensica-bench", "motion-base-3dof-cia402", "motion-base-3dof-odrive"):
+        load_preset(name)  # every preset's cue fits its limits

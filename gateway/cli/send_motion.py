@@ -29,6 +29,16 @@ def send_motion(config: str | None, target: str | None, rate: float, duration: f
 
     cfg = resolve_config(config)
     host, port = cfg.input.host, cfg.input.port
+    key = None
+    if cfg.input.key_file:  # the gateway takes only signed datagrams: sign with the same key
+        from gateway.runners.udp_input import UdpInputError, load_key
+
+        try:
+            key = load_key(cfg.input.key_file)
+        except UdpInputError as exc:
+            fail_runtime(str(exc))
+        if fmt == "text":
+            fail_runtime("input.key_file is set: text datagrams carry no tag; use --format native")
     if target:
         host, _, p = target.rpartition(":")
         try:
@@ -48,7 +58,7 @@ def send_motion(config: str | None, target: str | None, rate: float, duration: f
             t = time.monotonic() - t0
             positions = [cue.reference(n, t).position for n in names]
             if fmt == "native":
-                data = encode_native(positions, seq)
+                data = encode_native(positions, seq, key)
             else:
                 fractions = []
                 for n, x in zip(names, positions):

@@ -143,6 +143,13 @@ class _Builder:
         return value
 
 
+def cue_extent(cue) -> tuple[float, float]:
+    """Bounds of a position cue: offset + Σ a·(sin(ωt + φ) − sin φ), faded in from zero."""
+    low = sum(s.amplitude * (-1.0 - math.sin(s.phase)) for s in cue.sines)
+    high = sum(s.amplitude * (1.0 - math.sin(s.phase)) for s in cue.sines)
+    return cue.offset + min(low, 0.0), cue.offset + max(high, 0.0)
+
+
 def _check_profiles(cfg: MachineConfig, b: _Builder) -> None:
     """Each axis' drive profile exists, addresses its node, and no two give a frame ID two meanings."""
     known = []
@@ -205,6 +212,11 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
             b.fail(f"{k}.motion.soft_min", f"expected inside the end stop at {stops.min:g} rad, got {ax.motion.soft_min!r}")
         if stops.max is not None and ax.motion.soft_max >= stops.max:
             b.fail(f"{k}.motion.soft_max", f"expected inside the end stop at {stops.max:g} rad, got {ax.motion.soft_max!r}")
+        if ax.cue.kind == "position" and ax.cue.sines:
+            low, high = cue_extent(ax.cue)
+            if low < ax.motion.soft_min or high > ax.motion.soft_max:
+                b.fail(f"{k}.cue", f"the built-in cue can reach {low:+.3f} .. {high:+.3f} rad, outside the soft "
+                       f"limits [{ax.motion.soft_min:g}, {ax.motion.soft_max:g}]: lower its amplitudes or offset")
         _check_controller(ax.controller, f"{k}.controller", b)
         adaptation = getattr(ax.controller, "adaptation", None)
         if adaptation is not None and adaptation.sensor == "load" and not ax.encoder.load_counts_per_rev:
