@@ -129,7 +129,10 @@ class Cia402Drive:
             if self.state is s402.Cia402State.OPERATION_ENABLED:
                 out += d.command_torque(t, torque if self.torque_mode else 0.0)
             elif self.state is s402.Cia402State.QUICK_STOP_ACTIVE:
-                out += d.command_torque(t, 0.0)  # torque mode's quick stop: torque to zero
+                # CST's quick stop: zero torque at once, then (0x605A = 2) power off, switch on disabled
+                d.command_torque(t, 0.0)
+                d.power_off()
+                self.state = s402.Cia402State.SWITCH_ON_DISABLED
             self.follow_drive()
         fb = d.feedback(t)
         motor = fb[0]

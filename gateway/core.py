@@ -109,7 +109,13 @@ class GatewayCore:
         commands = [TorqueCommand(a.node, 0.0, False, False, a.next_alive()) for a in self.axes.values()]
         return [self.codec.encode(m, t) for m in self.link.outgoing(commands)]
 
+    def estop(self) -> None:
+        """Every axis disabled at once; a profile that has one sends its quick stop (CiA 402)."""
+        self.link.quick_stop = True
+        self.disable()
+
     def reset(self) -> None:
+        self.link.quick_stop = False
         for a in self.axes.values():
             a.request_reset()
 

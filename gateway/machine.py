@@ -86,7 +86,7 @@ class Supervisor:
             self._to(MachineState.PARKING, "park requested", t)
 
     def estop(self, t: float) -> None:
-        self.gateway.disable()
+        self.gateway.estop()
         self._to(MachineState.ESTOP, "e-stop", t)
 
     def stop(self, t: float, reason: str = "stopping") -> None:

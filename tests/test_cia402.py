@@ -250,3 +250,22 @@ def test_a_bench_scenario_on_cia402_drives_gives_the_native_figures_within_the_c
         assert cia[controller]["torque_rms"] == pytest.approx(m["torque_rms"], rel=0.03), controller
     by_error = sorted(native, key=lambda c: native[c]["rms_error"])
     assert by_error[0] == sorted(cia, key=lambda c: cia[c]["rms_error"])[0]
+
+
+def test_an_e_stop_on_cia402_is_the_controlword_s_quick_stop_and_ends_powered_off():
+    from gateway.machine import MachineState
+    from tests.test_machine import Sender
+
+    m = Machine(CFG, supervised=True)
+    send = Sender(m)
+    m.run(1.5, send)
+    sup = m.supervised.supervisor
+    sup.arm(m.runner.t)
+    m.run(3.0, send)
+    t0 = m.runner.t
+    sup.estop(t0)
+    m.run(t0 + 0.05, send)
+    words = [msg.controlword for t, msg in m.decoded(since=t0, sender=0) if isinstance(msg, Cia402Command)]
+    assert s402.Command.QUICK_STOP.value in words and all(w & 0x0F != 0x0F for w in words[3:])
+    assert all(c.state is S.SWITCH_ON_DISABLED and c.drive.motor_torque == 0.0 for c in m.emulator.canopen.values())
+    assert sup.state == MachineState.ESTOP

@@ -34,6 +34,7 @@ from gateway.protocol.odrive import (
 
 class NativeLink:
     command_kind = "COMMAND"
+    quick_stop = False  # an e-stop: native drives take Enable=0, which already cuts at once
 
     def incoming(self, msg, t: float) -> list:
         return [msg]
@@ -48,6 +49,7 @@ _DRIVE_STATE = {s402.Cia402State.OPERATION_ENABLED: DriveState.ENABLED, s402.Cia
 
 class Cia402Link:
     command_kind = "RPDO1"
+    quick_stop = False  # an e-stop: the controlword's quick stop, until a reset
 
     def __init__(self, load_encoders: dict[int, bool]):
         self.load_encoders = load_encoders  # node -> has a load encoder
@@ -96,7 +98,7 @@ class Cia402Link:
                 self.cycles += 1
             elif isinstance(m, TorqueCommand):
                 state = self.states.get(m.node)
-                word = s402.controlword_for(state, m.enable, m.fault_reset)
+                word = s402.controlword_for(state, m.enable, m.fault_reset, self.quick_stop)
                 torque = m.torque if m.enable and state is s402.Cia402State.OPERATION_ENABLED else 0.0
                 out.append(Cia402Command(m.node, word, torque))
             elif isinstance(m, GatewayHeartbeat):
@@ -127,6 +129,7 @@ class OdriveLink:
     with the version in the reason) and Set_Controller_Mode (torque control, passthrough)."""
 
     command_kind = "SET_INPUT_TORQUE"
+    quick_stop = False  # an e-stop: idle and zero torque, as for Enable=0
 
     def __init__(self, nodes: list[int]):
         self.nodes = nodes

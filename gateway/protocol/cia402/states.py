@@ -133,8 +133,8 @@ def controlword_for(state: Cia402State | None, enable: bool, fault_reset: bool, 
     """The controlword that moves a drive in `state` towards what the axis asks."""
     if state in FAULTED or state is None or state is S.NOT_READY_TO_SWITCH_ON:
         return Command.FAULT_RESET.value if fault_reset and state is S.FAULT else Command.DISABLE_VOLTAGE.value
-    if quick_stop and state is S.OPERATION_ENABLED:
-        return Command.QUICK_STOP.value
+    if quick_stop:  # an e-stop: quick stop from operation enabled, then held off until a reset
+        return Command.QUICK_STOP.value if state is S.OPERATION_ENABLED else Command.DISABLE_VOLTAGE.value
     if not enable:  # power off: shutdown (8) from operation enabled, leave a quick stop by 12
         if state in (S.QUICK_STOP_ACTIVE, S.SWITCH_ON_DISABLED):
             return Command.DISABLE_VOLTAGE.value
