@@ -92,7 +92,7 @@ def test_config_check_cli_exit_codes(tmp_path):
     assert bad.exit_code == 2
     assert "axis.front.controller.loop.kp" in bad.output
     over = runner.invoke(main, ["config", "check", "--json", str(write(tmp_path, PRESET.replace("cycle_hz = 500.0", "cycle_hz = 1000.0")))])
-    assert over.exit_code == 1 and "exceeds bus.load_limit" in over.output
+    assert over.exit_code == 2 and "exceeds bus.load_limit" in over.output  # a config error, as in run
     missing = runner.invoke(main, ["run", "--config", "no-such-machine"])
     assert missing.exit_code == 2 and "not a preset" in missing.output
 
@@ -112,4 +112,4 @@ def test_busload_shows_the_frames_of_a_cycle_and_the_rate_that_fits(tmp_path):
     assert round(doc["load_worst"] * 100, 1) == 53.8 and round(doc["max_cycle_hz_within_limit"]) == 652
     over = runner.invoke(main, ["busload", "--config", str(write(tmp_path, PRESET.replace(
         "cycle_hz = 500.0", "cycle_hz = 1000.0")))])
-    assert over.exit_code == 1 and "OVER the limit" in over.output
+    assert over.exit_code == 2 and "OVER the limit" in over.output

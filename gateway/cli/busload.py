@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, resolve_config, table
+from gateway.cli.common import EXIT_OK, EXIT_USAGE, config_option, resolve_config, table
 from gateway.fieldbus.bus_load import bus_load, cycle_frames, message_lengths
 from gateway.protocol.frames import frame_bits
 
@@ -48,4 +48,4 @@ def busload(config: str | None, as_json: bool) -> None:
         click.echo(f"at {cfg.cycle_hz:g} Hz: {load.worst * 100:.1f} % worst case, {load.typical * 100:.1f} % typical "
                    f"(limit {limit * 100:.0f} %); fits up to {load.max_rate(limit):.0f} Hz"
                    + ("" if doc["fits"] else f": OVER the limit, lower cycle_hz to {load.max_rate(limit):.0f} Hz"))
-    sys.exit(EXIT_OK if doc["fits"] else EXIT_FAILURE)
+    sys.exit(EXIT_OK if doc["fits"] else EXIT_USAGE)  # a configuration error, as in run

@@ -105,3 +105,20 @@ def frames_for(bus, duration: float, stop: threading.Event):
     t0 = time.monotonic()
     while not stop.is_set() and (not duration or time.monotonic() - t0 < duration):
         yield bus.recv(timeout=0.05)
+
+
+def recording(file) -> list:
+    """Every frame of a recording python-can can read (.log, .asc, .blf, .csv, ...), or a one-line
+    runtime failure naming the file (an empty, truncated or foreign file is not a traceback)."""
+    import struct
+
+    import can
+
+    errors: tuple = (OSError, ValueError, NotImplementedError, EOFError, struct.error, UnicodeDecodeError)
+    blf_error = getattr(getattr(can.io, "blf", None), "BLFParseError", None)
+    if blf_error is not None:
+        errors += (blf_error,)
+    try:
+        return list(can.LogReader(str(file)))
+    except errors as exc:
+        fail_runtime(f"cannot read {file}: {exc or type(exc).__name__} (not a recording python-can reads?)")

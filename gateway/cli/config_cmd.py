@@ -8,7 +8,7 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, resolve_config, table
+from gateway.cli.common import EXIT_OK, EXIT_USAGE, resolve_config, table
 from gateway.fieldbus.bus_load import bus_load
 
 
@@ -46,15 +46,39 @@ def schema(section: str | None, as_json: bool) -> None:
         click.echo(f"  {k.name}: {k.doc} [{detail}]")
 
 
+@config.command("show", short_help="Print a preset's file, to start a machine file from.")
+@click.argument("preset", metavar="PRESET")
+def show(preset: str) -> None:
+    """Print PRESET's TOML (e.g. `lashgate config show motion-base-3dof > my-machine.toml`).
+    A file that begins with `base = "PRESET"` needs only the keys it changes."""
+    from gateway.resources import preset_names, preset_path
+
+    path = preset_path(preset)
+    if not path.is_file():
+        click.echo(f"lashgate: no preset {preset!r} (presets: {', '.join(preset_names())})", err=True)
+        sys.exit(EXIT_USAGE)
+    click.echo(path.read_text(encoding="utf-8"), nl=False)
+    sys.exit(EXIT_OK)
+
+
 @config.command("check", short_help="Validate a configuration and print what it describes.")
-@click.argument("file", metavar="FILE|PRESET")
+@click.argument("file", metavar="FILE|PRESET", required=False)
+@click.option("--config", "-c", "config_file", metavar="FILE|PRESET", default=None,
+              help="The configuration (the same as the argument; every other command takes it so).")
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
-def check(file: str, as_json: bool) -> None:
+def check(file: str | None, config_file: str | None, as_json: bool) -> None:
     """Validate FILE and print what it describes: axes, play, resonances and the bus load.
 
     Exits 2 with the file, key and expectation on an invalid config, 1 if the worst-case bus
     load exceeds the configured bus.load_limit.
     """
+    if file and config_file and file != config_file:
+        click.echo("lashgate: config check: give the configuration once (FILE or --config)", err=True)
+        sys.exit(EXIT_USAGE)
+    file = file or config_file
+    if not file:
+        click.echo("lashgate: config check: name a FILE or PRESET (or --config)", err=True)
+        sys.exit(EXIT_USAGE)
     cfg = resolve_config(file)
     load = bus_load(cfg)
     axes = {}
@@ -93,4 +117,4 @@ def check(file: str, as_json: bool) -> None:
         click.echo(f"{file}: bus load {load.worst * 100:.1f} % exceeds bus.load_limit "
                    f"{cfg.bus.load_limit * 100:.0f} %: lower cycle_hz to {load.max_rate(cfg.bus.load_limit):.0f} Hz "
                    "or fewer, or split the axes over two buses", err=True)
-    sys.exit(EXIT_FAILURE if over else EXIT_OK)
+    sys.exit(EXIT_USAGE if over else EXIT_OK)  # over the bus budget is a configuration error, as in run

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, table
+from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, recording, resolve_config, table
 
 
 @click.command(short_help="Plot a recorded session: positions, motor − load, torques, gap crossings.")
@@ -22,7 +22,6 @@ def plot(file: Path, config: str | None, output: Path | None, as_json: bool) -> 
     DBC and the config's scalings, and draw per axis the motor and load positions, motor − load
     (the play and the twist), and the commanded torque, with each gap crossing (a sign change of
     the torque) marked and EMCYs dashed. Needs matplotlib (pip install 'lashgate[plot]')."""
-    import can
 
     from gateway.monitoring.session_trace import SessionTrace
 
@@ -35,11 +34,8 @@ def plot(file: Path, config: str | None, output: Path | None, as_json: bool) -> 
     if not out.parent.is_dir():
         fail_usage(f"--output: no directory {out.parent}")
     trace = SessionTrace(cfg)
-    try:
-        for frame in can.LogReader(str(file)):
-            trace.add(frame)
-    except (OSError, ValueError, NotImplementedError) as exc:
-        fail_runtime(f"cannot read {file}: {exc}")
+    for frame in recording(file):
+        trace.add(frame)
     summary = trace.summary()
     if not any(a["feedback"] or a["commands"] for a in summary["axes"].values()):
         fail_runtime(f"{file}: no frame of the configured axes ({trace.frames} frames read; is it the right --config?)")

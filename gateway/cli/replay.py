@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, table
+from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, recording, resolve_config, table
 
 
 @click.command(short_help="Feed a recorded session into the gateway core offline, with another controller.")
@@ -21,7 +21,6 @@ def replay(file: Path, config: str | None, controller_name: str | None, as_json:
     """Read FILE (any format python-can reads), feed its drive frames into a fresh gateway core at
     their recorded times (each recorded SYNC ticks it), and compare the torques the core commands
     with those recorded, per axis. Open loop: the feedback is the recording's."""
-    import can
 
     from gateway.bench.variants import with_controller
     from gateway.runners.replay import replay as run_replay
@@ -31,10 +30,7 @@ def replay(file: Path, config: str | None, controller_name: str | None, as_json:
         if controller_name not in cfg.controllers:
             fail_usage(f"no [controllers.{controller_name}] (named controllers: {', '.join(cfg.controllers) or 'none'})")
         cfg = with_controller(cfg, controller_name)
-    try:
-        frames = list(can.LogReader(str(file)))  # in the order they were logged: the order they were handled
-    except (OSError, ValueError, NotImplementedError) as exc:
-        fail_runtime(f"cannot read {file}: {exc}")
+    frames = recording(file)  # in the order they were logged: the order they were handled
     if not frames:
         fail_runtime(f"{file} holds no frames")
     result = {n: r.difference() for n, r in run_replay(cfg, frames).items()}

@@ -129,6 +129,13 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
                     log_max_bytes=log_max_bytes, status_socket=status_socket if status_socket is not None
                     else cfg.input.status_socket or None)
         return
+    if status_socket is not None:
+        fail_usage("--status-socket is the service's (with --input-port or [input] port); the built-in cue has none")
+    if log_max_bytes and not log_path:
+        fail_usage("--log-max-bytes rotates a recording: give --log FILE too")
+    if log_max_bytes:
+        fail_usage("--log-max-bytes rotates the service's recording (with --input-port); the built-in cue's run "
+                   "writes one file")
     duration = 10.0 if duration is None else duration
     progress = _Progress(duration or None)
     click.echo(f"lashgate: {cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz on "

@@ -183,6 +183,11 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
 
     if not cfg.axes:
         b.fail("axis", "expected at least one [axis.NAME] table")
+    import can
+
+    if cfg.bus.interface not in can.VALID_INTERFACES:
+        b.fail("bus.interface", f"expected a python-can interface ({', '.join(sorted(can.VALID_INTERFACES))}), "
+               f"got {cfg.bus.interface!r}")
     nodes: dict[int, str] = {}
     for name, ax in cfg.axes.items():
         if ax.node in nodes:
