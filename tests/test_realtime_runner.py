@@ -33,6 +33,9 @@ class ScriptedClock:
     def __init__(self, step=0.0001, stall_at=None, stall=0.0):
         self.t, self.step, self.stall_at, self.stall = 100.0, step, stall_at, stall
 
+    def sleep(self, seconds):
+        self.t += seconds
+
     def __call__(self):
         self.t += self.step
         if self.stall_at is not None and self.t - 100.0 >= self.stall_at:
@@ -85,3 +88,16 @@ def test_the_histogram_percentiles_are_the_samples_to_a_bin():
     assert h.max == 0.3 and len(h) == len(samples)
     assert h.percentiles(100)[0] <= 0.3  # beyond 50 ms in the last bin, never above the maximum
     assert DurationHistogram().percentiles(50, 99) == [0.0, 0.0]
+
+
+def test_the_latency_test_counts_late_wake_ups_and_finds_no_margin_after_a_stall_beyond_half_a_watchdog():
+    from gateway.config import load_preset
+    from gateway.runners.latency import latency_test
+
+    cfg = load_preset("motion-base-3dof")  # tightest watchdog: feedback_timeout 20 ms
+    for stall, ok in ((0.004, True), (0.012, False)):
+        clock = ScriptedClock(step=0.0001, stall_at=0.5, stall=stall)
+        result = latency_test(cfg, 1.0, clock=clock, sleep=clock.sleep)
+        assert result.lateness.max == pytest.approx(stall, abs=0.0005)
+        assert result.late_cycles >= 1
+        assert result.verdict()[0] is ok, result.verdict()[1]

@@ -17,6 +17,7 @@ from gateway.cli.replay import replay
 from gateway.cli.operate import arm, estop, park, reset, status
 from gateway.cli.run import run
 from gateway.cli.drives import drives
+from gateway.cli.latency import latency_test
 from gateway.cli.send_motion import send_motion
 
 
@@ -41,6 +42,7 @@ def main() -> None:
 main.add_command(run)
 main.add_command(emulate)
 main.add_command(drives)
+main.add_command(latency_test)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)

@@ -40,6 +40,11 @@ class DurationHistogram:
     def __len__(self) -> int:
         return self.count
 
+    def above(self, seconds: float) -> int:
+        """How many durations lay in bins that start at or beyond `seconds`."""
+        counts = np.frombuffer(self._counts, dtype=np.uint64)
+        return int(counts[_EDGES >= seconds].sum())
+
     def percentiles(self, *ps: float) -> list[float]:
         """The duration (s, to its bin's start; at most the maximum) at each percentile p."""
         if not self.count:
