@@ -129,25 +129,31 @@ def wait_for(sock, predicate, timeout=15.0):
     raise AssertionError(f"not reached: {doc}")
 
 
-def test_an_intruder_on_the_lan_neither_moves_the_cabin_nor_locks_the_motion_pc_out(tmp_path):
-    port = 47021
-    proc = service(tmp_path, port)
+def armed_beside(tmp_path, port, extra, pc, other) -> dict:
+    """The service in its own process, the motion PC and another sender streaming; armed; the
+    status once the front axis follows the PC's 0.02 rad."""
+    proc = service(tmp_path, port, extra)
     sock = tmp_path / "s.sock"
-    pc = Sender("127.0.0.1", port, 0.02)
-    intruder = Sender("127.0.0.2", port, 0.1, start_seq=10 ** 6)  # higher sequence numbers, a bigger motion
     try:
         pc.start()
-        intruder.start()
+        other.start()
         wait_for(sock, lambda d: d["state"] == "parked")
         assert control(sock, "arm")["ok"]
-        doc = wait_for(sock, lambda d: abs(d["axes"]["front"]["reference"] - 0.02) < 0.002)
-        assert doc["state"] == "running" and doc["input"]["dropped"].get("not_allowed", 0) > 10
-        assert doc["axes"]["front"]["reference"] < 0.05  # the intruder's 0.1 rad never reached the cabin
+        return wait_for(sock, lambda d: abs(d["axes"]["front"]["reference"] - 0.02) < 0.002)
     finally:
         pc.stop()
-        intruder.stop()
+        other.stop()
         out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, err
+        assert proc.returncode == 0, err
+
+
+def test_an_intruder_on_the_lan_neither_moves_the_cabin_nor_locks_the_motion_pc_out(tmp_path):
+    port = 47021
+    # the intruder sends higher sequence numbers and a bigger motion
+    doc = armed_beside(tmp_path, port, "", Sender("127.0.0.1", port, 0.02),
+                       Sender("127.0.0.2", port, 0.1, start_seq=10 ** 6))
+    assert doc["state"] == "running" and doc["input"]["dropped"].get("not_allowed", 0) > 10
+    assert doc["axes"]["front"]["reference"] < 0.05  # the intruder's 0.1 rad never reached the cabin
 
 
 def test_with_a_shared_key_an_unsigned_sender_is_refused_and_the_signed_one_drives(tmp_path):
@@ -155,22 +161,9 @@ def test_with_a_shared_key_an_unsigned_sender_is_refused_and_the_signed_one_driv
     key_file = tmp_path / "input.key"
     key_file.write_bytes(KEY)
     os.chmod(key_file, 0o600)
-    proc = service(tmp_path, port, f'key_file = "{key_file}"\nhost = "0.0.0.0"\nallow = ["127.0.0.1", "127.0.0.2"]\n')
-    sock = tmp_path / "s.sock"
-    pc = Sender("127.0.0.2", port, 0.02, key=KEY)
-    forger = Sender("127.0.0.1", port, 0.1, start_seq=10 ** 6)
-    try:
-        pc.start()
-        forger.start()
-        wait_for(sock, lambda d: d["state"] == "parked")
-        assert control(sock, "arm")["ok"]
-        doc = wait_for(sock, lambda d: abs(d["axes"]["front"]["reference"] - 0.02) < 0.002)
-        assert doc["input"]["dropped"].get("unauthenticated", 0) > 10
-    finally:
-        pc.stop()
-        forger.stop()
-        out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, err
+    doc = armed_beside(tmp_path, port, f'key_file = "{key_file}"\nhost = "0.0.0.0"\nallow = ["127.0.0.1", "127.0.0.2"]\n',
+                       Sender("127.0.0.2", port, 0.02, key=KEY), Sender("127.0.0.1", port, 0.1, start_seq=10 ** 6))
+    assert doc["state"] == "running" and doc["input"]["dropped"].get("unauthenticated", 0) > 10
 
 
 def test_a_key_file_others_can_read_is_refused_in_one_line(tmp_path):

@@ -25,7 +25,7 @@ import can
 
 from gateway.runners.lockstep import LockStep
 from gateway.runners.node import Core
-from gateway.runners.realtime import CoreFailure, RunnerStats, cut_drives
+from gateway.runners.realtime import CoreFailure, RunnerStats, cut_drives, guarded
 
 class PacedRunner:
     def __init__(self, core: Core, emulator: Core, period: float, *, mirror: can.BusABC | None = None,
@@ -86,7 +86,7 @@ class PacedRunner:
                 if on_tick is not None:
                     on_tick(t)
 
-        try:
+        def loop() -> None:
             while (until is None or ls.t < until - 1e-9) and not (stop is not None and stop.is_set()):
                 target = ls.t + period if until is None else min(ls.t + period, until)
                 if not self.pace:
@@ -103,11 +103,8 @@ class PacedRunner:
                     st.skipped_ticks += int(late / period)
                     self._wall0 += late
                 ls.run_until(target, ticked)
-        except Exception as exc:  # noqa: BLE001: any failure of a core ends in zero torque
-            self._fail(exc)
-            raise CoreFailure(self.failure) from exc
-        st.cpu_seconds = time.process_time() - self._cpu0
-        return st
+
+        return guarded(self, loop)
 
     def _fail(self, exc: Exception) -> None:
         t0 = self.now()

@@ -105,6 +105,18 @@ def describe_error_frame(frame: can.Message) -> str:
     return ", ".join(parts) or f"error class 0x{cls:X}"
 
 
+def guarded(runner, loop: Callable[[], None]) -> RunnerStats:
+    """Run a runner's loop; any exception of a core in it ends in the runner's failsafe (zero
+    torque, Enable=0, every node) and CoreFailure. Returns the runner's statistics."""
+    try:
+        loop()
+    except Exception as exc:  # noqa: BLE001: any failure of a core ends in zero torque
+        runner._fail(exc)
+        raise CoreFailure(runner.failure) from exc
+    runner.stats.cpu_seconds = time.process_time() - runner._cpu0
+    return runner.stats
+
+
 class RealTimeRunner:
     def __init__(self, core: Core, bus: can.BusABC, period: float, *,
                  clock: Callable[[], float] = time.monotonic, log: can.Listener | None = None,
@@ -147,20 +159,13 @@ class RealTimeRunner:
 
         The first call starts the core's clock at 0; a later call resumes on the same clock.
         """
-        st = self.stats
         if self._t0 is None:
             self._t0 = self.clock()
             self._epoch = time.time()
             self._cpu0 = time.process_time()
         if self.failure is not None:
             raise CoreFailure(self.failure)
-        try:
-            self._loop(until, stop, on_tick)
-        except Exception as exc:  # noqa: BLE001: any failure of a core ends in zero torque
-            self._fail(exc)
-            raise CoreFailure(self.failure) from exc
-        st.cpu_seconds = time.process_time() - self._cpu0
-        return st
+        return guarded(self, lambda: self._loop(until, stop, on_tick))
 
     def _fail(self, exc: Exception) -> None:
         """Cut every drive: the core's failsafe frames, a few times, a cycle apart."""
