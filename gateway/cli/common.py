@@ -122,3 +122,17 @@ def recording(file) -> list:
         return list(can.LogReader(str(file)))
     except errors as exc:
         fail_runtime(f"cannot read {file}: {exc or type(exc).__name__} (not a recording python-can reads?)")
+
+
+@contextmanager
+def seconds_bar(duration: float, label: str):
+    """A progress bar over `duration` seconds; yields the callback a job calls with its time."""
+    with click.progressbar(length=int(duration), label=label, file=sys.stderr) as bar:
+        shown = [0]
+
+        def progress(t: float) -> None:
+            if int(t) > shown[0]:
+                bar.update(int(t) - shown[0])
+                shown[0] = int(t)
+
+        yield progress

@@ -11,7 +11,9 @@ from pathlib import Path
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_core, fail_runtime, fail_usage, resolve_config, stop_on_signals
+from gateway.cli.common import (
+    EXIT_OK, config_option, fail_core, fail_runtime, fail_usage, resolve_config, seconds_bar, stop_on_signals,
+)
 
 
 @click.command(short_help="Measure an axis' play (and rough stiffness and inertia) with guarded slow reversals.")
@@ -69,14 +71,7 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
                f"{'the built-in emulator, simulated time' if emulated else f'{cfg.bus.interface}:{cfg.bus.channel}, real time'}"
                f" (about {duration:.0f} s)", err=True)
     stop = threading.Event()
-    with click.progressbar(length=int(duration), label="identifying", file=sys.stderr) as bar:
-        shown = [0]
-
-        def progress(t: float) -> None:
-            if int(t) > shown[0]:
-                bar.update(int(t) - shown[0])
-                shown[0] = int(t)
-
+    with seconds_bar(duration, "identifying") as progress:
         with stop_on_signals(stop):
             try:
                 run_identification(idn, duration, stop, progress)

@@ -8,7 +8,7 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, resolve_config
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, resolve_config, seconds_bar
 
 
 @click.command("latency-test", short_help="Measure the host's wake-up jitter at the machine's cycle.")
@@ -28,14 +28,7 @@ def latency_test(config: str | None, duration: float, as_json: bool) -> None:
     if not rt and not as_json:
         click.echo("lashgate latency-test: note: this kernel is not PREEMPT_RT; expect wake-ups of milliseconds "
                    "under load", err=True)
-    with click.progressbar(length=int(duration), label="measuring", file=sys.stderr) as bar:
-        shown = [0]
-
-        def progress(t: float) -> None:
-            if int(t) > shown[0]:
-                bar.update(int(t) - shown[0])
-                shown[0] = int(t)
-
+    with seconds_bar(duration, "measuring") as progress:
         result = measure(cfg, duration, progress=progress)
     p50, p99, p999 = result.lateness.percentiles(50, 99, 99.9)
     ok, words = result.verdict()
