@@ -78,6 +78,9 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
         print_summary(doc, result.gateway)
         click.echo(f"machine: {state.value} ({reason}), then stopped; parked on stop: "
                    f"{'yes' if result.parked_on_stop else 'no'}; setpoints {inp.accepted} taken, "
-                   f"{inp.dropped_total} dropped {dict(inp.dropped) or ''}, {inp.clipped} clipped to the soft limits")
+                   f"{inp.dropped_total} dropped" + (" (" + ", ".join(f"{n} {why.replace('_', ' ')}" for why, n in
+                                                       sorted(inp.dropped.items())) + ")" if inp.dropped else ""))
+        if inp.last_refused:
+            click.echo(f"last refused datagram: {inp.last_refused}")
     faulted = state == MachineState.FAULT or any(a.state == AxisState.FAULT for a in result.gateway.axes.values())
     sys.exit(EXIT_FAILURE if faulted else EXIT_OK)

@@ -12,6 +12,8 @@ def error_text(axis, value: float) -> str:
 
 
 def print_summary(summary: dict, gw) -> None:
+    if summary.get("interrupted"):
+        click.echo("stopped by a signal (SIGINT or SIGTERM) before the end; the drives were left disabled")
     rows = []
     for name, a in summary["axes"].items():
         ax = gw.axes[name]
