@@ -30,7 +30,7 @@ class Cia402Drive:
         self.drive = drive
         self.node = drive.node
         self.sdo = SdoServer(load_dictionary(str(eds or EMULATED_EDS), drive.node), self._live, self._check)
-        self._last_motion = (0, 0, 0)  # the last TPDO values, in counts: position, velocity, load
+        self._last_motion = (0.0, 0.0, 0.0)  # the last TPDOs' position, velocity, load (SI, at the output)
         self._master_seen: float | None = None  # when the gateway's heartbeat last came
         self.nmt = NmtState.PRE_OPERATIONAL
         self.state = s402.Cia402State.SWITCH_ON_DISABLED
@@ -70,12 +70,13 @@ class Cia402Drive:
             return s402.statusword(self.state)
         if index == 0x6061:
             return self.sdo.value(0x6060) if self.cst_supported else 0
+        position, velocity, load = self._last_motion  # in the counts the TPDOs carry
         if index == 0x6064:
-            return self._last_motion[0]
+            return round(position / self.drive.motor_encoder.q)
         if index == 0x606C:
-            return self._last_motion[1]
+            return round(velocity / self.drive.motor_encoder.q)
         if index == 0x60E4 and sub == 1:
-            return self._last_motion[2]
+            return round(load / self.drive.load_encoder.q) if self.drive.load_encoder is not None else 0
         if index == 0x1001:
             return 0x01 if self.state in s402.FAULTED else 0
         return None
@@ -137,9 +138,7 @@ class Cia402Drive:
         fb = d.feedback(t)
         motor = fb[0]
         load = fb[1].position if len(fb) > 1 else 0.0
-        enc = d.motor_encoder  # the counts the TPDOs carry, for an SDO read of the same objects
-        self._last_motion = (round(motor.position / enc.q), round(motor.velocity / enc.q),
-                             round(load / d.load_encoder.q) if d.load_encoder is not None else 0)
+        self._last_motion = (motor.position, motor.velocity, load)  # for an SDO read of the same objects
         word = s402.statusword(self.state, limit=motor.torque_saturated)
         out += [Cia402Status(self.node, word, motor.position), Cia402Motion(self.node, motor.velocity, load)]
         return out

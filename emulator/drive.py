@@ -12,9 +12,11 @@ from dataclasses import dataclass, field
 
 from gateway.config import AxisConfig
 from gateway.protocol import (
-    DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand, NATIVE,
+    DriveFeedback, DriveState, Emergency, ErrorCode, LoadFeedback, TorqueCommand,
 )
 from gateway.protocol.alive import AliveCounter
+from gateway.protocol.model import MOTOR_SPEED
+from gateway.protocol.profiles import profile
 from emulator.actuator import TorqueActuator
 from emulator.encoder import Encoder
 from emulator.physics import advance as advance_physics
@@ -44,7 +46,8 @@ class DriveModel:
         self.motor_encoder = Encoder(rad_per_count, d.velocity_filter)
         self.load_encoder = (Encoder(2.0 * math.pi / cfg.encoder.load_counts_per_rev)
                              if cfg.encoder.load_counts_per_rev else None)
-        self.velocity_limit = NATIVE.signal_range("FEEDBACK", "MotorVelocity")[1] / d.gear_ratio  # what the wire carries
+        speed = profile(d.profile).protocol.bounds_of(MOTOR_SPEED)  # what the wire carries (None: no limit)
+        self.velocity_limit = speed[1] / d.gear_ratio if speed else math.inf
         self.state = DriveState.DISABLED
         self.fault_code = ErrorCode.NO_ERROR
         self.watchdog_tripped = False

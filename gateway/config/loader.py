@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from gateway.config.schema import AxisConfig, AxisModelConfig, ControllerConfig, MachineConfig
-from gateway.protocol import NATIVE
+from gateway.protocol.model import TORQUE_PERMILLE
 from gateway.protocol.profiles import id_collisions, profile
 from gateway.resources import preset_names, preset_path
 
@@ -196,7 +196,8 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
     _check_profiles(cfg, b)
     for name, ax in cfg.axes.items():
         k = f"axis.{name}"
-        wire_factor = NATIVE.signal_range("COMMAND", "TargetTorque")[1] * 1e-3
+        permille = profile(ax.drive.profile).protocol.bounds_of(TORQUE_PERMILLE)  # None: a float torque
+        wire_factor = permille[1] * 1e-3 if permille else math.inf
         wire_max = wire_factor * ax.drive.rated_torque
         if ax.drive.peak_torque > wire_max:
             b.fail(f"{k}.drive.peak_torque", f"expected at most {wire_max:g} N·m ({wire_factor:g} x rated_torque, "

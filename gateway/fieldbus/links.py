@@ -59,21 +59,18 @@ class Cia402Link:
         self.cycles = 0
         self.started = False
 
-    def drive_state(self, node: int) -> s402.Cia402State | None:
-        return self.states.get(node)
-
     # ---------------------------------------------------------------- frames in
     def incoming(self, msg, t: float) -> list:
         if isinstance(msg, Cia402Status):
-            self._status[msg.node] = (self.sync, msg.statusword, msg.position)
             self.states[msg.node] = s402.state_of(msg.statusword)
+            self._status[msg.node] = (self.sync, msg.statusword, msg.position)
             return []
         if isinstance(msg, Cia402Motion):
             status = self._status.pop(msg.node, None)
             if status is None:  # no TPDO1 this cycle: no feedback (the watchdogs decide)
                 return []
             sync, word, position = status
-            state = s402.state_of(word)
+            state = self.states[msg.node]  # the state of that TPDO1's statusword
             out = [DriveFeedback(msg.node, position, msg.velocity, _DRIVE_STATE.get(state, DriveState.DISABLED),
                                  bool(word & s402.INTERNAL_LIMIT), False, sync)]
             if self.load_encoders.get(msg.node):

@@ -226,6 +226,15 @@ class Protocol:
         mille: for code that must keep values inside what the wire carries."""
         return self.message(message).signal(signal).bounds()
 
+    def bounds_of(self, conversion: Conversion) -> tuple[float, float] | None:
+        """The wire range (in its wire unit) of the protocol's signal that carries this conversion,
+        or None when the protocol has none (a float, or another quantity)."""
+        for m in self.messages:
+            for s in m.signals:
+                if s.conversion is conversion:
+                    return s.bounds()
+        return None
+
     def frame_ids(self, node: int) -> dict[int, str]:
         """Every frame ID this protocol uses for one node (its per-node messages), with its name."""
         return {self.frame_id(m.ident, node): f"{m.name}_{node}" for m in self.messages if m.per_node and not m.remote}

@@ -37,7 +37,6 @@ class Result:
     emulator: object | None  # the built-in emulator's core, when one ran
     interrupted: bool  # a stop request ended the run (not its duration or its own end)
     paced: bool  # lock-step beside the built-in emulator (paced by the wall clock or not)
-    simulated: bool = False  # lock-step as fast as it goes, in simulated time
 
     @property
     def gateway(self):
@@ -78,7 +77,7 @@ def run_lifecycle(cfg: MachineConfig, core, *, with_emulator: bool, duration: fl
             stop_core(runner.now(), "stop requested" if interrupted else
                       "the job finished" if finished else "the run's duration ended")
             runner.run(runner.now() + STOP_CYCLES * period)
-        return Result(core, runner.stats, emulator, interrupted, paced(cfg, with_emulator) or simulated, simulated)
+        return Result(core, runner.stats, emulator, interrupted, paced(cfg, with_emulator) or simulated)
 
 
 def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bool,
