@@ -86,3 +86,46 @@ def test_a_drive_on_another_node_than_configured_is_found_and_named(tmp_path):
     assert r.exit_code == 1, r.output
     doc = json.loads(r.stdout)
     assert doc["nodes"]["1"] is None and doc["missing"] == {"front": 5}
+
+
+def test_a_mapping_over_8_bytes_is_refused_naming_the_pdo(tmp_path):
+    """A drive whose position actual value is 64 bits: statusword + position no longer fit TPDO1."""
+    eds = tmp_path / "wide.eds"
+    text = EMULATED_EDS.read_text()
+    at = text.index("[6064]")
+    eds.write_text(text[:at] + text[at:].replace("DataType=0x0004", "DataType=0x0015", 1))
+    path = machine(tmp_path, f'[axis_defaults.drive]\neds = "{eds}"\n')
+    r = invoke("check", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 1, r.output
+    assert "0x1A00" in r.output and "80 bits" in r.output and "8 bytes" in r.output, r.output
+    assert "Traceback" not in r.output
+
+
+def test_an_sdo_abort_during_configure_is_told_in_words_naming_the_object(tmp_path):
+    """A drive whose interpolation period is read-only refuses the write: the abort's code and
+    its CiA 301 words, the axis, the node and the object, in one line."""
+    eds = tmp_path / "ro.eds"
+    text = EMULATED_EDS.read_text()
+    at = text.index("[60C2sub1]")
+    eds.write_text(text[:at] + text[at:].replace("AccessType=rw", "AccessType=ro", 1))
+    path = machine(tmp_path, f'[axis_defaults.drive]\neds = "{eds}"\n')
+    r = invoke("configure", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 1, r.output
+    assert "0x60C2.1" in r.output and "node 1" in r.output and "read only" in r.output.lower(), r.output
+    assert "Traceback" not in r.output
+
+
+def test_run_configures_the_drives_before_enabling_and_refuses_one_that_cannot(tmp_path):
+    from gateway.cli import main as cli
+
+    r = CliRunner().invoke(cli, ["run", "-c", str(machine(tmp_path)), "-d", "0.5"])
+    assert r.exit_code == 0, r.output
+    assert r.output.count("CST confirmed") == 3 and "NMT started" in r.output, r.output
+    eds = tmp_path / "no-cst.eds"
+    eds.write_text(EMULATED_EDS.read_text().replace("DefaultValue=0x00000200", "DefaultValue=0x00000000"))
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    r = CliRunner().invoke(cli, ["run", "-c", str(machine(bad, f'[axis_defaults.drive]\neds = "{eds}"\n')),
+                                 "-d", "0.5"])
+    assert r.exit_code == 1 and "0x6502" in r.output and "--no-drive-check" in r.output, r.output
+    assert "Traceback" not in r.output

@@ -52,7 +52,7 @@ class _Progress:
             click.echo("", err=True)
 
 
-def _check_drives(cfg, with_emulator: bool) -> None:
+def _commission_drives(cfg, with_emulator: bool, quiet: bool) -> None:
     import logging
 
     from gateway.commissioning.checks import CommissioningError
@@ -60,12 +60,12 @@ def _check_drives(cfg, with_emulator: bool) -> None:
 
     logging.getLogger("canopen").setLevel(logging.ERROR)
     try:
-        problems = preflight(cfg, with_emulator)
+        done = preflight(cfg, with_emulator)
     except CommissioningError as exc:
-        fail_runtime(f"{exc} (--no-drive-check skips this check)")
-    if problems:
-        fail_runtime("the drives cannot run this configuration: " + "; ".join(problems)
-                     + " (lashgate drives check; --no-drive-check skips this check)")
+        fail_runtime(f"{exc} (lashgate drives check tells more; --no-drive-check skips this step)")
+    if not quiet:
+        for line in done:
+            click.echo(f"drives: {line}", err=True)
 
 
 def _check_bus_budget(cfg) -> None:
@@ -98,7 +98,8 @@ def _check_bus_budget(cfg) -> None:
 @click.option("--reset-faults", is_flag=True,
               help="Clear faults the drives report (e.g. a watchdog trip left by a killed session) before enabling.")
 @click.option("--drive-check/--no-drive-check", default=True, show_default=True,
-              help="CiA 402 drives: check each over SDO before starting (lashgate drives check).")
+              help="CiA 402 drives: check and configure each over SDO, then NMT start, before enabling "
+                   "(as lashgate drives check and configure do).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")
 def run(config: str | None, duration: float | None, input_port: int | None, status_socket: str | None,
         log_max_bytes: int, log_path: Path | None, emulator: bool | None, reset_faults: bool,
@@ -121,7 +122,7 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
         cfg = dataclasses.replace(cfg, input=dataclasses.replace(cfg.input, port=input_port))
     with_emulator = cfg.bus.interface == "virtual" if emulator is None else emulator
     if drive_check:
-        _check_drives(cfg, with_emulator)
+        _commission_drives(cfg, with_emulator, quiet=as_json)
     if cfg.input.port or cfg.input.source == "can":
         from gateway.cli.service import run_service
 

@@ -64,9 +64,12 @@ def judge(r: DriveReport, od, ax: AxisConfig) -> None:
                 continue
             if not getattr(var, "pdo_mappable", True):
                 r.problems.append(f"0x{mapping:04X}: 0x{index:04X}.{sub} cannot be mapped to a PDO")
-            bits += size
+            if len(var) != size:
+                r.problems.append(f"0x{mapping:04X}: 0x{index:04X}.{sub} {var.name} is {len(var)} bits on this drive, "
+                                  f"lashgate's frames carry it in {size}")
+            bits += len(var)
         if bits > 64:
-            r.problems.append(f"0x{mapping:04X}: the mapping needs {bits} bits, over a PDO's 64")
+            r.problems.append(f"0x{mapping:04X}: the mapping needs {bits} bits, over the 64 (8 bytes) of one PDO")
     rated = r.facts["rated_torque_mNm"] * 1e-3 * ax.drive.gear_ratio
     if rated and abs(rated - ax.drive.rated_torque) > 0.01 * ax.drive.rated_torque:
         r.problems.append(f"0x6076 rated torque {r.facts['rated_torque_mNm']} mN·m at the motor is "

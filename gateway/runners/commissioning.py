@@ -131,10 +131,20 @@ def commissioning(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0)
             network.disconnect()
 
 
-def preflight(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0) -> list[str]:
-    """Before a session on CiA 402 drives: every drive answers and can do what the axis needs.
-    The problems found, each naming the axis and the object (empty: go)."""
+def preflight(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0, configure: bool = True) -> list[str]:
+    """Before a session on CiA 402 drives: every drive answers and can do what its axis needs, and
+    (configure) gets lashgate's mapping, cycle, CST, heartbeats and stop reactions, then NMT start,
+    as `lashgate drives configure` does. Raises CommissioningError naming the axis and the object
+    at the first drive that cannot; returns a line per drive of what was done."""
     if not any(ax.drive.profile == "cia402" for ax in cfg.axes.values()):
         return []
+    done = []
     with commissioning(cfg, with_emulator, timeout) as c:
-        return [f"axis {name} (node {ax.node}): {p}" for name, ax in cfg.axes.items() for p in c.check(name).problems]
+        names = [name for name, ax in cfg.axes.items() if ax.drive.profile == "cia402"]
+        problems = [f"axis {name} (node {cfg.axes[name].node}): {p}" for name in names for p in c.check(name).problems]
+        if problems:
+            raise CommissioningError("the drives cannot run this configuration: " + "; ".join(problems))
+        for name in names:
+            report = c.configure(name) if configure else c.check(name)
+            done.append(f"axis {name} (node {report.node}): " + ("; ".join(report.notes) or "checked"))
+    return done
