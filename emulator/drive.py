@@ -55,6 +55,8 @@ class DriveModel:
         self.safe_torque_off = False  # STO input active: the power stage cannot be enabled
         self._alive = 0  # FEEDBACK and LOAD_FEEDBACK go out together and share it
         self.alive_frozen = False  # a fault injection: the counter stops advancing (a hung firmware task)
+        self.commands_ignored = False  # a fault injection: frames still arrive (and feed the watchdog), the
+        # torque setpoint no longer changes (a mode changed behind the gateway's back)
         self.motor_torque = 0.0  # Tm applied in the last physics step
         self.counters = DriveCounters()
         self.brake_on = False  # the holding brake is applied
@@ -119,7 +121,7 @@ class DriveModel:
 
     def command_torque(self, t: float, torque: float) -> list[Emergency]:
         """A torque reference for the enabled power stage (N·m at the output)."""
-        if self.state != DriveState.ENABLED:
+        if self.state != DriveState.ENABLED or self.commands_ignored:
             return []
         if not math.isfinite(torque):
             return self._fault(ErrorCode.INTERNAL_SOFTWARE)

@@ -25,6 +25,8 @@ Drive faults act on one axis (axis=NAME, required except for bus_off):
     encoder_jump   step, which   the reading jumps by `step` rad (default 0.02) and stays offset
     drive_fault    code     the drive latches a fault and sends EMCY (code: an ErrorCode name,
                             default over_current); instantaneous at START
+    command_ignored         the drive takes frames (its watchdog fed) but holds its last torque
+                            setpoint: only a command-path check sees it (ODrive: Get_Torques)
     bus_off                 the drive (all drives without axis=) neither sends nor receives
 
 Without @ a fault is active from 0 for ever; END is exclusive. Random draws come from one
@@ -56,6 +58,7 @@ DRIVE_FAULTS = {
     "stuck_encoder": {"which": "motor"},
     "encoder_jump": {"step": 0.02, "which": "motor"},
     "drive_fault": {"code": "over_current"},
+    "command_ignored": {},
     "bus_off": {},
 }
 _COMMON = {"axis": None, "dir": "out"}
@@ -190,6 +193,11 @@ class FaultInjector:
             if f.kind == "stale_alive" and getattr(core, "canopen", None) is not None:
                 raise FaultSpecError("stale_alive: the cia402 profile's frames carry no alive counter to freeze "
                                      "(the gateway counts each TPDO by the SYNC it answers)")
+            if f.kind == "stale_alive" and getattr(core, "odrive", None) is not None:
+                raise FaultSpecError("stale_alive: the odrive profile's frames carry no alive counter to freeze "
+                                     "(the gateway times each estimate by its arrival)")
+            if f.kind in ("stuck_encoder", "encoder_jump"):
+                self._encoder(core.by_name[axis], f["which"])  # refused now, not when the fault is due
         self._frame_faults = any(f.kind in FRAME_FAULTS or f.kind == "bus_off" for f in self.faults)
         self._nodes = [core.by_name[f["axis"]].node if f["axis"] is not None else None for f in self.faults]
         self._rng = random.Random(seed)
@@ -257,6 +265,8 @@ class FaultInjector:
             self._encoder(drive, f["which"]).offset += f["step"]
         elif f.kind == "drive_fault":
             return self.core.inject_fault(f["axis"], f["code"], t)
+        elif f.kind == "command_ignored":
+            drive.commands_ignored = True
         return []
 
     def _remove(self, f: Fault) -> None:
@@ -267,6 +277,8 @@ class FaultInjector:
             self._encoder(drive, f["which"]).stuck_at = None
         elif f.kind == "encoder_jump":
             self._encoder(drive, f["which"]).offset -= f["step"]
+        elif f.kind == "command_ignored":
+            drive.commands_ignored = False
 
     @staticmethod
     def _encoder(drive, which: str):

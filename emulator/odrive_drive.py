@@ -5,8 +5,9 @@ Set_Controller_Mode, Set_Input_Torque (followed only in closed loop control, tor
 passthrough), Clear_Errors and Estop, and sends its heartbeat and its encoder estimates at its
 own rates, unsynchronised with the gateway. Any frame addressed to the axis feeds its watchdog
 (as ODrive's axis.config.watchdog_timeout is fed); when it expires the axis disarms with
-WATCHDOG_TIMER_EXPIRED. The power stage, torque loop, brake and mechanics are the native
-drive's (emulator.drive.DriveModel).
+WATCHDOG_TIMER_EXPIRED. It reports the torque its controller follows (Get_Torques) at
+drive.torques_rate. The power stage, torque loop, brake and mechanics are the native drive's
+(emulator.drive.DriveModel).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from __future__ import annotations
 from gateway.protocol import DriveState, ErrorCode
 from gateway.protocol.odrive import (
     AxisState, ClearErrors, ControlMode, EncoderEstimates, Estop, InputMode, OdriveHeartbeat, SetAxisState,
-    SetControllerMode, SetInputTorque, Version, VersionRequest,
+    SetControllerMode, SetInputTorque, Torques, Version, VersionRequest,
 )
 from gateway.protocol.odrive.messages import ESTOP_REQUESTED, WATCHDOG_TIMER_EXPIRED
 from emulator.drive import DriveModel
@@ -33,6 +34,9 @@ class OdriveDrive:
         rate = drive.cfg.drive.feedback_rate
         self.estimate_period = 1.0 / rate if rate else None  # None: the cycle (one estimate a tick)
         self._next_estimate = 0.0
+        self.torques_period = 1.0 / drive.cfg.drive.torques_rate
+        self._next_torques = 0.0
+        self.torque_target = 0.0  # what its controller follows (N·m at the output)
 
     def on_message(self, msg, t: float) -> list:
         d = self.drive
@@ -51,8 +55,9 @@ class OdriveDrive:
             self.control_mode, self.input_mode = msg.control_mode, msg.input_mode
         elif isinstance(msg, SetInputTorque):
             torque_mode = self.control_mode == ControlMode.TORQUE_CONTROL and self.input_mode == InputMode.PASSTHROUGH
-            if self.axis_state == AxisState.CLOSED_LOOP_CONTROL:
-                d.command_torque(t, msg.torque if torque_mode else 0.0)  # CANSimple has no EMCY: the heartbeat says
+            if self.axis_state == AxisState.CLOSED_LOOP_CONTROL and not d.commands_ignored:
+                self.torque_target = msg.torque if torque_mode else 0.0
+                d.command_torque(t, self.torque_target)  # CANSimple has no EMCY: the heartbeat says
         elif isinstance(msg, ClearErrors):
             d.reset_fault()
             self.axis_error = 0
@@ -72,14 +77,19 @@ class OdriveDrive:
             self.drive.inject_fault(ErrorCode.DEVICE_HARDWARE)  # its EMCY is not sent: CANSimple has none
 
     def on_tick(self, t: float) -> list:
-        """Its encoder estimates, at its own rate (or one a tick)."""
+        """Its encoder estimates and its torques, each at its own rate (estimates: or one a tick)."""
         self.follow_drive()
+        out: list = []
+        if t >= self._next_torques - 1e-9:
+            self._next_torques = max(self._next_torques + self.torques_period, t)
+            closed = self.axis_state == AxisState.CLOSED_LOOP_CONTROL
+            out.append(Torques(self.node, self.torque_target if closed else 0.0, self.drive.motor_torque))
         if self.estimate_period is not None and t < self._next_estimate - 1e-9:
-            return []
+            return out
         if self.estimate_period is not None:
             self._next_estimate = max(self._next_estimate + self.estimate_period, t)
         motor = self.drive.feedback(t)[0]
-        return [EncoderEstimates(self.node, motor.position, motor.velocity)]
+        return out + [EncoderEstimates(self.node, motor.position, motor.velocity)]
 
     def heartbeat(self) -> OdriveHeartbeat:
         return OdriveHeartbeat(self.node, self.axis_error, self.axis_state, 0, True)

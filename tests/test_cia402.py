@@ -159,9 +159,20 @@ FAULT_OUTCOMES = [  # (fault, the axes that must end faulted, with a word of the
 ]
 
 
-@pytest.mark.parametrize("preset", ["motion-base-3dof", "motion-base-3dof-cia402"])
-@pytest.mark.parametrize("fault, faulted", FAULT_OUTCOMES, ids=[f for f, _ in FAULT_OUTCOMES])
-def test_faults_end_alike_on_both_profiles(preset, fault, faulted):
+ODRIVE_OUTCOMES = [  # an ODrive has no load encoder: its own faults where the others' need one
+    (fault, faulted) for fault, faulted in FAULT_OUTCOMES if "which=load" not in fault and "drive_fault" not in fault] + [
+    ("stuck_encoder:axis=front,which=motor@1.0", {"front": "following error"}),
+    ("drive_fault:axis=rear_right@1.0", {"rear_right": "ODrive error"}),  # its heartbeat's axis error, no EMCY
+    ("command_ignored:axis=front@1.0", {"front": "command path"}),  # its watchdog fed, its torque held
+]
+PROFILE_CASES = [(preset, fault, faulted) for preset in ("motion-base-3dof", "motion-base-3dof-cia402")
+                 for fault, faulted in FAULT_OUTCOMES] + [
+                ("motion-base-3dof-odrive", fault, faulted) for fault, faulted in ODRIVE_OUTCOMES]
+
+
+@pytest.mark.parametrize("preset, fault, faulted", PROFILE_CASES,
+                         ids=[f"{p.removeprefix('motion-base-3dof') or '-native'}{f}" for p, f, _ in PROFILE_CASES])
+def test_faults_end_alike_on_every_profile(preset, fault, faulted):
     m = Machine(load_preset(preset), faults=[fault], seed=1)
     m.gateway.enable(0.0)
     m.run(3.0)
@@ -171,6 +182,17 @@ def test_faults_end_alike_on_both_profiles(preset, fault, faulted):
             assert m.emulator.by_name[name].motor_torque == 0.0
         else:
             assert a.state == AxisState.ENABLED, (name, a.fault_reason)
+
+
+@pytest.mark.parametrize("preset, fault", [("motion-base-3dof-odrive", "stuck_encoder:axis=front,which=load@1.0"),
+                                           ("motion-base-3dof-odrive", "stale_alive:axis=front@1.0"),
+                                           ("motion-base-3dof-cia402", "stale_alive:axis=front@1.0")])
+def test_a_fault_the_profile_cannot_have_is_refused_before_the_run(preset, fault):
+    from emulator.core import EmulatorCore
+    from emulator.faults import FaultInjector, FaultSpecError, parse_fault
+
+    with pytest.raises(FaultSpecError, match="no load encoder|no alive counter"):
+        FaultInjector(EmulatorCore(load_preset(preset)), [parse_fault(fault)])
 
 
 def test_a_frozen_alive_counter_is_refused_on_cia402_with_the_reason():

@@ -124,3 +124,47 @@ def test_odrive_and_canopen_ids_that_collide_are_named(tmp_path):
     # ODrive node 4's heartbeat is 0x081, CANopen node 1's EMCY
     problems = id_collisions([("a", "cia402", 1), ("b", "odrive", 4)])
     assert any("0x081" in p and "EMCY_1" in p and "HEARTBEAT_4" in p for p in problems), problems
+
+
+def test_a_drive_that_takes_frames_but_ignores_its_torque_is_caught_by_the_command_path_check():
+    """The ODrive's watchdog is fed by any frame: it says nothing about the torque. The drive's
+    Get_Torques reports do: a drive that holds its setpoint faults its axis, and then idles at
+    zero torque; the other axes go on."""
+    m = Machine(CFG, faults=["command_ignored:axis=front@1.0"])
+    m.gateway.enable(0.0)
+    m.run(2.0)
+    front = m.gateway.axes["front"]
+    assert front.state == AxisState.FAULT and "command path" in front.fault_reason, front.fault_reason
+    o = m.emulator.odrive[front.node]
+    assert o.axis_state == OdState.IDLE and o.drive.motor_torque == 0.0
+    assert all(m.gateway.axes[n].state == AxisState.ENABLED for n in ("rear_left", "rear_right"))
+    assert all(p.reports > 100 for p in m.gateway.link.paths.values())
+
+
+def test_a_drive_that_does_not_report_its_torques_leaves_the_command_path_unproven_and_faults():
+    m = Machine(CFG)
+    for o in m.emulator.odrive.values():
+        o.torques_period = 1e9  # can.torques_msg_rate_ms left at 0 on the drive
+        o._next_torques = 1e9
+    m.gateway.enable(0.0)
+    m.run(1.0)
+    for a in m.gateway.axes.values():
+        assert a.state == AxisState.FAULT and "no Get_Torques" in a.fault_reason, a.fault_reason
+
+
+def test_the_command_path_check_takes_torques_commanded_within_its_window_only():
+    from gateway.fieldbus.command_path import CommandPathCheck
+
+    c = CommandPathCheck(report_period=0.01, cycle=0.002)
+    c.armed(0.0, True)
+    for k in range(20):
+        c.commanded(k * 0.002, 10.0 + k)
+    assert c.reported(0.040, 28.0) is None  # commanded 4 ms ago
+    assert c.reported(0.041, 10.0) is None and c.reported(0.042, 10.0) is None  # 38 ms ago: out, but 2 in a row
+    assert "not commanded" in c.reported(0.043, 10.0)
+    assert c.reported(0.05, 10.0) is None  # said once
+    c.reset()
+    c.armed(1.0, False)
+    assert c.silent(5.0) is None  # idle: nothing to prove
+    c.armed(5.0, True)
+    assert c.silent(5.05) is None and "no Get_Torques" in c.silent(5.06)

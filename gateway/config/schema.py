@@ -79,6 +79,9 @@ class DriveConfig:
                      default="native")
     feedback_rate: float = q("Hz", "odrive: the rate it sends encoder estimates at (its cyclic message rate; "
                                     "0: the cycle rate)", default=0.0, ge=0.0, le=10000.0)
+    torques_rate: float = q("Hz", "odrive: the rate it sends Get_Torques at (can.torques_msg_rate_ms); the "
+                                   "gateway checks by it that the torque it commands is the torque the drive "
+                                   "follows", default=100.0, gt=0.0, le=10000.0)
     eds: Optional[str] = q("", "cia402: the drive's EDS or DCF file (absent: the emulated drive's, shipped with "
                                "lashgate); a relative path is from the working directory", default=None)
     gear_ratio: float = q("1", "motor revolutions per output revolution", default=1.0, gt=0.0)

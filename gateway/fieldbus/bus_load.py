@@ -62,6 +62,7 @@ def bus_load(cfg: MachineConfig) -> BusLoad:
         if not p.synchronous:
             rate = ax.drive.feedback_rate or cfg.cycle_hz
             hb += sum(frame_bits(dlc[kind]) for kind in p.feedback) * rate
+        hb += sum(frame_bits(dlc[kind]) * getattr(ax.drive, rate) for kind, rate in p.reports)
     if cfg.input.source == "can":  # the motion software's SETPOINT frames, at their own rate
         hb += len(cfg.axes) * frame_bits(dlc["SETPOINT"]) * cfg.input.can_rate
     return BusLoad(worst, typical, len(kinds), cfg.cycle_hz, cfg.bus.bitrate, hb)

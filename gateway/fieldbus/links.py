@@ -28,8 +28,9 @@ from gateway.protocol.cia402 import (
 from gateway.protocol.cia402 import states as s402
 from gateway.protocol.odrive import (
     SUPPORTED_FIRMWARE, AxisState, ClearErrors, ControlMode, EncoderEstimates, InputMode, OdriveHeartbeat,
-    SetAxisState, SetControllerMode, SetInputTorque, Version, VersionRequest, error_words,
+    SetAxisState, SetControllerMode, SetInputTorque, Torques, Version, VersionRequest, error_words,
 )
+from gateway.fieldbus.command_path import CommandPathCheck
 
 
 class NativeLink:
@@ -123,13 +124,17 @@ class OdriveLink:
     Disabled). A COMMAND becomes Set_Input_Torque every cycle (it feeds the drive's watchdog),
     and a Set_Axis_State when the drive is not yet where the axis wants it; a fault reset is
     Clear_Errors. Before the first cycle: Get_Version (a firmware other than 0.6.x faults its axis
-    with the version in the reason) and Set_Controller_Mode (torque control, passthrough)."""
+    with the version in the reason) and Set_Controller_Mode (torque control, passthrough).
+    The drive's Get_Torques reports prove the command path (gateway.fieldbus.command_path): a
+    drive that stops reporting, or follows a torque the gateway did not command, faults its axis."""
 
     command_kind = "SET_INPUT_TORQUE"
     quick_stop = False  # an e-stop: idle and zero torque, as for Enable=0
 
-    def __init__(self, nodes: list[int]):
+    def __init__(self, nodes: list[int], report_periods: dict[int, float] | None = None, cycle: float = 0.002):
         self.nodes = nodes
+        self.paths = {n: CommandPathCheck((report_periods or {}).get(n, 0.01), cycle) for n in nodes}
+        self._now = 0.0  # the time of the last frame in: commands go out right after the estimates
         self.heartbeats: dict[int, OdriveHeartbeat] = {}
         self.versions: dict[int, str] = {}
         self._counts = {n: 0 for n in nodes}
@@ -145,12 +150,19 @@ class OdriveLink:
         return DriveState.ENABLED if hb.axis_state == AxisState.CLOSED_LOOP_CONTROL else DriveState.DISABLED
 
     def incoming(self, msg, t: float) -> list:
+        self._now = t
         if isinstance(msg, EncoderEstimates):
             count = self._counts[msg.node] = (self._counts[msg.node] + 1) % 256
-            return [DriveFeedback(msg.node, msg.position, msg.velocity, self.state(msg.node), False, False, count)]
+            out = [DriveFeedback(msg.node, msg.position, msg.velocity, self.state(msg.node), False, False, count)]
+            broken = self.paths[msg.node].silent(t)
+            return [LinkFault(msg.node, broken)] + out if broken else out  # the fault first: no torque after it
+        if isinstance(msg, Torques):
+            broken = self.paths[msg.node].reported(t, msg.target)
+            return [LinkFault(msg.node, broken)] if broken else []
         if isinstance(msg, OdriveHeartbeat):
             before = self.heartbeats.get(msg.node)
             self.heartbeats[msg.node] = msg
+            self.paths[msg.node].armed(t, msg.axis_state == AxisState.CLOSED_LOOP_CONTROL and not msg.axis_error)
             if msg.axis_error and (before is None or not before.axis_error):
                 return [LinkFault(msg.node, f"ODrive error 0x{msg.axis_error:08X} ({error_words(msg.axis_error)})")]
             return []
@@ -182,6 +194,7 @@ class OdriveLink:
         state = self.state(m.node)
         if m.fault_reset:
             out.append(ClearErrors(m.node, 0))
+            self.paths[m.node].reset()
         want = AxisState.CLOSED_LOOP_CONTROL if m.enable and state != DriveState.FAULT else AxisState.IDLE
         hb = self.heartbeats.get(m.node)
         now = hb.axis_state if hb is not None else None
@@ -192,6 +205,7 @@ class OdriveLink:
         else:
             self._requested[m.node] = (asked, since + 1)
         torque = m.torque if m.enable and state == DriveState.ENABLED else 0.0
+        self.paths[m.node].commanded(self._now, torque)
         out.append(SetInputTorque(m.node, torque))
         return out
 
@@ -201,5 +215,6 @@ def link_for(cfg):
     if names == {"cia402"}:
         return Cia402Link({ax.node: ax.encoder.load_counts_per_rev > 0 for ax in cfg.axes.values()})
     if names == {"odrive"}:
-        return OdriveLink([ax.node for ax in cfg.axes.values()])
+        return OdriveLink([ax.node for ax in cfg.axes.values()],
+                          {ax.node: 1.0 / ax.drive.torques_rate for ax in cfg.axes.values()}, 1.0 / cfg.cycle_hz)
     return NativeLink()

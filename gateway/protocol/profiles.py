@@ -26,6 +26,7 @@ class Profile:
     synchronous: bool = True  # feedback answers the gateway's SYNC (else it comes at the drive's own rate)
     load_encoder: bool = True  # the protocol can carry a load encoder
     command_delay_cycles: int = 0  # cycles a command waits in the drive before it takes effect (CiA 402: the next SYNC)
+    reports: tuple[tuple[str, str], ...] = ()  # (message, DriveConfig field of its rate in Hz) sent at the drive's rate
 
 
 PROFILES: dict[str, Profile] = {
@@ -39,7 +40,7 @@ PROFILES: dict[str, Profile] = {
         Profile("odrive", ODRIVE, "ODrive CANSimple (firmware 0.6.x): Set_Input_Torque, encoder estimates at the "
                                   "drive's own rate, heartbeats; no SYNC",
                 command="SET_INPUT_TORQUE", feedback=("GET_ENCODER_ESTIMATES",), load_feedback=None,
-                synchronous=False, load_encoder=False),
+                synchronous=False, load_encoder=False, reports=(("GET_TORQUES", "torques_rate"),)),
     )
 }
 

@@ -2,9 +2,10 @@
 
 from gateway.protocol.odrive.messages import (
     ODRIVE, SUPPORTED_FIRMWARE, AxisState, ClearErrors, ControlMode, EncoderEstimates, Estop, InputMode,
-    OdriveHeartbeat, SetAxisState, SetControllerMode, SetInputTorque, Version, VersionRequest, error_words,
+    OdriveHeartbeat, SetAxisState, SetControllerMode, SetInputTorque, Torques, Version, VersionRequest,
+    error_words,
 )
 
 __all__ = ["ODRIVE", "SUPPORTED_FIRMWARE", "AxisState", "ClearErrors", "ControlMode", "EncoderEstimates", "Estop",
-           "InputMode", "OdriveHeartbeat", "SetAxisState", "SetControllerMode", "SetInputTorque", "Version",
+           "InputMode", "OdriveHeartbeat", "SetAxisState", "SetControllerMode", "SetInputTorque", "Torques", "Version",
            "VersionRequest", "error_words"]

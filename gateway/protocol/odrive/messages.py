@@ -143,6 +143,16 @@ class SetInputTorque:
                            comment="N·m at the motor (at the output here).")
 
 
+@wire_message("GET_TORQUES", 0x1C, 8, sender="DRIVE",
+              comment="The torque the drive's controller targets and its estimate, at the drive's cyclic rate.")
+class Torques:
+    node: int
+    target: float = signal("Torque_Target", 0, 32, unit="Nm", is_float=True, conversion=TORQUE_AT_MOTOR,
+                           comment="Torque setpoint the controller follows, N·m at the motor (at the output here).")
+    estimate: float = signal("Torque_Estimate", 32, 32, unit="Nm", is_float=True, conversion=TORQUE_AT_MOTOR,
+                             comment="Torque estimate from the motor current, N·m at the motor (at the output here).")
+
+
 @wire_message("CLEAR_ERRORS", 0x18, 1, sender="GATEWAY", comment="Clear the active errors.")
 class ClearErrors:
     node: int
@@ -150,12 +160,12 @@ class ClearErrors:
 
 
 OdriveMessage = Union[VersionRequest, Version, OdriveHeartbeat, Estop, SetAxisState, EncoderEstimates,
-                      SetControllerMode, SetInputTorque, ClearErrors]
+                      SetControllerMode, SetInputTorque, Torques, ClearErrors]
 
 ODRIVE = Protocol(
     "odrive",
     tuple(c.WIRE for c in (VersionRequest, Version, OdriveHeartbeat, Estop, SetAxisState, EncoderEstimates,
-                           SetControllerMode, SetInputTorque, ClearErrors)),
+                           SetControllerMode, SetInputTorque, Torques, ClearErrors)),
     nodes=range(0, 64),
     frame_id=lambda ident, node: node << 5 | ident,
     comment="ODrive CANSimple (firmware 0.6.x) as lashgate uses it.",
