@@ -1,4 +1,4 @@
-"""The default machine on each drive profile side by side: tracking, loop delay, bus load.
+"""The default machine on each drive profile side by side: tracking, shock, loop delay, bus load.
 
     python benchmarks/profiles.py [--seconds 10]
 
@@ -6,8 +6,10 @@ Each preset runs in lock-step with the built-in emulator. Loop delay: from the m
 sampled the feedback a command was computed from to the moment that command reached the
 drive's torque loop (the drive's own dead time excluded), median and worst. Tracking: the rms
 of load (or, without a load encoder, motor) position against the reference after 2 s. The
-native machine without its load encoder stands beside the ODrive one, which has none.
-Figures only; nothing here asserts a time.
+native machine without its load encoder stands beside the ODrive one, which has none. Shock:
+the fastest closing speed of the gear's play at a contact (the impact the pilot feels), and the
+contacts per second, over the scored span, on the front axis. Figures only; nothing here
+asserts a time.
 """
 
 from __future__ import annotations
@@ -59,12 +61,16 @@ def measure(cfg, seconds: float) -> dict:
         for a in m.gateway.axes.values():
             a.stats.error_sq_sum, a.stats.error_samples = 0.0, 0
         delays.clear()
+        plant = m.emulator.by_name["front"].plant
+        plant.contacts.clear()
         m.run(2.0 + seconds)
+        contacts = [v for tc, v in plant.contacts if tc >= 2.0]
     finally:
         DriveModel.feedback, DriveModel.command_torque = feedback, command
     return {"rms_mrad": {n: a.stats.rms_error * 1e3 for n, a in m.gateway.axes.items()},
             "faults": [a.fault_reason for a in m.gateway.axes.values() if a.fault_reason],
             "delay_median_ms": statistics.median(delays) * 1e3, "delay_max_ms": max(delays) * 1e3,
+            "closing_max": max(contacts, default=0.0), "contacts_per_s": len(contacts) / seconds,
             "bus_load": bus_load(cfg).worst}
 
 
@@ -74,11 +80,13 @@ def main() -> int:
     args = ap.parse_args()
     machines = [("native", load_preset("motion-base-3dof")), ("cia402", load_preset("motion-base-3dof-cia402")),
                 ("native, no load encoder", no_load_encoder()), ("odrive", load_preset("motion-base-3dof-odrive"))]
-    print(f"{'profile':24s} {'rms front / rear_left / rear_right, mrad':42s} {'loop delay median / max, ms':28s} bus load")
+    print(f"{'profile':24s} {'rms front / rear_left / rear_right, mrad':42s} {'front impact rad/s, /s':23s} "
+          f"{'loop delay median / max, ms':28s} bus load")
     for label, cfg in machines:
         r = measure(cfg, args.seconds)
         rms = " / ".join(f"{v:.3f}" for v in r["rms_mrad"].values())
-        print(f"{label:24s} {rms:42s} {r['delay_median_ms']:6.2f} / {r['delay_max_ms']:5.2f}{'':15s} "
+        print(f"{label:24s} {rms:42s} {r['closing_max']:8.4f}, {r['contacts_per_s']:5.1f}{'':8s} "
+              f"{r['delay_median_ms']:6.2f} / {r['delay_max_ms']:5.2f}{'':15s} "
               f"{r['bus_load'] * 100:5.1f} %" + (f"  faults: {r['faults']}" if r["faults"] else ""))
     return 0
 
