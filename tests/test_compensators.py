@@ -186,3 +186,15 @@ def test_factory_builds_every_type_in_the_presets():
             ctrl.reset(10.0)
             u = ctrl.step(Reference(0.0, 0.0, 0.0), AxisFeedback(0.0, 0.0, 0.0, 10.0), 1.0 / cfg.cycle_hz)
             assert math.isfinite(u)
+
+
+@pytest.mark.parametrize("load, applied, offset", [(600.0, False, 0.0), (-800.0, False, -200.0),
+                                                   (200.0, True, 200.0), (-100.0, True, -400.0)])
+def test_soft_switching_with_one_shared_integral_settles_where_separate_integrals_limit_cycle(load, applied, offset):
+    """The TU/e rig at 10 rad/s, the tuned blend (100/300 N·m), a load step and a controller started
+    off its steady state: with the report's separate integrals the idle one's offset takes the
+    loop into G_high's limit cycle; with one shared integral nothing is left free and it settles."""
+    from gateway.bench.scenarios.soft_switching_map import SETTLED, run_case
+
+    assert run_case(("soft_switching", "shared", load, applied, offset)) < SETTLED
+    assert run_case(("soft_switching", "separate", load, applied, offset)) > 10 * SETTLED

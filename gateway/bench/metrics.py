@@ -63,4 +63,28 @@ def score(tr: AxisTrace, twin: AxisTrace | None, *, start: float = 0.0, osc_wind
         m["twin_rms_error"] = twin_rms
         m["rms_error_ratio"] = rms / twin_rms if twin_rms > 0 else math.inf
         m["shock_peak"] = float(np.max(np.abs(tr["load_accel"][sel] - twin["load_accel"][sel])))
+        m.update(seat_shock(tr, twin, start))
     return m
+
+
+PERCEPTION = 0.035  # m/s²: the smallest seat acceleration a seated person perceives
+
+
+def seat_shock(tr: AxisTrace, twin: AxisTrace, start: float) -> dict:
+    """The shock at the seat: the load's acceleration beyond the twin's, as the mean over each
+    trace interval (the change of load speed over it, so an impact between two samples is never
+    missed), times the seat radius, in m/s²; its jerk (m/s³); and the time it is perceptible."""
+    t = tr["t"]
+    n = min(len(t), len(twin["t"]))
+    if n < 3:
+        return {}
+    dt = np.diff(t[:n])
+    extra = tr.seat_radius * (np.diff(tr["omega_l"][:n]) - np.diff(twin["omega_l"][:n])) / dt
+    sel = t[1:n] >= start
+    if not sel.any():
+        return {}
+    jerk = np.diff(extra) / dt[1:]
+    return {"seat_shock_peak": float(np.max(np.abs(extra[sel]))),
+            "seat_shock_rms": float(np.sqrt(np.mean(extra[sel] ** 2))),
+            "seat_jerk_peak": float(np.max(np.abs(jerk[sel[1:]]))) if sel[1:].any() else 0.0,
+            "seat_perceptible_s": float(np.sum(dt[sel][np.abs(extra[sel]) > PERCEPTION]))}

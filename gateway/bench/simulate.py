@@ -41,6 +41,7 @@ class AxisTrace:
     contacts: list[tuple[float, float]]  # (t, closing speed) from the plant
     speed_loop: bool
     alpha: float
+    seat_radius: float = 0.3  # m: seat motion per rad of load angle
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.data[key]
@@ -62,8 +63,12 @@ def _controller_without_play(a: AxisConfig) -> AxisConfig:
     return dataclasses.replace(a, controller=dataclasses.replace(c, **changes))
 
 
-def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel()) -> dict[str, AxisTrace]:
-    cue = MotionCue(cfg)
+def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel(), motion=None,
+             prepare=None) -> dict[str, AxisTrace]:
+    """`motion`: a reference source (reference(axis, t)) in place of the machine's built-in cue,
+    e.g. a bench.motions.MotionSource. `prepare(gateway)`: called once the steady start is set,
+    before the first cycle (to start a controller from another state)."""
+    cue = MotionCue(cfg) if motion is None else motion
     gateway = GatewayCore(cfg, cue)
     emulator = EmulatorCore(cfg)
     for name, axis in gateway.axes.items():
@@ -72,6 +77,8 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
         torque = drive.settle(ref.position, ref.velocity, 0.0)
         emulator.start_enabled(name, torque, 0.0)
         axis.start_enabled(torque, 0.0)
+    if prepare is not None:
+        prepare(gateway)
     period = 1.0 / cfg.cycle_hz
     runner = LockStep(link)
     gw_idx = runner.add(gateway, period)
@@ -96,5 +103,5 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel())
         arr = np.array(rows[name], dtype=float).reshape(-1, len(CHANNELS))
         data = {ch: arr[:, i] for i, ch in enumerate(CHANNELS)}
         p = emulator.by_name[name].plant
-        traces[name] = AxisTrace(data, list(p.contacts), a.speed_loop, p.alpha)
+        traces[name] = AxisTrace(data, list(p.contacts), a.speed_loop, p.alpha, cfg.axes[name].load.seat_radius)
     return traces

@@ -129,6 +129,9 @@ class GravityConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class LoadConfig:
+    seat_radius: float = q("m", "the lever from the load angle to the pilot's seat (a rod-crank arm: the crank "
+                                "radius); the bench gives shock at the seat as this times the load's angular "
+                                "acceleration", default=0.3, gt=0.0, le=10.0)
     gravity: GravityConfig = section(GravityConfig, "weight and spring balance")
     steps: tuple[TorqueStep, ...] = field(default=(), metadata={"doc": "load torque steps"})
     sines: tuple[TorqueSine, ...] = field(default=(), metadata={"doc": "sinusoidal load torques"})
@@ -215,7 +218,11 @@ class SoftSwitchingConfig:
     low: SpeedFilterConfig = field(metadata={"doc": "G_low, used near zero torque"})
     torque_min: float = q("N·m", "Tmin: at or below it only G_low acts", default=0.0, ge=0.0)
     torque_max: float = q("N·m", "Tmax: at or above it only G_high acts (TU/e report: ks·α)", required=True, gt=0.0)
-    tracking_time: float = q("s", "bumpless transfer: each controller's integral follows the applied torque, in "
+    integral: Literal["shared", "separate"] = q(
+        "", "shared: one integral of the blended gain feeds both controllers, so no state is left free while one "
+        "is idle (settles from any initial state); separate: each its own (the TU/e report's literal blend, whose "
+        "idle integral decides which attractor the loop reaches)", default="shared")
+    tracking_time: float = q("s", "integral = separate: each controller's integral follows the applied torque, in "
                              "proportion to how little it is used, with this time constant (0: independent states)",
                              default=0.0, ge=0.0)
 

@@ -15,14 +15,25 @@ def switching_weight(torque: float, torque_min: float, torque_max: float) -> flo
 
 
 class SoftSwitching:
-    """Both controllers run on the same speed error every cycle; u = v·u_high + (1 − v)·u_low with v
-    from the torque commanded last cycle. With tracking_time > 0 the integral of the controller
-    that is used less follows the applied torque (back-calculation), so a controller that takes
-    over does not bring a stale integral with it."""
+    """u = v·u_high + (1 − v)·u_low with v from the torque commanded last cycle.
+
+    integral = "shared" (the default): one integral, of the blended gain v·kp_h/Ti_h + (1 − v)·kp_l/Ti_l,
+    feeds both controllers, u_x = F_x(kp_x·e + I). The filters have unity static gain and are
+    stable, so the loop has one state per equilibrium: nothing is left free while a controller
+    is idle, and the state it takes over with is the one the applied torque defines.
+
+    integral = "separate": the report's literal blend, each controller with its own integral. The
+    idle one then keeps whatever offset it had (both integrate the same error, nothing pulls
+    their difference back), and that offset decides which attractor the loop reaches. With
+    tracking_time > 0 the integral of the controller used less follows the applied torque
+    (back-calculation), which pulls the difference back at that rate."""
 
     def __init__(self, cfg: SoftSwitchingConfig, dt: float):
         self.cfg = cfg
         self.high, self.low = SpeedFilter(cfg.high, dt), SpeedFilter(cfg.low, dt)
+        self.integral = self.high.integral  # shared: the high controller's integral is the one
+        if cfg.integral == "shared":
+            self.integral.limit = max(cfg.high.integral_limit, cfg.low.integral_limit)
         self.weight = 1.0
 
     def reset(self, torque: float = 0.0) -> None:
@@ -32,8 +43,15 @@ class SoftSwitching:
 
     def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
         e = reference.velocity - feedback.motor_velocity
-        u_high, u_low = self.high.output(e, dt), self.low.output(e, dt)
         self.weight = v = switching_weight(feedback.last_torque, self.cfg.torque_min, self.cfg.torque_max)
+        if self.cfg.integral == "shared":
+            h, lo = self.cfg.high, self.cfg.low
+            area = self.high.trapezoid(e, dt)
+            self.low.trapezoid(e, dt)
+            i = self.integral.add((v * h.kp / h.ti + (1.0 - v) * lo.kp / lo.ti) * area)
+            u_high, u_low = self.high.filtered(h.kp * e + i), self.low.filtered(lo.kp * e + i)
+            return v * u_high + (1.0 - v) * u_low
+        u_high, u_low = self.high.output(e, dt), self.low.output(e, dt)
         u = v * u_high + (1.0 - v) * u_low
         tt = self.cfg.tracking_time
         if tt > 0.0:

@@ -30,7 +30,16 @@ class SpeedFilter:
         c = self.cfg
         prev = error if self._last_error is None else self._last_error
         self._last_error = error
-        u = c.kp * error + self.integral.add(c.kp / c.ti * 0.5 * (error + prev) * dt)
+        return self.filtered(c.kp * error + self.integral.add(c.kp / c.ti * 0.5 * (error + prev) * dt))
+
+    def trapezoid(self, error: float, dt: float) -> float:
+        """∫e over the last cycle by the trapezoid rule (and remember e for the next)."""
+        prev = error if self._last_error is None else self._last_error
+        self._last_error = error
+        return 0.5 * (error + prev) * dt
+
+    def filtered(self, u: float) -> float:
+        """The PI's output through the two filters (unity static gain)."""
         for f in self.filters:
             u = f.step(u)
         return u
