@@ -68,7 +68,26 @@ def test_identify_writes_a_fragment_that_reads_as_toml(tmp_path):
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)
     frag = tomllib.loads(out.read_text())
-    assert frag["axis"]["front"]["plant"]["shaft"]["backlash"] == pytest.approx(doc["load_encoder"]["play"], rel=1e-3)
+    measured = doc["load_encoder"]["play"]
     assert doc["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
+    assert set(frag["controllers"]) == {"fuzzy_inverse", "torque_inverse", "linuxcnc"}
+    assert all(t["play"] == pytest.approx(measured, rel=1e-3) for t in frag["controllers"].values())
+    assert "plant" not in frag.get("axis", {}).get("front", {})  # the gateway's belief, not the emulator's plant
+
+
+def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(tmp_path):
+    """The fragment sets what the controllers assume: a machine file made of the preset and the
+    fragment of a plant with twice the play has compensators told twice the play."""
+    from gateway.config import load_config
+    from gateway.identify.fragment import fragment
+
+    result = {"load_encoder": {"play": 2 * NOMINAL, "stiffness": 4e4}, "motor_side": {"play": NOMINAL, "crossings": 3},
+              "inertia": {"motor_inertia": 40.0, "load_inertia": 15.0}}
+    path = tmp_path / "m.toml"
+    path.write_text('base = "motion-base-3dof"\n' + fragment("front", result, "test", "now", CFG))
+    cfg = load_config(path)
+    assert cfg.axes["front"].controller.play == pytest.approx(2 * NOMINAL, rel=1e-3)
+    assert cfg.controllers["linuxcnc"].play == pytest.approx(2 * NOMINAL, rel=1e-3)
+    assert cfg.axes["front"].plant.shaft.backlash == pytest.approx(NOMINAL)  # the emulator's plant untouched
     r = CliRunner().invoke(main, ["identify", "--axis", "front", "--max-torque", "5"])
     assert r.exit_code == 1 and "max-torque too small" in r.output

@@ -89,7 +89,7 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
         fail_runtime(f"identification failed: {exc}" + (f" (the torque stood at the {limit:g} N·m limit: "
                                                          "is --max-torque too small?)" if held else ""))
     text = fragment(axis_name, result, "emulated" if emulated else f"{cfg.bus.interface}:{cfg.bus.channel}",
-                    time.strftime("%Y-%m-%d %H:%M"))
+                    time.strftime("%Y-%m-%d %H:%M"), cfg)
     if output is not None:
         output.write_text(text)
         click.echo(f"lashgate identify: fragment written to {output}", err=True)

@@ -1,29 +1,49 @@
 """The identification's figures as a config fragment (TOML text) to merge into a machine config.
 
-Only the play is written as a value: on the emulator the load-encoder play comes within 1 % of
-the truth. The motor-side play, the stiffness and the inertias are written as comments with the
-errors measured on the emulator (see README, Diagnostics): they are figures to look at, not
-yet figures to control with.
+What the gateway believes, not what the emulator simulates: the measured play goes to every
+compensator of the machine that has one (each [controllers.NAME] with a `play`, and the axis'
+own controller when it is written inline), so appending the fragment changes the controllers.
+The play from the load encoder comes within a few per cent of the truth on the emulator (the
+identify grid); the motor-side play, the stiffness and the inertias are written as comments
+with the errors measured on the emulator: figures to look at, not yet figures to control with.
 """
 
 from __future__ import annotations
 
+import math
 
-def fragment(axis: str, result: dict, source: str, when: str) -> str:
+from gateway.config import MachineConfig
+
+
+def compensators_with_play(cfg: MachineConfig, axis: str) -> list[str]:
+    """The TOML tables whose `play` the fragment sets."""
+    tables = [f"controllers.{name}" for name, c in cfg.controllers.items() if hasattr(c, "play")]
+    own = cfg.axes[axis].controller
+    if hasattr(own, "play") and own not in cfg.controllers.values():
+        tables.append(f"axis.{axis}.controller")
+    return tables
+
+
+def fragment(axis: str, result: dict, source: str, when: str, cfg: MachineConfig | None = None) -> str:
     load, motor, j = result.get("load_encoder"), result["motor_side"], result["inertia"]
     play = load["play"] if load else motor["play"]
     via = "the load encoder" if load else "the motor side only (experimental: off by up to 80 % on the emulator)"
+    tables = compensators_with_play(cfg, axis) if cfg is not None else []
     lines = [f"# lashgate identify: axis {axis}, {source}, {when}",
-             f"# play from {via}; the other figures are estimates (see `lashgate identify --help`)",
-             f"[axis.{axis}.plant.shaft]",
-             f"backlash = {play:.4e}  # rad ({play * 180 / 3.141592653589793:.3f}°)"]
+             f"# play {play:.4e} rad ({math.degrees(play):.3f}°) from {via}; the other figures are estimates "
+             "(see `lashgate identify --help`)"]
+    for table in tables:
+        lines += [f"[{table}]", f"play = {play:.4e}  # rad"]
+    if not tables:
+        lines.append("# no compensator of this machine has a play to set")
     if load:
         lines.append(f"# motor-side play {motor['play']:.4e} rad over {motor['crossings']} crossings (experimental)")
         ks = load.get("stiffness")
-        lines.append(f"# stiffness ≈ {ks:.4g} N·m/rad (rough: +25..65 % on the emulator)" if ks else
+        lines.append(f"# model stiffness ≈ {ks:.4g} N·m/rad (rough: +25..65 % on the emulator)" if ks else
                      "# stiffness: not identified (the sine did not load the gear enough)")
-        lines.append(f"# inertia ≈ motor {j['motor_inertia']:.3g} + load {j['load_inertia']:.3g} kg·m² "
+        lines.append(f"# model inertia ≈ motor {j['motor_inertia']:.3g} + load {j['load_inertia']:.3g} kg·m² "
                      "(rough: motor +20..40 %, load +11 % on the emulator)")
     else:
         lines.append(f"# total inertia in contact ≈ {j['total_inertia']:.3g} kg·m² (rough)")
+    lines.append(f"# for the emulator's twin of this machine: [axis.{axis}.plant.shaft] backlash = {play:.4e}")
     return "\n".join(lines) + "\n"
