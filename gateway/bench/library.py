@@ -63,7 +63,7 @@ MISMATCHES = (
     PlantChange("damping x0.3", (("shaft.damping", 0.3),)),
     PlantChange("damping x3", (("shaft.damping", 3.0),)),
 )
-MISMATCH_MOTIONS = ("bench-cue", "turbulence")  # the mismatch grid runs on these (turbulence: the first)
+MISMATCH_MOTIONS = ("multisine", "turbulence")  # the mismatch grid runs on the first motion of these families
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ def cases(play: float, seed: int = 0, mismatches: bool = True) -> list[Case]:
     motions = motion_library(play, seed)
     out = [Case(m) for m in motions]
     if mismatches:
-        chosen = [next(m for m in motions if m.name == n or m.family == n) for n in MISMATCH_MOTIONS]
+        chosen = [next(m for m in motions if m.family == family) for family in MISMATCH_MOTIONS]
         out += [Case(m, p) for p in MISMATCHES for m in chosen]
     return out
 

@@ -6,7 +6,7 @@ interpolation, so a controller sees the derivatives it would get from a motion i
 feed-forward. Every motion starts at rest at zero and is faded in (or starts smoothly), so runs
 begin in steady state.
 
-Families (docs/bench.md, "The motion library"):
+Families (docs/algorithms.md, "The case library"):
 - multisine: the bench's own cues (the default machine's front axis; 0.5 + 2.1 Hz);
 - slow: sustained tilts, one sine of 0.05 to 0.2 Hz (the long pitch of an acceleration cue);
 - turbulence: broadband, 0.3 to 5 Hz, equal acceleration per log-spaced component, random phases
@@ -97,7 +97,7 @@ def multisine(name: str, sines: list[tuple[float, float, float]], duration: floa
               summary: str = "") -> Motion:
     t = _grid(duration)
     p, v, a = _faded_sines(t, sines)
-    text = summary or " + ".join(f"{1e3 * amp:.0f} mrad at {hz:g} Hz" for amp, hz, _ in sines)
+    text = summary or " + ".join(f"{1e3 * amp:.0f} mrad at {hz:.3g} Hz" for amp, hz, _ in sines)
     return Motion(name, family, duration, p, v, a, text)
 
 
@@ -169,35 +169,52 @@ def washout(onsets: list[tuple[float, float]], *, rise: float = 0.4, omega: floa
             zk += h * vk
         z[k], dz[k] = zk, vk
     ddz = omega * omega * (u - z) - 2.0 * zeta * omega * dz
-    text = ", ".join(f"{1e3 * a:+.0f} mrad at {s:g} s" for s, a in onsets)
+    text = ", ".join(f"{1e3 * a:+.0f} mrad at {s:.3g} s" for s, a in onsets)
     return Motion(name, "washout", duration, u - z, du - dz, ddu - ddz,
-                  f"onsets {text} through a {omega:g} rad/s washout")
+                  f"onsets {text} through a {omega:.3g} rad/s washout")
 
 
 def tiny(amplitude: float, hz: float, *, tilt: float = 0.05, tilt_hz: float = 0.1, duration: float = 14.0) -> Motion:
     """A small vibration of `amplitude` (near the play) on a slow tilt that reverses mid-run: the
     gear sits near a reversal while the small motion asks it to cross, or not."""
-    return multisine(f"tiny-{1e3 * amplitude:.1f}mrad-{hz:g}Hz", [(tilt, tilt_hz, 0.0), (amplitude, hz, 0.0)],
+    return multisine(f"tiny-{1e3 * amplitude:.1f}mrad-{hz:.3g}Hz", [(tilt, tilt_hz, 0.0), (amplitude, hz, 0.0)],
                      duration, family="tiny",
-                     summary=f"{1e3 * amplitude:.1f} mrad at {hz:g} Hz on a {1e3 * tilt:.0f} mrad, {tilt_hz:g} Hz tilt")
+                     summary=f"{1e3 * amplitude:.1f} mrad at {hz:.3g} Hz on a {1e3 * tilt:.0f} mrad, {tilt_hz:.3g} Hz tilt")
 
 
 def library(play: float = 4.3633e-3, seed: int = 0) -> list[Motion]:
-    """The bench's motion library (turbulence phases from `seed`: another seed, other motions of
-    the same families, for cases no tuning saw)."""
-    s = 3 * seed
+    """The bench's motion library. Seed 0 is the canonical library (the bench's and a tuning's);
+    any other seed draws other motions of every family (tones, tilt frequencies, turbulence
+    phases, onset times and sizes, tiny amplitudes): cases a tuning did not see."""
+    if seed == 0:
+        return [
+            multisine("bench-cue", [(0.12, 0.35, 0.0), (0.03, 1.3, 0.7)],
+                      summary="the default machine's front-axis cue: 120 mrad at 0.35 Hz + 30 mrad at 1.3 Hz"),
+            multisine("two-tone", [(0.06, 0.5, 0.0), (0.012, 2.1, 1.0)]),
+            slow(0.05, 0.15),
+            slow(0.1, 0.12),
+            slow(0.2, 0.10),
+            turbulence(1, 0.5),
+            turbulence(2, 1.0),
+            turbulence(3, 2.0),
+            washout([(2.0, 0.10), (6.0, -0.08), (9.0, 0.05)]),
+            washout([(2.0, -0.15), (7.0, 0.12)], rise=0.8, omega=1.0, name="washout-slow"),
+            tiny(2.0 * play, 1.0),
+            tiny(0.5 * play, 3.0),
+        ]
+    rng = random.Random(seed)
+    u = rng.uniform
+    tone = [(u(0.04, 0.1), u(0.3, 0.7), u(0, 6.3)), (u(0.005, 0.03), u(1.0, 2.5), u(0, 6.3))]
     return [
-        multisine("bench-cue", [(0.12, 0.35, 0.0), (0.03, 1.3, 0.7)],
-                  summary="the default machine's front-axis cue: 120 mrad at 0.35 Hz + 30 mrad at 1.3 Hz"),
-        multisine("two-tone", [(0.06, 0.5, 0.0), (0.012, 2.1, 1.0)]),
-        slow(0.05, 0.15),
-        slow(0.1, 0.12),
-        slow(0.2, 0.10),
-        turbulence(s + 1, 0.5),
-        turbulence(s + 2, 1.0),
-        turbulence(s + 3, 2.0),
-        washout([(2.0, 0.10), (6.0, -0.08), (9.0, 0.05)]),
-        washout([(2.0, -0.15), (7.0, 0.12)], rise=0.8, omega=1.0, name="washout-slow"),
-        tiny(2.0 * play, 1.0),
-        tiny(0.5 * play, 3.0),
+        multisine(f"tones-s{seed}", tone),
+        multisine(f"tones-fast-s{seed}", [(u(0.02, 0.05), u(0.7, 1.2), u(0, 6.3)), (u(0.003, 0.01), u(2.5, 4.0), 0.0)]),
+        slow(round(u(0.05, 0.1), 3), u(0.08, 0.15)),
+        slow(round(u(0.1, 0.2), 3), u(0.06, 0.12)),
+        turbulence(100 * seed + 1, u(0.3, 0.8)),
+        turbulence(100 * seed + 2, u(0.8, 1.5)),
+        turbulence(100 * seed + 3, u(1.5, 2.5)),
+        washout([(u(1.5, 2.5), u(-0.12, 0.12)), (u(5.0, 6.0), u(-0.12, 0.12)), (u(8.0, 9.0), u(-0.08, 0.08))],
+                rise=u(0.3, 0.8), omega=u(1.0, 2.0), name=f"washout-s{seed}"),
+        tiny(u(0.5, 3.0) * play, u(0.8, 4.0)),
+        tiny(u(0.5, 3.0) * play, u(0.8, 4.0), tilt=u(0.02, 0.08), tilt_hz=u(0.08, 0.15)),
     ]

@@ -21,11 +21,12 @@ class Scenario:
     summary: str
     run: Callable[[Callable[[str], None]], dict]  # progress(text) -> result document
     plot: Callable[[dict, str], None] | None = None  # (result with traces, png path)
+    text: Callable[[dict], str] | None = None  # the human report, where the run table would not do
 
 
-def scenario(name: str, summary: str, plot: Callable | None = None):
+def scenario(name: str, summary: str, plot: Callable | None = None, text: Callable | None = None):
     def register(fn):
-        SCENARIOS[name] = Scenario(name, summary, fn, plot)
+        SCENARIOS[name] = Scenario(name, summary, fn, plot, text)
         return fn
     return register
 

@@ -19,6 +19,7 @@ from gateway.cli.run import run
 from gateway.cli.drives import drives
 from gateway.cli.latency import latency_test
 from gateway.cli.send_motion import send_motion
+from gateway.cli.tune import tune
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -32,6 +33,7 @@ def main() -> None:
       lashgate bench --list             lock-step scenarios from the papers
       lashgate config check FILE        validate a machine configuration
       lashgate analyze limit-cycles     describing-function prediction of backlash limit cycles
+      lashgate tune                     search the compensator's parameters over the motion library
       lashgate run --input-port 4321    the service: parks, then follows motion software after `lashgate arm`
       lashgate status                   the running service's state (also arm, park, estop, reset)
 
@@ -46,5 +48,6 @@ main.add_command(latency_test)
 main.add_command(bench)
 main.add_command(config)
 main.add_command(analyze)
+main.add_command(tune)
 for _cmd in (status, arm, park, estop, reset, send_motion, busload, monitor, record, replay, plot, identify):
     main.add_command(_cmd)

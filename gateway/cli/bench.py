@@ -53,6 +53,8 @@ def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: 
         result["profile"] = profile
     if as_json:
         click.echo(to_json(result))
+    elif sc.text is not None:
+        click.echo(sc.text(result))
     else:
         rows = []
         for r in result["runs"]:

@@ -295,6 +295,14 @@ class TorqueInverseConfig:
     model: DriveModelConfig = field(metadata={"doc": "the mechanics the inverse and estimator assume"})
     play: float = q("rad", "total play 2α assumed at start", required=True, ge=0.0, le=0.5)
     band: float = q("N·m", "half-width in predicted shaft torque over which the gap is crossed", default=5.0, gt=0.0)
+    hysteresis: float = q("N·m", "the flank the gear rests on is kept until the predicted torque is this far "
+                          "past zero the other way (0: the crossing is centred on zero)", default=0.0, ge=0.0)
+    weak_torque: float = q("N·m", "where the predicted torque's swings (their envelope, decaying over "
+                           "fade_time) stay below this, the compensation fades out, fully at half of it: "
+                           "crossing the play for torque reversals this weak costs the motor's inertia more "
+                           "torque and shock than it saves (0: never fades)", default=0.0, ge=0.0)
+    fade_time: float = q("s", "how long a torque swing holds the compensation in, and the time constant of its "
+                         "fading", default=1.0, gt=0.0, le=60.0)
     crossing_time: float = q("s", "the band widens so that a crossing at the present torque rate takes at "
                              "least this long (bounds the motor's acceleration across the gap)", default=0.0,
                              ge=0.0, le=1.0)
@@ -405,6 +413,37 @@ class InputConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RealtimeConfig:
+    """The real-time set-up of a dedicated machine (all off by default; `lashgate status` and the
+    summary say what was applied). Needs CAP_SYS_NICE and CAP_IPC_LOCK (the systemd unit grants
+    them) or root; what the host refuses is reported, and the run goes on without it."""
+
+    priority: int = q("", "SCHED_FIFO priority of the process (1-98; 0: the normal scheduler)", default=0, ge=0,
+                      le=98)
+    lock_memory: bool = q("", "lock all memory (mlockall): no page fault in the cycle", default=False)
+    cpus: tuple[int, ...] = q("", "the CPUs the process may run on (empty: any); an isolated CPU (isolcpus) "
+                                  "keeps other work off the loop", default=())
+    gc: Literal["default", "quiet"] = q(
+        "", "quiet: the objects made at start are frozen out of the garbage collector and its automatic runs are "
+        "off; the youngest generation is collected after a cycle's frames are out, every gc_every cycles",
+        default="default")
+    gc_every: int = q("", "gc = quiet: cycles between collections of the youngest generation", default=50, ge=1,
+                      le=100000)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MetricsConfig:
+    """A Prometheus/OpenMetrics endpoint of the service (opt-in): machine state, per-axis tracking
+    and torque, faults by reason, frames and bus trouble, lateness and latency, datagrams by fate."""
+
+    port: int = q("", "HTTP port of /metrics (0: no endpoint)", default=0, ge=0, le=65535)
+    host: str = q("", "address it binds to (metrics tell how the machine runs: keep it on this host unless a "
+                      "firewall guards it)", default="127.0.0.1")
+    period: float = q("s", "how often the cycle publishes a fresh snapshot for the scrapes", default=0.1,
+                      gt=0.0, le=60.0)
+
+
+@dataclass(frozen=True, kw_only=True)
 class AxisModelConfig:
     """What the gateway believes of the axis' mechanics: its encoder cross-check uses it. The
     emulator's truth is [axis.NAME.plant]; absent, this section takes the plant's values."""
@@ -446,6 +485,8 @@ class MachineConfig:
     heartbeat_period: float = q("s", "gateway heartbeat period", default=0.1, gt=0.0, le=60.0)
     bus: BusConfig = section(BusConfig, "the CAN bus")
     input: InputConfig = section(InputConfig, "motion setpoints from the motion software")
+    metrics: MetricsConfig = section(MetricsConfig, "the service's Prometheus endpoint")
+    realtime: RealtimeConfig = section(RealtimeConfig, "SCHED_FIFO, locked memory, CPU affinity, the collector")
     controllers: dict[str, ControllerConfig] = field(default_factory=dict, metadata={
         "doc": "named controllers, [controllers.NAME]; an axis may write controller = \"NAME\""})
     axes: dict[str, AxisConfig] = field(default_factory=dict, metadata={"doc": "the axes, [axis.NAME]"})

@@ -8,7 +8,11 @@ acceleration, not with the velocity. The motor-side reference is
 
 with S a C¹ step (zero slope at both ends), so the motor crosses the gap smoothly and meets the
 other flank at nearly zero relative speed: the soft landing. T̂s,ahead looks `anticipation`
-ahead (T̂s + anticipation·dT̂s/dt). The band widens to |dT̂s/dt|·crossing_time/2 when the torque
+ahead (T̂s + anticipation·dT̂s/dt), shifted by `hysteresis` towards the flank last reached
+(the gear stays on it until the torque is that far past zero). Where the predicted torque's
+swings stay weak (their envelope below `weak_torque`) the compensation fades out toward the plain
+loop: crossing the play for a reversal of a few N·m costs the motor's inertia more torque and
+shock than the floating load does. The band widens to |dT̂s/dt|·crossing_time/2 when the torque
 changes fast, so a crossing never asks for more motor acceleration than that time allows; it
 is frozen while a crossing is under way. The offset zd − yd then passes a ramp limited in speed
 and acceleration, so no reference (a motion input's steps included) asks for an unbounded
@@ -54,6 +58,20 @@ class TorqueInverse(CompensatedPosition):
         self.offset_ramp = RampFollower()
         self._primed = False  # the offset ramp starts where the first offset is
         self._band: float | None = None  # frozen while crossing
+        self._side = 0  # the flank last reached (+1, −1; 0: none yet): hysteresis holds it
+        self._envelope: float | None = None  # peak |predicted torque|, decaying over fade_time
+        self.authority = 1.0  # share of the play compensated (fades out when reversals come too often)
+
+    def _fade(self, ahead: float, dt: float) -> None:
+        """The authority from how strong the predicted torque's swings are: its envelope (the peak of
+        |T̂s|, decaying with fade_time) against weak_torque: 1 at or above it, 0 at half of it, a
+        smooth step between; the authority follows with the same time constant."""
+        c = self.cfg
+        k = min(1.0, dt / c.fade_time)
+        env = self._envelope = abs(ahead) if self._envelope is None else max(abs(ahead), self._envelope * (1.0 - k))
+        u = (env - 0.5 * c.weak_torque) / (0.5 * c.weak_torque)
+        target = 0.5 * (smooth_step(2.0 * u - 1.0) + 1.0)
+        self.authority += k * (target - self.authority)
 
     def predicted_shaft_torque(self, ref: Reference) -> float:
         m = self.m
@@ -67,9 +85,14 @@ class TorqueInverse(CompensatedPosition):
         self._last_ts = ts
         ahead = ts + c.anticipation * rate
         band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
-        x = ahead / band
+        x = (ahead + self._side * c.hysteresis) / band
         self._band = band if abs(x) < 1.0 else None
         s = smooth_step(x)
+        if abs(x) >= 1.0:
+            self._side = 1 if x > 0 else -1
+        if c.weak_torque > 0.0:
+            self._fade(ahead, dt)
+            s *= self.authority
         half = 0.5 * est.play
         offset = est.centre + half * s + ts / m.stiffness
         ramp = self.offset_ramp

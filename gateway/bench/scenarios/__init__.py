@@ -4,6 +4,7 @@ from gateway.bench.scenarios import (  # noqa: F401
     ensica,
     friction_axis,
     identify,
+    motion_library,
     soft_switching_map,
     tue_models,
     tue_sine,

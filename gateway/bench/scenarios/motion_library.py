@@ -1,0 +1,103 @@
+"""library: every position compensator against PID over the bench's case library on the default
+machine's front axis: the motion library (multisines, slow tilts, turbulence, onsets and
+washout, tiny motions near a reversal) on the nominal plant, and the plant-mismatch grid
+(inertias and stiffness ±30 %, play ×0.5 to ×2, friction ×0.3 and ×3, damping ×0.3 and ×3, the
+compensators' models left nominal) on a multisine and a turbulence. Each case reports tracking
+(rms over the twin's, and over PID's), seat shock (m/s², the load's acceleration beyond the
+twin's at the seat) over PID's and torque over PID's; then the median and the worst case.
+"""
+
+from __future__ import annotations
+
+from gateway.bench.library import against_pid, cases, goals, run_library, summary
+from gateway.bench.metrics import PERCEPTION
+from gateway.bench.scenario import scenario
+from gateway.bench.scenarios.ensica import AXIS, balanced_axis, with_sensor
+
+CONTROLLERS = ("pid", "linuxcnc", "fuzzy_inverse", "torque_inverse")
+
+
+def controllers(cfg) -> dict:
+    lib = cfg.controllers
+    return {"pid": lib["pid"], "linuxcnc": lib["linuxcnc"], "fuzzy_inverse": with_sensor(lib["fuzzy_inverse"], "load"),
+            "torque_inverse": with_sensor(lib["torque_inverse"], "load")}
+
+
+def _run(progress) -> dict:
+    cfg = balanced_axis()
+    case_list = cases(cfg.axes[AXIS].plant.shaft.backlash)
+    step = max(1, len(case_list) * len(CONTROLLERS) // 20)
+
+    def told(done: int, total: int) -> None:
+        if done % step == 0 or done == total:
+            progress(f"[{done}/{total}] runs")
+
+    results = run_library(cfg, AXIS, controllers(cfg), case_list, progress=told)
+    table = against_pid(results)
+    return {
+        "scenario": "library",
+        "description": __doc__.strip().splitlines()[0],
+        "runs": [{"controller": label, "plant": "backlash", "case": case, "metrics": m}
+                 for case, row in results.items() for label, m in row.items()],
+        "cases": {c.name: c.motion.summary + (f"; {c.plant.name}" if c.plant else "") for c in case_list},
+        "against_pid": table,
+        "summary": summary(table),
+        "goals": {label: goals(table, label) for label in CONTROLLERS if label != "pid"},
+        "perception_threshold": PERCEPTION,
+    }
+
+
+def _plot(result: dict, path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    table = result["against_pid"]
+    labels = list(next(iter(table.values())))
+    panels = (("seat_shock", "seat shock beyond the twin's (m/s²)", PERCEPTION),
+              ("rms_error_ratio", "load rms error / twin's", 1.0),
+              ("shock_over_pid", "seat shock / PID's", 1.0),
+              ("torque_over_pid", "rms torque / PID's", 1.02))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.6))
+    for ax, (fig_key, title, line) in zip(axes, panels):
+        data = [[row[label][fig_key] for row in table.values()] for label in labels]
+        ax.boxplot(data, whis=(0, 100), widths=0.5, showfliers=False)
+        rng = np.random.default_rng(0)
+        for k, values in enumerate(data, start=1):
+            ax.scatter(k + rng.uniform(-0.15, 0.15, len(values)), values, s=8, alpha=0.6)
+        ax.axhline(line, color="red", lw=1, ls="--",
+                   label="perception threshold 0.035 m/s²" if fig_key == "seat_shock" else None)
+        ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30, fontsize=8)
+        ax.set_yscale("log")
+        ax.set_title(title, fontsize=9)
+        ax.grid(True, alpha=0.3, which="both")
+        if fig_key == "seat_shock":
+            ax.legend(fontsize=7)
+    fig.suptitle(f"the case library ({len(table)} cases): every case a dot, the box its median and quartiles")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def _text(result: dict) -> str:
+    from gateway.cli.common import table as render
+
+    table = result["against_pid"]
+    labels = list(next(iter(table.values())))
+    head = ["case"] + [f"{label}: rms/twin shock/PID torque/PID" for label in labels]
+    rows = [[case] + [f"{r['rms_error_ratio']:6.2f} {r['shock_over_pid']:5.2f} {r['torque_over_pid']:5.3f}"
+                      for r in row.values()] for case, row in table.items()]
+    for stat in ("median", "worst"):
+        rows.append([stat] + [" ".join(f"{result['summary'][label][f][stat]:{w}}" for f, w in
+                                       (("rms_error_ratio", "6.2f"), ("shock_over_pid", "5.2f"),
+                                        ("torque_over_pid", "5.3f"))) for label in labels])
+    lines = [render(head, rows), ""]
+    for label, g in result["goals"].items():
+        lines.append(f"{label}: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in g.items()))
+    return "\n".join(lines)
+
+
+scenario("library", "every position compensator against PID over the motion library and plant-mismatch grid",
+         _plot, _text)(_run)
+

@@ -1,0 +1,1 @@
+"""`lashgate tune`: a compensator's parameters searched over the bench's case library."""

@@ -1,0 +1,134 @@
+"""`lashgate tune`'s work: search a compensator's parameters on the training cases, then report
+the tuned against the present parameters (and PID) on held-out cases, with their own twins
+(bench.library's rule), and write the config fragment.
+
+Training: the canonical case library (motions of seed 0 and the mismatch grid). Held out: the
+library drawn with another seed (other tones, tilts, turbulence, onsets and tiny motions) and
+the same mismatch grid on those motions. Every evaluation is a lock-step run on the emulator;
+the runs of a round go to every core. The search is seeded and its rounds have a fixed size, so
+the same command gives the same result on any number of cores.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from typing import Callable
+
+from gateway.bench.library import Case, against_pid, cases, goals, run_library, summary
+from gateway.bench.metrics import PERCEPTION, score
+from gateway.bench.motions import MotionSource
+from gateway.bench.simulate import simulate, zero_play
+from gateway.bench.variants import only_axis, with_controller
+from gateway.config import MachineConfig
+from gateway.tuning.objective import cost, ratios
+from gateway.tuning.search import Search
+from gateway.tuning.space import TuneError, space_of, values_of, with_values
+
+START = 2.0
+_TWINS: dict[str, object] = {}  # per worker process: PID's twin trace of each case, by case name
+
+
+def _evaluate(args) -> dict:
+    """One controller on one case, its shock against PID's twin of that case."""
+    cfg, axis, case, controller, pid = args
+    source = MotionSource(case.motion)
+    machine = case.machine(cfg)
+    twin = _TWINS.get(case.name)
+    if twin is None:
+        twin = _TWINS[case.name] = simulate(zero_play(with_controller(machine, pid)), case.motion.duration,
+                                            motion=source)[axis]
+    tr = simulate(with_controller(machine, controller), case.motion.duration, motion=source)[axis]
+    return score(tr, twin, start=START)
+
+
+def named_controller(cfg: MachineConfig, axis: str, name: str | None) -> tuple[str | None, object]:
+    """(the [controllers.NAME] it is, or None for the axis' inline one; the controller config)."""
+    if name is not None:
+        if name not in cfg.controllers:
+            raise TuneError(f"no [controllers.{name}] in {cfg.name} (it has: {', '.join(cfg.controllers) or 'none'})")
+        return name, cfg.controllers[name]
+    own = cfg.axes[axis].controller
+    found = next((n for n, c in cfg.controllers.items() if c == own), None)
+    return found, own
+
+
+def fragment(table: str, values: dict[str, float], space, note: list[str]) -> str:
+    lines = [f"# {line}" for line in note] + [f"[{table}]"]
+    units = {p.name: p.unit for p in space}
+    lines += [f"{k} = {v:.6g}  # {units[k]}" if units[k] else f"{k} = {v:.6g}" for k, v in values.items()]
+    return "\n".join(lines) + "\n"
+
+
+def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, budget: int = 24, seed: int = 0,
+         workers: int | None = None, train: list[Case] | None = None, held: list[Case] | None = None,
+         progress: Callable[[int, int, str], None] = lambda done, total, text: None, source: str = "") -> dict:
+    if axis not in cfg.axes:
+        raise TuneError(f"no axis {axis!r} in {cfg.name} (axes: {', '.join(cfg.axes)})")
+    if "pid" not in cfg.controllers:
+        raise TuneError(f"{cfg.name} has no [controllers.pid]: the tuning judges a compensator against PID")
+    name, controller = named_controller(cfg, axis, controller_name)
+    space = space_of(controller)
+    pid = cfg.controllers["pid"]
+    base = only_axis(cfg, axis)
+    play = float(getattr(controller, "play", base.axes[axis].plant.shaft.backlash)) or base.axes[axis].plant.shaft.backlash
+    train = cases(play, seed=0) if train is None else train
+    held = cases(play, seed=seed + 1) if held is None else held
+    search = Search(space, values_of(controller, space), seed, budget)
+    evaluations = len(train) * (budget + 1)
+    report_runs = 2 * 3 * len(held)
+    total = evaluations + report_runs
+    done = 0
+    workers = workers or os.cpu_count() or 1
+
+    def tick(text: str) -> None:
+        nonlocal done
+        done += 1
+        progress(done, total, text)
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pid_runs = []
+        for m in pool.map(_evaluate, [(base, axis, c, pid, pid) for c in train]):
+            pid_runs.append(m)
+            tick("PID on the training cases")
+        history = []
+        while not search.done:
+            points = search.propose()
+            jobs = [(base, axis, c, with_values(controller, p), pid) for p in points for c in train]
+            results = []
+            for m in pool.map(_evaluate, jobs):
+                results.append(m)
+                tick(f"candidate {len(search.tried) + 1 + len(results) // len(train)}/{budget}")
+            costs = []
+            for k, p in enumerate(points):
+                rows = [ratios(results[k * len(train) + i], pid_runs[i], PERCEPTION) for i in range(len(train))]
+                costs.append(cost(rows))
+                history.append({"values": p, "cost": costs[-1]})
+            search.tell(points, costs)
+    best, best_cost = search.best
+    default_cost = search.tried[0][1]
+    tuned = with_values(controller, best)
+
+    def reported(d: int, n: int) -> None:
+        progress(evaluations + d, total, "the report on held-out cases")
+
+    results = run_library(base, axis, {"pid": pid, "default": controller, "tuned": tuned}, held, workers=workers,
+                          progress=reported)
+    table = against_pid(results)
+    table_name = f"controllers.{name}" if name else f"axis.{axis}.controller"
+    note = [f"lashgate tune: {table_name} on axis {axis} of {source or cfg.name}, seed {seed}, {budget} candidates",
+            f"training cost {default_cost:.3f} (present parameters) -> {best_cost:.3f} over {len(train)} cases;",
+            f"held-out: {len(held)} cases, see the report"]
+    text = fragment(table_name, best, space, note)
+    if tuned.type == "fuzzy_inverse":  # the paper's indicator basis has no width to tune
+        text += 'basis = "smooth"\n'
+    return {
+        "axis": axis, "controller": table_name, "type": controller.type, "seed": seed, "budget": budget,
+        "space": [{"name": p.name, "low": p.low, "high": p.high, "log": p.log, "unit": p.unit} for p in space],
+        "default": values_of(controller, space), "tuned": best,
+        "training": {"cases": [c.name for c in train], "cost_default": default_cost, "cost_tuned": best_cost,
+                     "history": history},
+        "held_out": {"cases": [c.name for c in held], "table": table, "summary": summary(table),
+                     "goals": {label: goals(table, label) for label in ("default", "tuned")}},
+        "fragment": text,
+    }
