@@ -88,6 +88,9 @@ def _check_bus_budget(cfg) -> None:
 @click.option("--status-socket", metavar="PATH", default=None,
               help="Service: the Unix socket `lashgate status/arm/park/estop/reset` talk to "
                    "(default: input.status_socket).")
+@click.option("--metrics-port", type=click.IntRange(0, 65535), default=None,
+              help="Service: serve Prometheus metrics on this port at metrics.host (overrides metrics.port; "
+                   "0: none).")
 @click.option("--log-max-bytes", type=click.IntRange(min=0), default=0,
               help="With --log: rotate the recording when a file reaches this size (0: one file).")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
@@ -102,7 +105,7 @@ def _check_bus_budget(cfg) -> None:
                    "(as lashgate drives check and configure do).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")
 def run(config: str | None, duration: float | None, input_port: int | None, status_socket: str | None,
-        log_max_bytes: int, log_path: Path | None, emulator: bool | None, reset_faults: bool,
+        metrics_port: int | None, log_max_bytes: int, log_path: Path | None, emulator: bool | None, reset_faults: bool,
         drive_check: bool, as_json: bool) -> None:
     """Run the gateway in real time: enable every axis, follow the built-in motion cue, and
     print a per-axis summary (tracking error, peak torque, frames, late cycles).
@@ -120,6 +123,8 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
     _check_bus_budget(cfg)
     if input_port is not None:
         cfg = dataclasses.replace(cfg, input=dataclasses.replace(cfg.input, port=input_port))
+    if metrics_port is not None:
+        cfg = dataclasses.replace(cfg, metrics=dataclasses.replace(cfg.metrics, port=metrics_port))
     with_emulator = cfg.bus.interface == "virtual" if emulator is None else emulator
     if drive_check:
         _commission_drives(cfg, with_emulator, quiet=as_json)
@@ -132,6 +137,9 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
         return
     if status_socket is not None:
         fail_usage("--status-socket is the service's (with --input-port or [input] port); the built-in cue has none")
+    if metrics_port:
+        fail_usage("--metrics-port is the service's (with --input-port or [input] port); the built-in cue's run "
+                   "prints its summary instead")
     if log_max_bytes and not log_path:
         fail_usage("--log-max-bytes rotates a recording: give --log FILE too")
     if log_max_bytes:

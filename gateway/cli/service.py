@@ -18,6 +18,7 @@ from gateway.runners.control_socket import ControlSocketError
 from gateway.cli.summary import print_summary
 from gateway.runners.daemon import run_daemon
 from gateway.runners.lifecycle import emulator_note, summary
+from gateway.runners.metrics_server import MetricsOpenError
 from gateway.runners.realtime import CoreFailure
 from gateway.runners.session import LogOpenError
 from gateway.runners.udp_input import UdpInputError
@@ -46,7 +47,9 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
                f"{cfg.bus.channel}" + emulator_note(cfg, with_emulator)
                + (f"; setpoints on udp {cfg.input.host}:{cfg.input.port}" if cfg.input.port else
                   "; setpoints from SETPOINT frames on the bus")
-               + (f"; status socket {status_socket}" if status_socket else ""), err=True)
+               + (f"; status socket {status_socket}" if status_socket else "")
+               + (f"; metrics on http://{cfg.metrics.host}:{cfg.metrics.port}/metrics" if cfg.metrics.port else ""),
+               err=True)
     from gateway.motion.setpoint_input import exposed
 
     if exposed(cfg.input, cfg.input.key_file is not None):
@@ -60,7 +63,7 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
             result = run_daemon(cfg, duration, with_emulator=with_emulator, status_socket=status_socket,
                                 log_path=log_path, log_max_bytes=log_max_bytes, stop=stop,
                                 progress=None if as_json else _StateLine())
-        except (BusOpenError, LogOpenError, UdpInputError, ControlSocketError) as exc:
+        except (BusOpenError, LogOpenError, UdpInputError, ControlSocketError, MetricsOpenError) as exc:
             fail_runtime(str(exc))
         except CoreFailure as exc:
             fail_core(exc)

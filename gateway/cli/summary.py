@@ -34,6 +34,10 @@ def print_summary(summary: dict, gw) -> None:
     else:
         click.echo(f"frame in to command out: p50 {summary['latency_p50_s'] * 1e6:.0f} µs, "
                    f"p99 {summary['latency_p99_s'] * 1e6:.0f} µs, max {summary['latency_max_s'] * 1e6:.0f} µs")
+    rt = {k: v for k, v in summary.get("realtime", {}).items() if k != "kernel"}
+    if rt:
+        click.echo("real-time set-up: " + "; ".join(f"{k}: {v}" for k, v in rt.items())
+                   + f"; kernel {summary['realtime'].get('kernel', '?')}")
     if b["send_errors"]:
         click.echo(f"send errors: {b['send_errors']} (last: {b['last_send_error']}); the frames were dropped, "
                    "the drives' command watchdogs cover a lasting loss")

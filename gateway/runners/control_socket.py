@@ -46,12 +46,13 @@ class ControlServer:
                     raise ControlSocketError(f"another lashgate is running with {self.path}")
                 self.path.unlink()
             self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-            old = os.umask(0o177)
+            old = os.umask(0o117)
             try:
                 self.sock.bind(str(self.path))
             finally:
                 os.umask(old)
-            os.chmod(self.path, 0o600)
+            # the owner and its group (the operators: `lashgate estop` without root), nobody else
+            os.chmod(self.path, 0o660)
             self.sock.listen(MAX_CLIENTS)
             self.sock.setblocking(False)
         except OSError as exc:

@@ -18,7 +18,9 @@ from typing import Callable
 
 from gateway.config import MachineConfig
 from gateway.machine import CommandRefused, MachineState, SupervisedGateway
+from gateway.monitoring.metrics import MetricsBook
 from gateway.runners.control_socket import ControlServer
+from gateway.runners.metrics_server import MetricsServer
 from gateway.runners.realtime import RealTimeRunner
 from gateway.runners.sd_notify import Notifier
 from gateway.runners.lifecycle import Result, run_lifecycle
@@ -75,9 +77,12 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             st = runner.stats
             lat50, lat99 = st.latency_percentiles(50, 99)
             late50, late99 = st.lateness_percentiles(50, 99)
+            job50, job99 = st.job_work.percentiles(50, 99) if hasattr(st, "job_work") else (0.0, 0.0)
             doc["timing"] = {"cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
                              "lateness_p50_s": late50, "lateness_p99_s": late99,
-                             "latency_p50_s": lat50, "latency_p99_s": lat99}
+                             "latency_p50_s": lat50, "latency_p99_s": lat99,
+                             "after_sync_work_p50_s": job50, "after_sync_work_p99_s": job99}
+            doc["realtime"] = getattr(runner, "realtime", {})
             doc["bus"] = {**st.bus_counters(), **core.gateway.bus_counters()}
             doc["udp"] = {"address": f"{udp.address[0]}:{udp.address[1]}" if udp is not None else None,
                           "source": cfg.input.source}
@@ -86,12 +91,21 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
         server = ControlServer(status_socket, handle) if status_socket else None
         if server is not None:
             stack.callback(server.close)
+        book = MetricsBook(cfg.name) if cfg.metrics.port else None
+        if book is not None:
+            metrics = MetricsServer(book, cfg.metrics.host, cfg.metrics.port)
+            stack.callback(metrics.close)
+        next_publish = 0.0
 
         def on_tick(t: float) -> None:
+            nonlocal next_publish
             if udp is not None:
                 udp.poll(core.input, t)
             if server is not None:
                 server.poll()
+            if book is not None and t >= next_publish:
+                next_publish = t + cfg.metrics.period
+                book.publish(status(t), runner.stats.lateness, runner.stats.latency)
             notifier.tick(t, lambda: f"{sup.state.value}: {sup.reason}")
             if progress is not None:
                 progress(t, core)

@@ -56,3 +56,15 @@ class DurationHistogram:
             i = int(np.searchsorted(cum, rank, side="right"))
             out.append(min(float(_EDGES[min(i, _BINS - 1)]), self.max))
         return out
+
+    def cumulative(self, bounds: list[float]) -> list[int]:
+        """How many durations lay in bins that start below each bound (a Prometheus bucket's
+        count, to the bins' resolution), for ascending bounds."""
+        cum = np.cumsum(np.frombuffer(self._counts, dtype=np.uint64))
+        return [int(cum[i - 1]) if i else 0 for i in np.searchsorted(_EDGES, bounds, side="left")]
+
+    def total(self) -> float:
+        """The sum of the durations, to the bins' resolution (their starts)."""
+        counts = np.frombuffer(self._counts, dtype=np.uint64)
+        return float(np.dot(counts.astype(float), _EDGES))
+

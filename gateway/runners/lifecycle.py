@@ -17,13 +17,14 @@ stop_core: it only stops answering.
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import can
 
 from gateway.config import MachineConfig
 from gateway.fieldbus.bus_load import bus_load
+from gateway.runners.rt_setup import realtime_setup
 from gateway.runners.session import open_log, paced, session_runner
 
 STOP_CYCLES = 5  # cycles of Enable=0 sent after the run, so the drives end disabled
@@ -37,6 +38,7 @@ class Result:
     emulator: object | None  # the built-in emulator's core, when one ran
     interrupted: bool  # a stop request ended the run (not its duration or its own end)
     paced: bool  # lock-step beside the built-in emulator (paced by the wall clock or not)
+    realtime: dict = field(default_factory=dict)  # the real-time set-up: what was applied, or why not
 
     @property
     def gateway(self):
@@ -54,7 +56,9 @@ def run_lifecycle(cfg: MachineConfig, core, *, with_emulator: bool, duration: fl
     """Run one job through the lifecycle above. `duration` counts from the end of `start`."""
     stop = stop or threading.Event()
     period = 1.0 / cfg.cycle_hz
-    with session_runner(cfg, core, with_emulator, log, simulated=simulated) as (runner, emulator):
+    with session_runner(cfg, core, with_emulator, log, simulated=simulated) as (runner, emulator), \
+            realtime_setup(cfg) as (realtime, pacer):
+        runner.realtime = realtime  # what the host granted, for status
         if start is not None:
             start(runner)
         began = runner.now()
@@ -64,6 +68,8 @@ def run_lifecycle(cfg: MachineConfig, core, *, with_emulator: bool, duration: fl
                 on_tick(t)
             if done is not None and done():
                 stop.set()
+            if pacer is not None:
+                pacer.after_cycle()
 
         try:
             runner.run(None if duration is None else began + duration, stop, ticked)
@@ -77,7 +83,7 @@ def run_lifecycle(cfg: MachineConfig, core, *, with_emulator: bool, duration: fl
             stop_core(runner.now(), "stop requested" if interrupted else
                       "the job finished" if finished else "the run's duration ended")
             runner.run(runner.now() + STOP_CYCLES * period)
-        return Result(core, runner.stats, emulator, interrupted, paced(cfg, with_emulator) or simulated)
+        return Result(core, runner.stats, emulator, interrupted, paced(cfg, with_emulator) or simulated, realtime)
 
 
 def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bool,
@@ -156,5 +162,6 @@ def summary(result: Result, cfg: MachineConfig) -> dict:
         "emulator": result.emulator is not None,
         "paced": result.paced,
         "interrupted": result.interrupted,
+        "realtime": result.realtime,
         "axes": axes,
     }

@@ -1,7 +1,9 @@
 """Real-time runner: one core on a python-can Bus, paced by a monotonic clock.
 
 The loop waits on bus.recv until the next deadline, feeds every frame to the core and sends what
-it returns; at each deadline it calls on_tick. It measures its own lateness (how long after its
+it returns; at each deadline it ticks the core, sends the cycle's frames (the SYNC first), and
+only then calls the job's on_tick (input, control socket, notify: their time is measured, and
+kept off the SYNC's path). It measures its own lateness (how long after its
 deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer full), receive failures (an
 interface that went down) and error frames (bus-off) instead of dying on them; the cores'
 watchdogs turn a lasting loss into a fault at zero torque. Core time starts at 0 when run() starts; frames written to the log carry
@@ -68,6 +70,7 @@ class RunnerStats:
     cpu_seconds: float = 0.0  # process CPU time (all threads) since the loop started
     last_bus_error: str = ""
     lateness: DurationHistogram = field(default_factory=DurationHistogram)  # s, one per tick
+    job_work: DurationHistogram = field(default_factory=DurationHistogram)  # s: the job's callback, after the frames
     latency: DurationHistogram = field(default_factory=DurationHistogram)  # s, frame in (its timestamp) to reply sent
 
     def bus_counters(self) -> dict:
@@ -197,11 +200,14 @@ class RealTimeRunner:
                 st.lateness.record(late)
                 if late > self.late_threshold:
                     st.late_ticks += 1
-                if on_tick is not None:
-                    on_tick(now)
                 self.t = now
                 self._send(self.core.on_tick(now), now)
                 st.ticks += 1
+                if on_tick is not None:  # the job's own work (input, control socket, notify) after the
+                    # cycle's frames are out: nothing but the core stands between the deadline and the SYNC
+                    began = self.now()
+                    on_tick(now)
+                    st.job_work.record(self.now() - began)
                 next_tick += self.period
                 if now - next_tick > self.period:  # fell more than a period behind: skip to the
                     # next grid point still ahead (not one already past, which would tick at once)
