@@ -40,6 +40,7 @@ from gateway.protocol.echo import OwnFrames
 from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
 from gateway.fieldbus.links import LinkFault, link_for
+from gateway.protocol.recording import machine_frame, reference_frames
 from gateway.protocol.profiles import profile
 
 
@@ -69,6 +70,7 @@ class GatewayCore:
         self.drive_heartbeats: dict[int, NmtState] = {}
         self.on_setpoint: Callable[[str, AxisSetpoint, float], None] | None = None  # CAN setpoints go here
         self.stopping = False
+        self.records: list | None = None  # [] to have each cycle's references noted for a recording
         self.foreign_master_frames = 0  # SYNC or COMMAND frames on our IDs that we did not send
         self.last_foreign_master: str | None = None
         # our SYNC and COMMAND frames of the last 64 cycles, so that an echo of one, even taken late
@@ -127,6 +129,8 @@ class GatewayCore:
 
     # ------------------------------------------------------------------ core
     def on_tick(self, t: float) -> list[can.Message]:
+        if self.records is not None and self.cycles:
+            self._note_cycle()
         out: list = []
         for a in self.axes.values():
             a.check(t)
@@ -146,6 +150,15 @@ class GatewayCore:
             out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state))
             self._next_heartbeat = t + self.cfg.heartbeat_period
         return self._send(out, t)
+
+    def _note_cycle(self) -> None:
+        """What the last cycle was asked (gateway.protocol.recording), stamped with its time."""
+        state = getattr(self.references, "state", None)
+        enabled = {a.node for a in self.axes.values() if a.state == AxisState.ENABLED}
+        frames = [machine_frame(getattr(state, "value", None), enabled, self.cycles - 1)]
+        for a in self.axes.values():
+            frames += reference_frames(a.node, a.reference.position, a.reference.velocity, a.reference.acceleration)
+        self.records.append((self.cycle_t, frames))
 
     def _send(self, msgs: list, t: float) -> list[can.Message]:
         return self._own.remember(self.port.send(self.link.outgoing(msgs), t))

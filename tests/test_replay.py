@@ -29,3 +29,60 @@ def test_replay_reproduces_the_recorded_commands_and_shows_another_controllers(t
         assert o[name]["rms_difference"] > 3 * d["rms_difference"]  # another controller asks for other torques
     bad = runner.invoke(main, ["replay", str(log), "--controller", "nope"])
     assert bad.exit_code == 2 and "no [controllers.nope]" in bad.output
+
+
+def _recorded(tmp_path, extra_args=(), name="session.log", config=None):
+    log = tmp_path / name
+    args = [sys.executable, "-m", "gateway", "run", "-d", "2", "--log", str(log), *extra_args]
+    if config is not None:
+        args += ["-c", str(config)]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=90)
+    assert proc.returncode == 0, proc.stderr
+    return log
+
+
+def test_a_candump_capture_that_begins_before_the_first_sync_replays_from_it(tmp_path):
+    """A capture taken on the bus starts with the drives' heartbeats seconds before the gateway's
+    first SYNC: replay counts time from that SYNC, so the commands come back as from the gateway's
+    own log."""
+    import can
+
+    log = _recorded(tmp_path)
+    frames = list(can.LogReader(str(log)))
+    first = frames[0].timestamp
+    early = [can.Message(timestamp=first - 3.0 + 0.1 * k, arbitration_id=0x701, data=b"\x05", channel="lashgate")
+             for k in range(30)]  # node 1's heartbeats, 3 s before
+    capture = tmp_path / "capture.log"
+    with can.Logger(str(capture)) as out:
+        for f in early + frames:
+            out(f)
+    r = CliRunner().invoke(main, ["replay", str(capture), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["skipped_before_sync_s"] > 2.9 and doc["references"] == "recorded"
+    for d in doc["axes"].values():
+        assert d["rms_difference"] < 0.05 * d["recorded_torque_rms"], d
+
+
+def test_a_parked_service_session_replays_the_references_it_was_given_not_the_cue(tmp_path):
+    """The service parks (it follows no cue): its recording holds the park references, and the
+    replay follows them; the same frames against the built-in cue would be nonsense."""
+    import can
+
+    from gateway.config import load_preset
+    from gateway.motion import MotionCue
+    from gateway.runners.replay import replay
+
+    cfg_path = tmp_path / "m.toml"
+    cfg_path.write_text(f'base = "motion-base-3dof"\n[bus]\nchannel = "replay-svc"\n[input]\nport = 47041\n'
+                        f'status_socket = "{tmp_path / "s.sock"}"\n')
+    log = _recorded(tmp_path, ("--json",), config=cfg_path)
+    frames = list(can.LogReader(str(log)))
+    cfg = load_preset("motion-base-3dof")
+    done = replay(cfg, frames)
+    assert done.references == "recorded" and done.machine_states[:2] == ["parking", "parked"]
+    with_cue = replay(cfg, frames, MotionCue(cfg))
+    for name, a in done.axes.items():
+        d, wrong = a.difference(), with_cue.axes[name].difference()
+        assert d["cycles"] > 500 and d["rms_difference"] < 1.0, d
+        assert wrong["rms_difference"] > 20 * max(d["rms_difference"], 0.05), wrong

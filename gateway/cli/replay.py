@@ -33,10 +33,20 @@ def replay(file: Path, config: str | None, controller_name: str | None, as_json:
     frames = recording(file)  # in the order they were logged: the order they were handled
     if not frames:
         fail_runtime(f"{file} holds no frames")
-    result = {n: r.difference() for n, r in run_replay(cfg, frames).items()}
+    done = run_replay(cfg, frames)
+    result = {n: r.difference() for n, r in done.axes.items()}
     if as_json:
-        click.echo(json.dumps({"file": str(file), "controller": controller_name or "config", "axes": result}, indent=2))
+        click.echo(json.dumps({"file": str(file), "controller": controller_name or "config",
+                               "references": done.references, "machine_states": done.machine_states,
+                               "skipped_before_sync_s": done.skipped_before_sync, "axes": result}, indent=2))
     else:
+        click.echo(f"references: {done.references}"
+                   + ("" if done.references == "recorded" else
+                      " (the recording holds none: not lashgate's own log; a parked or service session did not "
+                      "follow the cue)")
+                   + (f"; machine states {' → '.join(done.machine_states)}" if done.machine_states else "")
+                   + (f"; time from the first SYNC, {done.skipped_before_sync:.2f} s after the recording began"
+                      if done.skipped_before_sync > 0 else ""))
         rows = [[n, str(d["cycles"]), "-" if d["rms_difference"] is None else f"{d['rms_difference']:.2f}",
                  "-" if d["peak_difference"] is None else f"{d['peak_difference']:.1f}",
                  "-" if d["cycles"] == 0 else f"{d['recorded_torque_rms']:.1f}"] for n, d in result.items()]

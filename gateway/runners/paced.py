@@ -25,7 +25,7 @@ import can
 
 from gateway.runners.lockstep import LockStep
 from gateway.runners.node import Core
-from gateway.runners.realtime import CoreFailure, RunnerStats, cut_drives, guarded
+from gateway.runners.realtime import CoreFailure, RunnerStats, cut_drives, guarded, keep_records, write_records
 
 class PacedRunner:
     def __init__(self, core: Core, emulator: Core, period: float, *, mirror: can.BusABC | None = None,
@@ -41,6 +41,7 @@ class PacedRunner:
         self._gw = self.lockstep.add(core, period)
         self.lockstep.add(emulator, getattr(emulator, "tick_period", period), phase=period / 2)
         self.lockstep.trace = self._trace
+        keep_records(core, log)
         self._wall0: float | None = None  # wall time at simulated time 0 (moves on after a stall)
         self._epoch = 0.0
         self._cpu0 = 0.0
@@ -82,6 +83,8 @@ class PacedRunner:
 
         def ticked(idx: int, t: float) -> None:
             if idx == self._gw:
+                if self.log is not None:  # the cycle before this one's, noted by its last tick
+                    write_records(self.core, self.log, self._epoch, self.channel)
                 st.ticks += 1
                 if on_tick is not None:
                     on_tick(t)

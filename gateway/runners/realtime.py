@@ -108,6 +108,26 @@ def describe_error_frame(frame: can.Message) -> str:
     return ", ".join(parts) or f"error class 0x{cls:X}"
 
 
+def keep_records(core, log) -> None:
+    """With a recording, have the gateway core note each cycle's references for it."""
+    gateway = getattr(core, "gateway", core)
+    if log is not None and hasattr(gateway, "records"):
+        gateway.records = []
+
+
+def write_records(core, log, epoch: float, channel) -> None:
+    """The references the gateway noted, into the recording only (never on the bus)."""
+    gateway = getattr(core, "gateway", core)
+    records = getattr(gateway, "records", None)
+    if not records:
+        return
+    for t, frames in records:
+        for f in frames:
+            f.timestamp, f.is_rx, f.channel = epoch + t, False, channel
+            log(f)
+    records.clear()
+
+
 def guarded(runner, loop: Callable[[], None]) -> RunnerStats:
     """Run a runner's loop; any exception of a core in it ends in the runner's failsafe (zero
     torque, Enable=0, every node) and CoreFailure. Returns the runner's statistics."""
@@ -127,6 +147,7 @@ class RealTimeRunner:
         self.core, self.bus, self.period = core, bus, period
         self.channel = channel  # the channel name written to the log
         self.clock, self.log = clock, log
+        keep_records(core, log)
         self.late_threshold = 0.2 * period  # a tick later than this counts as late
         self.stats = RunnerStats()
         self.t = 0.0
@@ -203,6 +224,8 @@ class RealTimeRunner:
                 self.t = now
                 self._send(self.core.on_tick(now), now)
                 st.ticks += 1
+                if self.log is not None:
+                    write_records(self.core, self.log, self._epoch, self.channel)
                 if on_tick is not None:  # the job's own work (input, control socket, notify) after the
                     # cycle's frames are out: nothing but the core stands between the deadline and the SYNC
                     began = self.now()
