@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 
 import can
 import cantools
@@ -19,6 +20,12 @@ def _session(seconds: float) -> threading.Thread:
     cfg = load_preset("motion-base-3dof")
     th = threading.Thread(target=run_session, args=(cfg, seconds), kwargs={"with_emulator": True}, daemon=True)
     th.start()
+    from can.interfaces import virtual
+
+    deadline = time.monotonic() + 30.0
+    while not virtual.channels.get(cfg.bus.channel):  # the session is on its bus: there is something to watch
+        assert time.monotonic() < deadline, "the session never opened its bus"
+        time.sleep(0.01)
     return th
 
 

@@ -39,3 +39,55 @@ def test_a_preset_can_be_printed_to_start_a_machine_file_and_checked_with_c():
     assert r.exit_code == 0 and tomllib.loads(r.stdout)["name"] == "motion-base-3dof"
     assert CliRunner().invoke(main, ["config", "show", "nope"]).exit_code == 2
     assert CliRunner().invoke(main, ["config", "check", "-c", "motion-base-3dof"]).exit_code == 0
+
+
+@pytest.mark.parametrize("command", [["monitor", "-d", "0.2"], ["record", "out.log", "-d", "0.2"]])
+def test_monitor_and_record_refuse_the_in_process_virtual_bus_with_nothing_on_it(tmp_path, command, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = CliRunner().invoke(main, command)
+    assert r.exit_code == 2 and "inside one process" in r.output and "--log" in r.output, r.output
+
+
+def test_plot_does_not_overwrite_a_picture_it_was_not_told_to(tmp_path):
+    import can
+
+    rec = tmp_path / "s.log"
+    with can.Logger(str(rec)) as log:
+        log(can.Message(arbitration_id=0x080, data=b"\x00", timestamp=1.0))
+    (tmp_path / "s.png").write_bytes(b"a picture someone kept")
+    r = CliRunner().invoke(main, ["plot", str(rec)])
+    assert r.exit_code == 2 and "exists" in r.output and "-o" in r.output
+    assert (tmp_path / "s.png").read_bytes() == b"a picture someone kept"
+
+
+def test_every_command_has_help_and_the_socket_option_has_run_s_name():
+    for name, cmd in main.commands.items():
+        assert cmd.help or cmd.callback.__doc__, name
+    for name in ("status", "arm", "park", "estop", "reset"):
+        r = CliRunner().invoke(main, [name, "--help"])
+        assert "--status-socket" in r.output and len(r.output.split("Options:")[0].strip().splitlines()) > 1, name
+    r = CliRunner().invoke(main, ["estop", "--status-socket", "/nonexistent/x.sock"])
+    assert r.exit_code == 1
+
+
+def test_send_motion_says_what_it_sent_when_stopped_by_sigterm():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "gateway", "send-motion", "--to", "127.0.0.1:47998"],
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 0 and "datagrams sent" in err and "stopped by a signal" in err, err
+
+
+def test_quiet_and_verbose_set_the_log_level():
+    import logging
+
+    CliRunner().invoke(main, ["-q", "config", "check", "motion-base-3dof"])
+    assert logging.getLogger().level == logging.ERROR
+    CliRunner().invoke(main, ["-vv", "config", "check", "motion-base-3dof"])
+    assert logging.getLogger().level == logging.DEBUG

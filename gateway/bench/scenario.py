@@ -15,6 +15,10 @@ from typing import Callable
 SCENARIOS: dict[str, "Scenario"] = {}
 
 
+class ScenarioRefused(ValueError):
+    """A scenario that cannot run on the machine it was given, with the reason."""
+
+
 @dataclass(frozen=True)
 class Scenario:
     name: str
@@ -22,11 +26,13 @@ class Scenario:
     run: Callable[[Callable[[str], None]], dict]  # progress(text) -> result document
     plot: Callable[[dict, str], None] | None = None  # (result with traces, png path)
     text: Callable[[dict], str] | None = None  # the human report, where the run table would not do
+    takes_machine: bool = False  # runs on `lashgate bench --config`'s machine when one is given
 
 
-def scenario(name: str, summary: str, plot: Callable | None = None, text: Callable | None = None):
+def scenario(name: str, summary: str, plot: Callable | None = None, text: Callable | None = None,
+             takes_machine: bool = False):
     def register(fn):
-        SCENARIOS[name] = Scenario(name, summary, fn, plot, text)
+        SCENARIOS[name] = Scenario(name, summary, fn, plot, text, takes_machine)
         return fn
     return register
 

@@ -10,6 +10,17 @@ from gateway.config import AxisConfig, MachineConfig, load_preset
 
 # the drive profile the bench's machines speak (None: each preset's own); `lashgate bench --profile`
 BENCH_PROFILE: ContextVar[str | None] = ContextVar("bench_profile", default=None)
+# the user's machine for the scenarios that take one (None: their own); `lashgate bench --config`
+BENCH_MACHINE: ContextVar[MachineConfig | None] = ContextVar("bench_machine", default=None)
+
+
+@contextmanager
+def bench_machine(cfg: MachineConfig | None):
+    token = BENCH_MACHINE.set(cfg)
+    try:
+        yield
+    finally:
+        BENCH_MACHINE.reset(token)
 
 
 @contextmanager

@@ -24,7 +24,9 @@ from gateway.cli.tune import tune
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="lashgate")
-def main() -> None:
+@click.option("--verbose", "-v", count=True, help="More log messages: -v info, -vv debug (to stderr).")
+@click.option("--quiet", "-q", is_flag=True, help="Log errors only.")
+def main(verbose: int, quiet: bool) -> None:
     """lashgate: CAN-bus drive gateway with backlash compensation for motion-base simulators.
 
     \b
@@ -38,7 +40,17 @@ def main() -> None:
       lashgate status                   the running service's state (also arm, park, estop, reset)
 
     Exit codes: 0 ok, 1 runtime failure, 2 usage or configuration error.
+
+    Shell completion (commands, options, preset and scenario names), e.g. for bash:
+      eval "$(_LASHGATE_COMPLETE=bash_source lashgate)"     (zsh_source, fish_source alike)
     """
+    import logging
+
+    level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    logging.basicConfig(level=level, format="lashgate %(levelname)s %(name)s: %(message)s")
+    logging.getLogger().setLevel(level)  # also when a host (a test, an embedding) configured logging first
+    for noisy in ("canopen", "can"):
+        logging.getLogger(noisy).setLevel(max(level, logging.WARNING) if verbose < 2 else level)
 
 
 main.add_command(run)

@@ -6,11 +6,19 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_OK, EXIT_USAGE, fail_runtime, table
+from gateway.cli.common import EXIT_OK, EXIT_USAGE, config_option, fail_runtime, fail_usage, resolve_config, table
+
+
+def _complete_scenario(ctx, param, incomplete: str):
+    from gateway.bench.scenario import SCENARIOS
+    import gateway.bench.scenarios  # noqa: F401
+
+    return [n for n in SCENARIOS if n.startswith(incomplete)]
 
 
 @click.command(short_help="Lock-step scenarios from the papers, scored against a zero-play twin.")
-@click.argument("scenario_name", metavar="SCENARIO", required=False)
+@click.argument("scenario_name", metavar="SCENARIO", required=False, shell_complete=_complete_scenario)
+@config_option
 @click.option("--list", "list_only", is_flag=True, help="List the scenarios and exit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full result as JSON.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True),
@@ -18,7 +26,7 @@ from gateway.cli.common import EXIT_OK, EXIT_USAGE, fail_runtime, table
 @click.option("--profile", type=click.Choice(["native", "cia402", "odrive"]), default=None,
               help="Run every machine of the scenario on this drive profile (default: each preset's own; "
                    "odrive has no load encoder).")
-def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: str | None,
+def bench(scenario_name: str | None, config: str | None, list_only: bool, as_json: bool, plot_path: str | None,
           profile: str | None) -> None:
     """Run SCENARIO in lock-step simulated time (deterministic: the same run gives the same JSON).
 
@@ -26,6 +34,9 @@ def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: 
     and input. Metrics are SI: rms_error, peak_error, rms_error_ratio (to the twin), osc_p2p and
     osc_hz (of the error, final 1 s), time_in_gap (s), closing_speed_max (rad/s), shock_peak (rad/s², load
     acceleration beyond the twin's), torque_rms (N·m).
+
+    The paper scenarios run the paper's machines; `library` runs on --config's machine (its first
+    axis) when one is given.
     """
     from gateway.bench.scenario import SCENARIOS, to_json
     import gateway.bench.scenarios  # noqa: F401  (registers the scenarios)
@@ -45,10 +56,20 @@ def bench(scenario_name: str | None, list_only: bool, as_json: bool, plot_path: 
         except ImportError:
             click.echo("lashgate: --plot needs matplotlib: pip install 'lashgate[plot]'", err=True)
             sys.exit(EXIT_USAGE)
-    from gateway.bench.variants import bench_profile
+    from gateway.bench.scenario import ScenarioRefused
+    from gateway.bench.variants import bench_machine, bench_profile
 
-    with bench_profile(profile):
-        result = sc.run(lambda text: click.echo(f"{sc.name}: {text}", err=True))
+    machine = None
+    if config is not None:
+        if not sc.takes_machine:
+            fail_usage(f"scenario {sc.name} runs its own machine (the paper's); --config is for "
+                       + ", ".join(s.name for s in SCENARIOS.values() if s.takes_machine))
+        machine = resolve_config(config)
+    with bench_profile(profile), bench_machine(machine):
+        try:
+            result = sc.run(lambda text: click.echo(f"{sc.name}: {text}", err=True))
+        except ScenarioRefused as exc:
+            fail_usage(str(exc))
     if profile:
         result["profile"] = profile
     if as_json:

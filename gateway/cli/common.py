@@ -49,8 +49,18 @@ def fail_core(exc: Exception):
     fail_runtime(f"{exc}; every drive was sent zero torque with Enable=0")
 
 
+def complete_config(ctx, param, incomplete: str):
+    """Shell completion of --config: the presets, then TOML files (the shell completes paths)."""
+    from click.shell_completion import CompletionItem
+
+    from gateway.resources import preset_names
+
+    names = [CompletionItem(n) for n in preset_names() if n.startswith(incomplete)]
+    return names + [CompletionItem(incomplete, type="file")]
+
+
 config_option = click.option(
-    "--config", "-c", "config", metavar="FILE|PRESET", default=None,
+    "--config", "-c", "config", metavar="FILE|PRESET", default=None, shell_complete=complete_config,
     help=f"Machine configuration: a TOML file or a preset name. Default: the embedded {DEFAULT_MACHINE}.")
 
 

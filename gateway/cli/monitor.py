@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 
 from gateway.cli.common import (
-    EXIT_OK, check_log_path, config_option, fail_runtime, frames_for, resolve_config, stop_on_signals, table,
+    EXIT_OK, check_log_path, config_option, fail_runtime, fail_usage, frames_for, resolve_config, stop_on_signals, table,
 )
 from gateway.runners.bus import BusOpenError, open_bus
 
@@ -31,6 +31,20 @@ def _render(doc: dict) -> str:
             f"{doc['bus_load'] * 100:.1f} %, {doc['foreign']} foreign, {doc['bad']} malformed")
 
 
+def _refuse_in_process_bus(cfg, what: str) -> None:
+    """python-can's virtual bus lives inside one process: with nothing on it in this one, there is
+    nothing to watch (a machine running in another process is on another bus)."""
+    if cfg.bus.interface == "virtual":
+        from can.interfaces import virtual
+
+        with virtual.channels_lock:
+            if virtual.channels.get(cfg.bus.channel):
+                return  # a session in this process (an embedding, a test) is on it
+        fail_usage(f"{cfg.name}: [bus] interface = \"virtual\" is a bus inside one process, so `lashgate {what}` "
+                   "would see nothing of a machine running in another; record the run itself (lashgate run "
+                   "--log FILE), or put the machine on a shared bus (socketcan vcan0, udp_multicast)")
+
+
 @click.command(short_help="Live table of every axis on the bus, decoded with the DBC.")
 @config_option
 @click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=0.0, show_default=True,
@@ -45,6 +59,7 @@ def monitor(config: str | None, duration: float, every: float, as_json: bool) ->
     from gateway.monitoring.bus_view import BusView
 
     cfg = resolve_config(config)
+    _refuse_in_process_bus(cfg, "monitor")
     view = BusView(cfg)
     try:
         bus = open_bus(cfg.bus)
@@ -83,6 +98,7 @@ def record(file: Path, config: str | None, duration: float, max_bytes: int) -> N
     from gateway.runners.session import LogOpenError, open_log
 
     cfg = resolve_config(config)
+    _refuse_in_process_bus(cfg, "record")
     try:
         log = open_log(file, max_bytes)
     except LogOpenError as exc:

@@ -13,8 +13,9 @@ from gateway.config.schema import InputConfig
 
 DEFAULT_SOCKET = InputConfig().status_socket
 
-socket_option = click.option("--socket", "socket_path", metavar="PATH", default=DEFAULT_SOCKET, show_default=True,
-                             help="The service's status socket (its --status-socket).")
+socket_option = click.option("--status-socket", "--socket", "socket_path", metavar="PATH", default=DEFAULT_SOCKET,
+                             show_default=True,
+                             help="The service's status socket (the same option as run's; --socket is an alias).")
 
 
 def _ask(socket_path: str, cmd: str) -> dict:
@@ -85,7 +86,8 @@ def status(socket_path: str, as_json: bool, watch: float | None) -> None:
 
 
 def _action(cmd: str, text: str):
-    @click.command(cmd, short_help=text)
+    @click.command(cmd, short_help=text,
+                   help=text + " Exits 1 if the service refuses (the reply says why) or does not answer.")
     @socket_option
     @click.option("--json", "as_json", is_flag=True, help="Print the reply as JSON.")
     def command(socket_path: str, as_json: bool) -> None:
@@ -98,7 +100,6 @@ def _action(cmd: str, text: str):
             click.echo(f"lashgate {cmd}: refused: {reply.get('error')}", err=True)
         sys.exit(EXIT_OK if reply.get("ok") else EXIT_FAILURE)
 
-    command.__doc__ = text + " Exits 1 if the service refuses (the reply says why) or does not answer."
     return command
 
 

@@ -15,7 +15,7 @@ from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage,
 @click.argument("file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @config_option
 @click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="PNG to write (default: FILE with .png).")
+              help="PNG to write (default: FILE with .png, refused if it exists: name it with -o to replace it).")
 @click.option("--json", "as_json", is_flag=True, help="Print the per-axis summary as JSON.")
 def plot(file: Path, config: str | None, output: Path | None, as_json: bool) -> None:
     """Read FILE (any format python-can reads: .log, .asc, .blf, .csv, ...), decode it with the
@@ -31,6 +31,8 @@ def plot(file: Path, config: str | None, output: Path | None, as_json: bool) -> 
         fail_usage("plot needs matplotlib: pip install 'lashgate[plot]'")
     cfg = resolve_config(config)
     out = output or file.with_suffix(".png")
+    if output is None and out.exists():
+        fail_usage(f"{out} exists: name the picture with -o (the same name replaces it)")
     if not out.parent.is_dir():
         fail_usage(f"--output: no directory {out.parent}")
     trace = SessionTrace(cfg)

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import socket
 import sys
+import threading
 import time
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, resolve_config
+from gateway.cli.common import EXIT_OK, config_option, fail_runtime, resolve_config, stop_on_signals
 
 
 @click.command("send-motion", short_help="Send the built-in motion cue as setpoint datagrams (a test motion source).")
@@ -53,8 +54,9 @@ def send_motion(config: str | None, target: str | None, rate: float, duration: f
     click.echo(f"lashgate send-motion: {len(names)} axes ({', '.join(names)}) to udp {host}:{port} at {rate:g} Hz, "
                f"{fmt}", err=True)
     t0, seq = time.monotonic(), 0
-    try:
-        while not duration or time.monotonic() - t0 < duration:
+    stop = threading.Event()
+    with stop_on_signals(stop):  # SIGINT or SIGTERM: stop sending, then the summary
+        while (not duration or time.monotonic() - t0 < duration) and not stop.is_set():
             t = time.monotonic() - t0
             positions = [cue.reference(n, t).position for n in names]
             if fmt == "native":
@@ -70,8 +72,7 @@ def send_motion(config: str | None, target: str | None, rate: float, duration: f
             except OSError as exc:
                 fail_runtime(f"cannot send to {host}:{port}: {exc}")
             seq += 1
-            time.sleep(max(0.0, t0 + seq / rate - time.monotonic()))
-    except KeyboardInterrupt:
-        pass
-    click.echo(f"lashgate send-motion: {seq} datagrams sent", err=True)
+            stop.wait(max(0.0, t0 + seq / rate - time.monotonic()))
+    click.echo(f"lashgate send-motion: {seq} datagrams sent in {time.monotonic() - t0:.1f} s"
+               + (" (stopped by a signal)" if stop.is_set() else ""), err=True)
     sys.exit(EXIT_OK)

@@ -22,6 +22,8 @@ def open_bus(cfg: BusConfig, **kwargs) -> can.BusABC:
         if cfg.interface == "socketcan":
             hint = (f" (is {cfg.channel} up? e.g. 'ip link set {cfg.channel} type can bitrate "
                     f"{cfg.bitrate} restart-ms 100 && ip link set {cfg.channel} up')")
+        elif isinstance(exc, ImportError) or "serial" in str(exc).lower():
+            hint = " (serial adapters need pyserial: pip install 'lashgate[serial]')"
         raise BusOpenError(f"cannot open {cfg.interface} bus {cfg.channel!r}: {exc}{hint}") from exc
     if cfg.interface == "socketcan":
         _enlarge_receive_buffer(bus)

@@ -11,32 +11,40 @@ from __future__ import annotations
 
 from gateway.bench.library import against_pid, cases, goals, run_library, summary
 from gateway.bench.metrics import PERCEPTION
-from gateway.bench.scenario import scenario
+from gateway.bench.scenario import ScenarioRefused, scenario
 from gateway.bench.scenarios.ensica import AXIS, balanced_axis, with_sensor
+from gateway.bench.variants import BENCH_MACHINE, only_axis
 
 CONTROLLERS = ("pid", "linuxcnc", "fuzzy_inverse", "torque_inverse")
 
 
 def controllers(cfg) -> dict:
     lib = cfg.controllers
+    missing = [n for n in CONTROLLERS if n not in lib]
+    if missing:
+        raise ScenarioRefused(f"{cfg.name} has no [controllers.{missing[0]}]: the library compares "
+                         f"{', '.join(CONTROLLERS)}")
     return {"pid": lib["pid"], "linuxcnc": lib["linuxcnc"], "fuzzy_inverse": with_sensor(lib["fuzzy_inverse"], "load"),
             "torque_inverse": with_sensor(lib["torque_inverse"], "load")}
 
 
 def _run(progress) -> dict:
-    cfg = balanced_axis()
-    case_list = cases(cfg.axes[AXIS].plant.shaft.backlash)
+    given = BENCH_MACHINE.get()
+    axis = AXIS if given is None else next(iter(given.axes))
+    cfg = balanced_axis() if given is None else only_axis(given, axis)
+    case_list = cases(cfg.axes[axis].plant.shaft.backlash)
     step = max(1, len(case_list) * len(CONTROLLERS) // 20)
 
     def told(done: int, total: int) -> None:
         if done % step == 0 or done == total:
             progress(f"[{done}/{total}] runs")
 
-    results = run_library(cfg, AXIS, controllers(cfg), case_list, progress=told)
+    results = run_library(cfg, axis, controllers(cfg), case_list, progress=told)
     table = against_pid(results)
     return {
         "scenario": "library",
         "description": __doc__.strip().splitlines()[0],
+        "machine": cfg.name, "axis": axis,
         "runs": [{"controller": label, "plant": "backlash", "case": case, "metrics": m}
                  for case, row in results.items() for label, m in row.items()],
         "cases": {c.name: c.motion.summary + (f"; {c.plant.name}" if c.plant else "") for c in case_list},
@@ -99,5 +107,5 @@ def _text(result: dict) -> str:
 
 
 scenario("library", "every position compensator against PID over the motion library and plant-mismatch grid",
-         _plot, _text)(_run)
+         _plot, _text, takes_machine=True)(_run)
 
