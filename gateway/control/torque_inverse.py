@@ -90,6 +90,7 @@ class TorqueInverse(CompensatedPosition):
         s = smooth_step(x)
         if abs(x) >= 1.0:
             self._side = 1 if x > 0 else -1
+        side = 1 if s >= 1.0 else -1 if s <= -1.0 else 0  # the flank the torque says (the estimate learns there)
         if c.weak_torque > 0.0:
             self._fade(ahead, dt)
             s *= self.authority
@@ -103,7 +104,6 @@ class TorqueInverse(CompensatedPosition):
         motor = Reference(reference.position + ramp.position, reference.velocity + ramp.velocity,
                           reference.acceleration + ramp.acceleration)
         shaft = self.observer.step(feedback.last_torque, feedback.motor_velocity)
-        side = 1 if s >= 1.0 else -1 if s <= -1.0 else 0
         if side:
             tracking = reference.position - (feedback.load_position if feedback.load_position is not None
                                              else feedback.motor_position)
