@@ -168,3 +168,27 @@ def test_the_command_path_check_takes_torques_commanded_within_its_window_only()
     assert c.silent(5.0) is None  # idle: nothing to prove
     c.armed(5.0, True)
     assert c.silent(5.05) is None and "no Get_Torques" in c.silent(5.06)
+
+
+def test_the_service_flow_on_odrives_parks_arms_follows_estops_and_resets():
+    from gateway.machine import MachineState
+    from tests.test_machine import Sender
+
+    m = Machine(CFG, supervised=True)
+    send = Sender(m)
+    m.run(1.5, send)
+    sup = m.supervised.supervisor
+    assert sup.state == MachineState.PARKED, sup.reason
+    sup.arm(m.runner.t)
+    m.run(5.0, send)
+    front = m.gateway.axes["front"]
+    assert sup.state == MachineState.RUNNING
+    assert abs(front.reference.position - m.supervised.input.targets["front"]) < 0.01
+    assert abs(front.motor_position - front.reference.position) < 0.01  # no load encoder: the motor side
+    sup.estop(m.runner.t)
+    m.run(5.1, send)
+    assert all(o.axis_state == OdState.IDLE and o.drive.motor_torque == 0.0 for o in m.emulator.odrive.values())
+    sup.reset(m.runner.t)
+    m.run(8.0, send)
+    assert sup.state == MachineState.PARKED, sup.reason
+    assert all(o.axis_state == OdState.CLOSED_LOOP_CONTROL for o in m.emulator.odrive.values())
