@@ -204,27 +204,11 @@ def test_a_frozen_alive_counter_is_refused_on_cia402_with_the_reason():
 
 
 def test_the_service_flow_on_cia402_drives_parks_arms_follows_estops_and_resets():
-    from gateway.machine import MachineState
-    from tests.test_machine import Sender
+    from tests.test_machine import service_flow
 
-    m = Machine(CFG, supervised=True)
-    send = Sender(m)
-    m.run(1.5, send)
-    sup = m.supervised.supervisor
-    assert sup.state == MachineState.PARKED, sup.reason
-    sup.arm(m.runner.t)
-    m.run(5.0, send)
-    front = m.gateway.axes["front"]
-    assert sup.state == MachineState.RUNNING
-    assert abs(front.reference.position - m.supervised.input.targets["front"]) < 0.01
-    assert abs(front.load_position - front.reference.position) < 0.005
-    sup.estop(m.runner.t)
-    m.run(5.1, send)
-    assert all(c.state not in s402.POWERED for c in m.emulator.canopen.values())  # power off at once
-    sup.reset(m.runner.t)
-    m.run(8.0, send)
-    assert sup.state == MachineState.PARKED, sup.reason
-    assert all(c.state is S.OPERATION_ENABLED for c in m.emulator.canopen.values())
+    service_flow(CFG, followed=lambda axis: axis.load_position,
+                 stopped=lambda emu: all(c.state not in s402.POWERED for c in emu.canopen.values()),  # at once
+                 running_again=lambda emu: all(c.state is S.OPERATION_ENABLED for c in emu.canopen.values()))
 
 
 def test_a_drive_watching_the_gateway_s_heartbeat_faults_when_it_stops_before_its_command_watchdog():

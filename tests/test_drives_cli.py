@@ -25,6 +25,15 @@ def machine(tmp_path: Path, extra: str = "", channel: str = "lashgate-drives-tes
     return path
 
 
+def eds_edited(tmp_path: Path, name: str, section: str, old: str, new: str) -> Path:
+    """The emulated drive's EDS with `old` replaced by `new` once, from [section] on."""
+    eds = tmp_path / name
+    text = EMULATED_EDS.read_text()
+    at = text.index(f"[{section}]")
+    eds.write_text(text[:at] + text[at:].replace(old, new, 1))
+    return eds
+
+
 def invoke(*args):
     return CliRunner().invoke(main, ["drives", *args])
 
@@ -90,10 +99,7 @@ def test_a_drive_on_another_node_than_configured_is_found_and_named(tmp_path):
 
 def test_a_mapping_over_8_bytes_is_refused_naming_the_pdo(tmp_path):
     """A drive whose position actual value is 64 bits: statusword + position no longer fit TPDO1."""
-    eds = tmp_path / "wide.eds"
-    text = EMULATED_EDS.read_text()
-    at = text.index("[6064]")
-    eds.write_text(text[:at] + text[at:].replace("DataType=0x0004", "DataType=0x0015", 1))
+    eds = eds_edited(tmp_path, "wide.eds", "6064", "DataType=0x0004", "DataType=0x0015")
     path = machine(tmp_path, f'[axis_defaults.drive]\neds = "{eds}"\n')
     r = invoke("check", "-c", str(path), "--axis", "front")
     assert r.exit_code == 1, r.output
@@ -104,10 +110,7 @@ def test_a_mapping_over_8_bytes_is_refused_naming_the_pdo(tmp_path):
 def test_an_sdo_abort_during_configure_is_told_in_words_naming_the_object(tmp_path):
     """A drive whose interpolation period is read-only refuses the write: the abort's code and
     its CiA 301 words, the axis, the node and the object, in one line."""
-    eds = tmp_path / "ro.eds"
-    text = EMULATED_EDS.read_text()
-    at = text.index("[60C2sub1]")
-    eds.write_text(text[:at] + text[at:].replace("AccessType=rw", "AccessType=ro", 1))
+    eds = eds_edited(tmp_path, "ro.eds", "60C2sub1", "AccessType=rw", "AccessType=ro")
     path = machine(tmp_path, f'[axis_defaults.drive]\neds = "{eds}"\n')
     r = invoke("configure", "-c", str(path), "--axis", "front")
     assert r.exit_code == 1, r.output

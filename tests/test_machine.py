@@ -237,3 +237,31 @@ def test_a_stalled_host_does_not_make_the_references_leap():
     period = 1.0 / CFG.cycle_hz
     for n, r in sup.ramps.items():
         assert abs(r.position - before[n]) <= CFG.axes[n].motion.max_velocity * 2 * period + 1e-12
+
+
+def service_flow(cfg, *, followed, stopped, running_again, tolerance=0.005):
+    """The service's flow on a machine in lock-step: parks, arms, follows the motion input (the
+    followed(axis) position within `tolerance` of the reference), e-stops (stopped(emulator) true
+    at once), resets and parks again (running_again(emulator) true). Each a profile's own check."""
+    from gateway.machine import MachineState
+    from harness import Machine
+
+    m = Machine(cfg, supervised=True)
+    send = Sender(m)
+    m.run(1.5, send)
+    sup = m.supervised.supervisor
+    assert sup.state == MachineState.PARKED, sup.reason
+    sup.arm(m.runner.t)
+    m.run(5.0, send)
+    front = m.gateway.axes["front"]
+    assert sup.state == MachineState.RUNNING
+    assert abs(front.reference.position - m.supervised.input.targets["front"]) < 0.01
+    assert abs(followed(front) - front.reference.position) < tolerance
+    sup.estop(m.runner.t)
+    m.run(5.1, send)
+    assert stopped(m.emulator)
+    sup.reset(m.runner.t)
+    m.run(8.0, send)
+    assert sup.state == MachineState.PARKED, sup.reason
+    assert running_again(m.emulator)
+

@@ -171,24 +171,9 @@ def test_the_command_path_check_takes_torques_commanded_within_its_window_only()
 
 
 def test_the_service_flow_on_odrives_parks_arms_follows_estops_and_resets():
-    from gateway.machine import MachineState
-    from tests.test_machine import Sender
+    from tests.test_machine import service_flow
 
-    m = Machine(CFG, supervised=True)
-    send = Sender(m)
-    m.run(1.5, send)
-    sup = m.supervised.supervisor
-    assert sup.state == MachineState.PARKED, sup.reason
-    sup.arm(m.runner.t)
-    m.run(5.0, send)
-    front = m.gateway.axes["front"]
-    assert sup.state == MachineState.RUNNING
-    assert abs(front.reference.position - m.supervised.input.targets["front"]) < 0.01
-    assert abs(front.motor_position - front.reference.position) < 0.01  # no load encoder: the motor side
-    sup.estop(m.runner.t)
-    m.run(5.1, send)
-    assert all(o.axis_state == OdState.IDLE and o.drive.motor_torque == 0.0 for o in m.emulator.odrive.values())
-    sup.reset(m.runner.t)
-    m.run(8.0, send)
-    assert sup.state == MachineState.PARKED, sup.reason
-    assert all(o.axis_state == OdState.CLOSED_LOOP_CONTROL for o in m.emulator.odrive.values())
+    service_flow(CFG, followed=lambda axis: axis.motor_position, tolerance=0.01,  # no load encoder: the motor side
+                 stopped=lambda emu: all(o.axis_state == OdState.IDLE and o.drive.motor_torque == 0.0
+                                         for o in emu.odrive.values()),
+                 running_again=lambda emu: all(o.axis_state == OdState.CLOSED_LOOP_CONTROL for o in emu.odrive.values()))

@@ -15,21 +15,20 @@ BENCH_MACHINE: ContextVar[MachineConfig | None] = ContextVar("bench_machine", de
 
 
 @contextmanager
-def bench_machine(cfg: MachineConfig | None):
-    token = BENCH_MACHINE.set(cfg)
+def _set(var: ContextVar, value):
+    token = var.set(value)
     try:
         yield
     finally:
-        BENCH_MACHINE.reset(token)
+        var.reset(token)
 
 
-@contextmanager
 def bench_profile(name: str | None):
-    token = BENCH_PROFILE.set(name)
-    try:
-        yield
-    finally:
-        BENCH_PROFILE.reset(token)
+    return _set(BENCH_PROFILE, name)
+
+
+def bench_machine(cfg: MachineConfig | None):
+    return _set(BENCH_MACHINE, cfg)
 
 
 def preset(name: str) -> MachineConfig:
