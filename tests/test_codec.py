@@ -39,7 +39,7 @@ def raw_values(message) -> st.SearchStrategy:
 STRICT_ENUMS = {"DriveState", "NmtState", "GatewayState"}
 
 
-MESSAGES = [m for m in DB.messages]
+MESSAGES = [m for m in DB.messages if not m.is_extended_frame]  # the native protocol's (the records: below)
 
 
 @pytest.mark.parametrize("message", MESSAGES, ids=[m.name for m in MESSAGES])
@@ -141,5 +141,21 @@ def test_every_signal_has_unit_range_and_comment():
 def test_checked_in_dbc_is_what_the_native_description_renders():
     from gateway.protocol import NATIVE
     from gateway.protocol.dbc import render
+    from gateway.protocol.recording import RECORDING
 
-    assert (ROOT / "dbc" / "lashgate.dbc").read_text(encoding="ascii") == render(NATIVE)
+    assert (ROOT / "dbc" / "lashgate.dbc").read_text(encoding="ascii") == render(NATIVE, RECORDING)
+
+
+def test_the_recording_s_records_decode_with_the_dbc_to_the_values_written():
+    """A recording decodes whole with cantools: the records are in the DBC, as 29-bit messages."""
+    from gateway.protocol.recording import machine_frame, parse, reference_frames
+
+    db = cantools.database.load_file(str(ROOT / "dbc" / "lashgate.dbc"))
+    ref, acc = reference_frames(3, 0.1234, -0.5, 2.25)
+    assert ref.is_extended_id and acc.is_extended_id
+    assert db.decode_message(ref.arbitration_id, ref.data) == pytest.approx({"Position": 0.1234, "Velocity": -0.5})
+    assert db.decode_message(acc.arbitration_id, acc.data) == {"Acceleration": 2.25}
+    m = machine_frame("running", {1, 3}, 77)
+    assert db.decode_message(m.arbitration_id, m.data, decode_choices=False) == {
+        "MachineState": 4, "EnabledNodes": 0b101, "Cycle": 77}
+    assert parse(ref).position == pytest.approx(0.1234) and parse(m).enabled == 0b101

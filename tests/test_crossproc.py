@@ -84,7 +84,7 @@ def test_full_session_parks_arms_follows_udp_motion_parks_and_stops_on_sigterm(t
     emu = d["emulator"]["summary"]["drives"]
     assert all(x["state"] == "disabled" and x["motor_torque"] == 0.0 for x in emu.values())
     log = d["log"]
-    assert log["frames"] > 1000 and log["undecoded"] == 0
+    assert log["frames"] > 1000 and log["undecoded"] == 0 and log["records"] > 1000
     assert {"SYNC", "COMMAND_1", "FEEDBACK_1", "LOAD_FEEDBACK_1", "HEARTBEAT_1", "GATEWAY_HEARTBEAT"} <= set(log["messages"])
 
 

@@ -126,7 +126,7 @@ class Codec:
             label, length, request = self._requests[frame.arbitration_id]
             return request(None)
         entry = self._decoders.get(frame.arbitration_id)
-        if entry is None or frame.is_extended_id:
+        if entry is None or frame.is_extended_id != self.protocol.extended:
             return None
         label, length, decode = entry
         if frame.is_error_frame or frame.is_remote_frame:
@@ -149,7 +149,7 @@ class Codec:
         if encode is None:  # a request: a remote frame asking for `length` bytes
             return can.Message(arbitration_id=frame_id, is_remote_frame=True, is_extended_id=False,
                                timestamp=timestamp, dlc=length)
-        return can.Message(arbitration_id=frame_id, data=encode(msg), is_extended_id=False,
+        return can.Message(arbitration_id=frame_id, data=encode(msg), is_extended_id=self.protocol.extended,
                            timestamp=timestamp, dlc=length)
 
 

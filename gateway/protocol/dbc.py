@@ -14,10 +14,11 @@ def _fmt(x: float) -> str:
     return f"{x:.10g}"
 
 
-def render(protocol: Protocol) -> str:
+def render(protocol: Protocol, *others: Protocol) -> str:
+    """The DBC of a protocol, with the messages of `others` (on the same nodes) after its own."""
     nodes = list(protocol.nodes)
     drives = [f"DRIVE{n}" for n in nodes]
-    senders = sorted({m.sender for m in protocol.messages if m.sender != "DRIVE"})
+    senders = sorted({m.sender for p in (protocol, *others) for m in p.messages if m.sender != "DRIVE"})
     lines = [f'VERSION "lashgate 1"', "", "NS_ :", "    CM_", "    VAL_", "", "BS_:", "",
              "BU_: " + " ".join(senders + drives), ""]
     comments = [f'CM_ "{protocol.comment}";'] if protocol.comment else []
@@ -40,14 +41,16 @@ def render(protocol: Protocol) -> str:
         lines.append("")
         comments.append(f'CM_ BO_ {frame_id} "{msg.comment}";')
 
-    messages = [m for m in protocol.messages if not m.remote]  # requests are remote frames, not messages
-    for m in messages:
-        if not m.per_node:
-            emit(m, protocol.frame_id(m.ident, 0), m.name, m.sender, ",".join(drives))
-    for n in nodes:
+    for p in (protocol, *others):
+        flag = 0x80000000 if p.extended else 0  # a DBC marks a 29-bit identifier by bit 31
+        messages = [m for m in p.messages if not m.remote]  # requests are remote frames, not messages
         for m in messages:
-            if m.per_node:
-                sender = f"DRIVE{n}" if m.sender == "DRIVE" else m.sender
-                receiver = f"DRIVE{n}" if m.sender == "GATEWAY" else "GATEWAY"
-                emit(m, protocol.frame_id(m.ident, n), f"{m.name}_{n}", sender, receiver)
+            if not m.per_node:
+                emit(m, flag | p.frame_id(m.ident, 0), m.name, m.sender, ",".join(drives))
+        for n in nodes:
+            for m in messages:
+                if m.per_node:
+                    sender = f"DRIVE{n}" if m.sender == "DRIVE" else m.sender
+                    receiver = f"DRIVE{n}" if m.sender == "GATEWAY" else "GATEWAY"
+                    emit(m, flag | p.frame_id(m.ident, n), f"{m.name}_{n}", sender, receiver)
     return "\n".join(lines + comments + [""] + values + ([""] + float_types if float_types else [])) + "\n"

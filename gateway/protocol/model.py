@@ -80,6 +80,7 @@ class Conversion:
 INTEGER = Conversion("integer", "{v}", "round({x})")
 FIXED = Conversion("fixed point", "{v} * {f}", "round({x} / {f})")  # the wire's unit is the field's
 FLAG = Conversion("flag", "{v} == 1", "int({x})")
+REAL = Conversion("a float in the field's unit", "{v}", "float({x})")  # for float32 signals, unscaled
 
 
 def enum(cls: type[IntEnum]) -> Conversion:
@@ -205,8 +206,9 @@ def _check_layout(name: str, length: int, signals: list[Signal]) -> None:
 class Protocol:
     """A whole protocol: its messages and the rule that gives a message's frame ID for a node.
 
-    `frame_id(ident, node)` gives the 11-bit ID; gateway-level messages (no `node` field) use
-    node 0. `nodes` is the range of node numbers the protocol addresses.
+    `frame_id(ident, node)` gives the ID (11-bit, or 29-bit when `extended`); gateway-level
+    messages (no `node` field) use node 0. `nodes` is the range of node numbers the protocol
+    addresses.
     """
 
     name: str
@@ -214,6 +216,7 @@ class Protocol:
     nodes: range
     frame_id: Callable[[int, int], int]
     comment: str = ""
+    extended: bool = False  # 29-bit identifiers
 
     def message(self, name: str) -> MessageSpec:
         for m in self.messages:

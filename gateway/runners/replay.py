@@ -22,7 +22,7 @@ from gateway.core import GatewayCore
 from gateway.motion import MotionCue
 from gateway.control.base import Reference
 from gateway.protocol import DecodeError, Sync, TorqueCommand
-from gateway.protocol.recording import AccelerationRecord, MachineRecord, ReferenceRecord, parse
+from gateway.protocol.recording import AccelerationRecord, MachineRecord, ReferenceRecord, machine_state, parse
 from gateway.fieldbus.codec import codec_for
 
 
@@ -46,8 +46,8 @@ class AxisReplay:
 class RecordedReferences:
     """The references a recording holds, per node: each held from its time to the next."""
 
-    def __init__(self, records: dict[int, list[tuple[float, ReferenceRecord]]], nodes: dict[str, int]):
-        self.records, self.nodes = records, nodes
+    def __init__(self, records: dict[int, list[list[float]]], nodes: dict[str, int]):
+        self.records, self.nodes = records, nodes  # node -> [[t, position, velocity, acceleration], ...]
         self._cursor = {n: 0 for n in records}
 
     def reference(self, axis: str, t: float) -> Reference:
@@ -61,8 +61,8 @@ class RecordedReferences:
         while i > 0 and rows[i][0] > t + 1e-9:
             i -= 1
         self._cursor[node] = i
-        r = rows[i][1]
-        return Reference(r.position, r.velocity, r.acceleration or 0.0)
+        _, position, velocity, acceleration = rows[i]
+        return Reference(position, velocity, acceleration)
 
 
 @dataclass
@@ -78,17 +78,18 @@ def replay(cfg: MachineConfig, frames, references=None) -> Replay:
     codec = codec_for(cfg)
     names = {ax.node: n for n, ax in cfg.axes.items()}
     first_sync = None
-    records: dict[int, list[tuple[float, ReferenceRecord]]] = {}
+    records: dict[int, list[list[float]]] = {}
     states: list[str] = []
     for f in frames:
         rec = parse(f)
         if isinstance(rec, ReferenceRecord):
-            records.setdefault(rec.node, []).append((f.timestamp, rec))
+            records.setdefault(rec.node, []).append([f.timestamp, rec.position, rec.velocity, 0.0])
         elif isinstance(rec, AccelerationRecord) and records.get(rec.node):
-            t, last = records[rec.node][-1]
-            records[rec.node][-1] = (t, ReferenceRecord(last.node, last.position, last.velocity, rec.acceleration))
-        elif isinstance(rec, MachineRecord) and rec.state and (not states or states[-1] != rec.state):
-            states.append(rec.state)
+            records[rec.node][-1][3] = rec.acceleration  # it follows its REFERENCE
+        elif isinstance(rec, MachineRecord):
+            state = machine_state(rec)
+            if state and (not states or states[-1] != state):
+                states.append(state)
         elif first_sync is None and not f.is_extended_id:
             try:
                 if isinstance(codec.decode(f), Sync):
@@ -97,7 +98,7 @@ def replay(cfg: MachineConfig, frames, references=None) -> Replay:
                 pass
     t0 = first_sync if first_sync is not None else (frames[0].timestamp if frames else 0.0)
     for rows in records.values():
-        rows[:] = sorted(((t - t0, r) for t, r in rows), key=lambda row: row[0])
+        rows[:] = sorted(([t - t0, *rest] for t, *rest in rows), key=lambda row: row[0])
     if references is None:
         references = RecordedReferences(records, {n: ax.node for n, ax in cfg.axes.items()}) if records else \
             MotionCue(cfg)

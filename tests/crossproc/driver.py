@@ -171,16 +171,21 @@ def decode_log(path: Path) -> dict:
     import can
     import cantools
 
+    from gateway.protocol.recording import parse
+
     db = cantools.database.load_file(str(ROOT / "dbc" / "lashgate.dbc"))
-    names, unknown, total = set(), 0, 0
+    names, unknown, total, records = set(), 0, 0, 0
     for msg in can.LogReader(str(path)):
         total += 1
+        if parse(msg) is not None:  # the gateway's own notes of its references (log only, not in the DBC)
+            records += 1
+            continue
         try:
             names.add(db.get_message_by_frame_id(msg.arbitration_id).name)
             db.decode_message(msg.arbitration_id, msg.data)
         except (KeyError, ValueError):
             unknown += 1
-    return {"frames": total, "undecoded": unknown, "messages": sorted(names)}
+    return {"frames": total, "undecoded": unknown, "records": records, "messages": sorted(names)}
 
 
 # ------------------------------------------------------------------ scenarios
