@@ -70,7 +70,7 @@ def test_identify_writes_a_fragment_that_reads_as_toml(tmp_path):
     frag = tomllib.loads(out.read_text())
     measured = doc["load_encoder"]["play"]
     assert doc["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
-    assert set(frag["controllers"]) == {"fuzzy_inverse", "torque_inverse", "linuxcnc"}
+    assert set(frag["controllers"]) == {"fuzzy_inverse", "torque_inverse", "torque_inverse_cue", "linuxcnc"}
     assert all(t["play"] == pytest.approx(measured, rel=1e-3) for t in frag["controllers"].values())
     assert "plant" not in frag.get("axis", {}).get("front", {})  # the gateway's belief, not the emulator's plant
 

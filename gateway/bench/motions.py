@@ -75,7 +75,7 @@ def _grid(duration: float) -> np.ndarray:
 
 
 def _faded_sines(t: np.ndarray, sines: list[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Σ a·(sin(ωt + φ) − sin φ) faded in over FADE s by a raised cosine, with exact derivatives."""
+    """Σ a·(sin(ωt + φ) − sin φ) faded in over FADE s by a quintic smooth step, with exact derivatives."""
     s = np.zeros_like(t)
     ds = np.zeros_like(t)
     dds = np.zeros_like(t)
@@ -85,11 +85,7 @@ def _faded_sines(t: np.ndarray, sines: list[tuple[float, float, float]]) -> tupl
         s += a * (np.sin(x) - math.sin(ph))
         ds += a * w * np.cos(x)
         dds -= a * w * w * np.sin(x)
-    w = math.pi / FADE
-    inside = t < FADE
-    f = np.where(inside, 0.5 - 0.5 * np.cos(w * t), 1.0)
-    df = np.where(inside, 0.5 * w * np.sin(w * t), 0.0)
-    ddf = np.where(inside, 0.5 * w * w * np.cos(w * t), 0.0)
+    f, df, ddf = _smooth_step(t, 0.0, FADE)  # C²: no step of acceleration where the fade ends
     return f * s, df * s + f * ds, ddf * s + 2.0 * df * ds + f * dds
 
 

@@ -42,8 +42,8 @@ SPACES: dict[str, tuple[Parameter, ...]] = {
         Parameter("anticipation", 0.0, 0.04, unit="s"),
         Parameter("crossing_time", 0.0, 0.2, unit="s"),
         Parameter("max_offset_speed", 0.05, 1.0, log=True, unit="rad/s"),
-        Parameter("max_offset_acceleration", 0.5, 50.0, log=True, unit="rad/s²"),
-        Parameter("weak_torque", 0.0, 60.0, unit="N·m"),
+        Parameter("max_offset_acceleration", 0.1, 50.0, log=True, unit="rad/s²"),
+        Parameter("weak_torque", 0.0, 150.0, unit="N·m"),
         Parameter("fade_time", 0.2, 5.0, log=True, unit="s"),
     ),
     "linuxcnc": (

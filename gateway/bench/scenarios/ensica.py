@@ -19,7 +19,8 @@ from gateway.bench.variants import map_axes, only_axis, preset
 DURATION = 10.0
 START = 2.0  # after the fade-in
 AXIS = "front"
-COMPENSATORS = ("linuxcnc", "fuzzy_inverse", "fuzzy_inverse_motor", "torque_inverse", "torque_inverse_motor")
+COMPENSATORS = ("linuxcnc", "fuzzy_inverse", "fuzzy_inverse_motor", "torque_inverse_cue", "torque_inverse",
+                "torque_inverse_motor")
 
 
 MOTOR_SIDE_GAIN = 0.3  # per crossing: one measurement per gap crossing, not per sample
@@ -38,6 +39,7 @@ def position_controllers(cfg) -> dict:
     return {"pid": lib["pid"], "linuxcnc": lib["linuxcnc"],
             "fuzzy_inverse": with_sensor(lib["fuzzy_inverse"], "load"),
             "fuzzy_inverse_motor": with_sensor(lib["fuzzy_inverse"], "motor"),
+            "torque_inverse_cue": with_sensor(lib["torque_inverse_cue"], "load"),
             "torque_inverse": with_sensor(lib["torque_inverse"], "load"),
             "torque_inverse_motor": with_sensor(lib["torque_inverse"], "motor")}
 

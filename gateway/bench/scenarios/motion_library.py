@@ -15,17 +15,23 @@ from gateway.bench.scenario import ScenarioRefused, scenario
 from gateway.bench.scenarios.ensica import AXIS, balanced_axis, with_sensor
 from gateway.bench.variants import BENCH_MACHINE, only_axis
 
-CONTROLLERS = ("pid", "linuxcnc", "fuzzy_inverse", "torque_inverse")
+CONTROLLERS = ("pid", "linuxcnc", "fuzzy_inverse", "torque_inverse_cue", "torque_inverse")
 
 
 def controllers(cfg) -> dict:
+    """The machine's position compensators of CONTROLLERS (those it has), the adaptive ones
+    learning from the load encoder where there is one; PID is required (the yardstick)."""
     lib = cfg.controllers
-    missing = [n for n in CONTROLLERS if n not in lib]
-    if missing:
-        raise ScenarioRefused(f"{cfg.name} has no [controllers.{missing[0]}]: the library compares "
-                         f"{', '.join(CONTROLLERS)}")
-    return {"pid": lib["pid"], "linuxcnc": lib["linuxcnc"], "fuzzy_inverse": with_sensor(lib["fuzzy_inverse"], "load"),
-            "torque_inverse": with_sensor(lib["torque_inverse"], "load")}
+    if "pid" not in lib:
+        raise ScenarioRefused(f"{cfg.name} has no [controllers.pid]: the library compares every compensator "
+                              "with PID")
+    out = {}
+    for name in CONTROLLERS:
+        if name in lib:
+            c = lib[name]
+            out[name] = with_sensor(c, "load") if getattr(c, "adaptation", None) is not None and \
+                next(iter(cfg.axes.values())).encoder.load_counts_per_rev else c
+    return out
 
 
 def _run(progress) -> dict:
@@ -50,7 +56,7 @@ def _run(progress) -> dict:
         "cases": {c.name: c.motion.summary + (f"; {c.plant.name}" if c.plant else "") for c in case_list},
         "against_pid": table,
         "summary": summary(table),
-        "goals": {label: goals(table, label) for label in CONTROLLERS if label != "pid"},
+        "goals": {label: goals(table, label) for label in next(iter(table.values())) if label != "pid"},
         "perception_threshold": PERCEPTION,
     }
 
