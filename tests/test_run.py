@@ -170,6 +170,10 @@ def test_the_service_notifies_systemd_and_rotates_its_recording_without_losing_f
     assert sum(m.startswith("WATCHDOG=1") for m in messages) >= 10  # every 0.2 s for 3 s
     files = sorted(tmp_path.glob("rec*.log"))
     assert len(files) >= 2  # rotated
-    frames = sum(1 for f in files for _ in can.LogReader(str(f)))
+    from gateway.protocol.recording import parse
+
+    logged = [frame for f in files for frame in can.LogReader(str(f))]
+    frames = sum(1 for frame in logged if parse(frame) is None)  # the bus' frames, not the gateway's records
     summary = json.loads(proc.stdout)
     assert frames == summary["bus"]["frames_sent"] + summary["bus"]["frames_received"]
+    assert len(logged) > frames  # and the records of what it was asked, beside them
