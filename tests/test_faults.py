@@ -1,6 +1,7 @@
 """Fault injection: each fault the emulator can put on the bus or in a drive, and the gateway's
-promised answer to it. The default 3-axis machine runs in lock-step (500 Hz cycle, 10 kHz
-physics) with the fault active; every test also checks that no command ever left the torque
+promised answer to it, on native drives and on CiA 402 drives (every test runs on both; the
+few that check a native detail say so). The default 3-axis machine runs in lock-step (500 Hz
+cycle, 10 kHz physics) with the fault active; every test also checks that no command ever left the torque
 limit or the slew limit, and that an axis that faulted commands zero torque with Enable=0.
 """
 
@@ -19,6 +20,21 @@ from harness import Machine
 CFG = load_preset("motion-base-3dof")
 PERIOD = 1.0 / CFG.cycle_hz
 AXES = tuple(CFG.axes)
+PROFILES = {"native": "motion-base-3dof", "cia402": "motion-base-3dof-cia402"}
+
+
+@pytest.fixture(autouse=True, params=list(PROFILES))
+def profile(request):
+    """Every fault's promise on the native drives and on CiA 402 drives (the same machine): a
+    test that names a native detail says so with @pytest.mark.native_only."""
+    global CFG
+    if request.param != "native" and request.node.get_closest_marker("native_only"):
+        pytest.skip(request.node.get_closest_marker("native_only").args[0])
+    saved, CFG = CFG, load_preset(PROFILES[request.param])
+    clean.cache_clear()
+    yield request.param
+    CFG = saved
+    clean.cache_clear()
 
 
 def run(faults, seconds=3.0, seed=1, supervised=False):
@@ -30,7 +46,17 @@ def run(faults, seconds=3.0, seed=1, supervised=False):
 
 
 def commands(m, node):
-    return [(t, c) for t, c in m.decoded(sender=0) if isinstance(c, TorqueCommand) and c.node == node]
+    """(t, the command) for a node, whatever the profile's frame: a CiA 402 RPDO1 is a command
+    whose Enable is the controlword's enable operation (bits 0-3 set) and whose torque its target."""
+    from gateway.protocol.cia402 import Cia402Command
+
+    out = []
+    for t, c in m.decoded(sender=0):
+        if isinstance(c, TorqueCommand) and c.node == node:
+            out.append((t, c))
+        elif isinstance(c, Cia402Command) and c.node == node:
+            out.append((t, TorqueCommand(node, c.torque, c.controlword & 0x0F == 0x0F, False, 0)))
+    return out
 
 
 def check_commands_bounded(m):
@@ -69,6 +95,14 @@ def clean():
     return run(())
 
 
+def wire(role: str) -> str:
+    """The profile's name of a native message kind (the injector counts frames by it)."""
+    from gateway.protocol.profiles import profile
+
+    p = profile(next(iter(CFG.axes.values())).drive.profile)
+    return {"FEEDBACK": p.feedback[0], "LOAD_FEEDBACK": p.feedback[-1], "COMMAND": p.command}[role]
+
+
 def rms_error(m, name):
     return m.gateway.axes[name].stats.rms_error
 
@@ -85,7 +119,7 @@ def test_random_loss_of_20_percent_keeps_every_axis_controlled_and_every_lost_fe
         assert sent - a.stats.feedback - a.stats.feedback_lost in range(0, 8)
         assert a.stats.feedback_lost > 0.15 * sent
         assert rms_error(m, name) < 3.0 * rms_error(clean(), name) + 2e-4
-    assert inj.by_message[("loss", "FEEDBACK")] > 0
+    assert inj.by_message[("loss", wire("FEEDBACK"))] > 0
 
 
 def test_bursts_shorter_than_the_feedback_timeout_are_ridden_through_and_counted():
@@ -122,6 +156,7 @@ def test_a_delay_longer_than_a_cycle_ends_in_control_or_in_a_fault_at_zero_torqu
     check_controlled_or_cut(m, factor=3.0)
 
 
+@pytest.mark.native_only("CiA 402: a TPDO repeated within a SYNC is one feedback of two frames, counted by the link, not by an alive counter")
 def test_duplicates_are_dropped_by_their_alive_counter_and_counted_exactly():
     m = run(["duplicate:p=0.05"], seconds=3.0)
     inj = m.injector
@@ -133,6 +168,7 @@ def test_duplicates_are_dropped_by_their_alive_counter_and_counted_exactly():
         assert rms_error(m, name) == pytest.approx(rms_error(clean(), name), rel=0.05)
 
 
+@pytest.mark.native_only("CiA 402 drives send no alive counter: the SYNC each TPDO answers counts it")
 def test_frames_swapped_within_a_cycle_are_all_taken_by_their_alive_counters():
     """The injector holds a frame back until the next one, which within a cycle is another
     stream's (another node's, or the load frame): each stream's counter still advances, so none
@@ -181,6 +217,7 @@ def check_controlled_or_cut(m, factor):
 
 
 # ----------------------------------------------------------------- drive faults
+@pytest.mark.native_only("CiA 402 frames carry no alive counter to freeze (refused: test_cia402)")
 def test_a_stale_alive_counter_is_no_feedback_the_axis_faults_within_the_timeout():
     m = run(["stale_alive:axis=rear_left@1.0"], seconds=1.5)
     a = m.gateway.axes["rear_left"]
@@ -219,7 +256,7 @@ def test_a_drive_bus_off_faults_its_axis_and_its_own_watchdog_cuts_the_torque():
     assert a.state == AxisState.FAULT and "feedback silent" in a.fault_reason
     drive = m.emulator.drives[a.node]
     assert drive.counters.watchdog_trips == 1 and drive.motor_torque == 0.0
-    assert m.injector.by_message[("bus_off", "COMMAND")] > 0
+    assert m.injector.by_message[("bus_off", wire("COMMAND"))] > 0
     assert all(m.gateway.axes[n].state == AxisState.ENABLED for n in ("rear_left", "rear_right"))
 
 
@@ -271,13 +308,15 @@ def test_the_same_seed_gives_the_same_run():
     assert [(t, bytes(f.data)) for t, _, f in a.frames] == [(t, bytes(f.data)) for t, _, f in b.frames]
 
 
-def test_incoming_loss_reaches_the_drives_as_command_alive_gaps():
+def test_incoming_loss_reaches_the_drives_as_command_alive_gaps(profile):
     m = run(["loss:dir=in,p=0.1"], seconds=2.0)
-    gaps = sum(d.counters.command_alive_gaps for d in m.emulator.drives.values())
-    assert gaps > 0 and m.injector.by_message[("loss", "COMMAND")] > 0
+    assert m.injector.by_message[("loss", wire("COMMAND"))] > 0
     assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
+    if profile == "native":  # CiA 402 RPDOs carry no alive counter for the drive to see a gap by
+        assert sum(d.counters.command_alive_gaps for d in m.emulator.drives.values()) > 0
 
 
+@pytest.mark.native_only("the native FEEDBACK and LOAD_FEEDBACK types")
 def test_feedback_frames_in_a_trace_keep_their_types():
     # the injector passes the drives' frames through unchanged when no fault touches them
     m = run(["loss:p=0@0-0.001"], seconds=0.5)
