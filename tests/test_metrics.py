@@ -54,7 +54,8 @@ def test_the_metrics_endpoint_tells_the_running_machine(tmp_path):
         assert value(m, "lashgate_axis_feedback", axis=axis) > 100
     assert "lashgate_axis_torque_newton_metres" in m and "lashgate_axis_faults" in m
     assert value(m, "lashgate_frames", direction="received") > 1000
-    assert value(m, "lashgate_cycle_lateness_seconds") > 100  # the histogram's count
+    cycles = value(m, "lashgate_cycles")
+    assert cycles > 100 and abs(value(m, "lashgate_cycle_lateness_seconds") - cycles) <= 1  # one a cycle
     assert value(m, "lashgate_input_datagrams", fate="accepted") > 10
     assert value(m, "lashgate_input_datagrams", fate="not_allowed") > 10
 
