@@ -13,6 +13,9 @@ from gateway.monitoring.metrics import reason_kind
 from tests.test_input_security import Sender, control, service, wait_for
 
 
+LATENESS_HISTOGRAM = "lashgate_cycle_lateness_seconds"  # a histogram: value() reads its _count
+
+
 def scrape(port: int) -> dict:
     text = urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=5).read().decode()
     return {f.name: f for f in text_string_to_metric_families(text)}
@@ -54,8 +57,8 @@ def test_the_metrics_endpoint_tells_the_running_machine(tmp_path):
         assert value(m, "lashgate_axis_feedback", axis=axis) > 100
     assert "lashgate_axis_torque_newton_metres" in m and "lashgate_axis_faults" in m
     assert value(m, "lashgate_frames", direction="received") > 1000
-    cycles = value(m, "lashgate_cycles")
-    assert cycles > 100 and abs(value(m, "lashgate_cycle_lateness_seconds") - cycles) <= 1  # one a cycle
+    cycles, observations = value(m, "lashgate_cycles"), value(m, LATENESS_HISTOGRAM)
+    assert cycles > 100 and abs(observations - cycles) <= 1  # the histogram holds one observation a cycle
     assert value(m, "lashgate_input_datagrams", fate="accepted") > 10
     assert value(m, "lashgate_input_datagrams", fate="not_allowed") > 10
 
