@@ -98,7 +98,7 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
             results = []
             for m in pool.map(_evaluate, jobs):
                 results.append(m)
-                tick(f"candidate {len(search.tried) + 1 + len(results) // len(train)}/{budget}")
+                tick(f"candidate {len(search.tried) + 1 + (len(results) - 1) // len(train)}/{budget}")
             costs = []
             for k, p in enumerate(points):
                 rows = [ratios(results[k * len(train) + i], pid_runs[i], PERCEPTION) for i in range(len(train))]
