@@ -190,12 +190,12 @@ class FaultInjector:
             axis = f.params.get("axis")
             if axis is not None and axis not in core.by_name:
                 raise FaultSpecError(f"{f.kind}: no axis {axis!r} (axes: {', '.join(core.by_name)})")
-            if f.kind == "stale_alive" and getattr(core, "canopen", None) is not None:
-                raise FaultSpecError("stale_alive: the cia402 profile's frames carry no alive counter to freeze "
-                                     "(the gateway counts each TPDO by the SYNC it answers)")
-            if f.kind == "stale_alive" and getattr(core, "odrive", None) is not None:
-                raise FaultSpecError("stale_alive: the odrive profile's frames carry no alive counter to freeze "
-                                     "(the gateway times each estimate by its arrival)")
+            if f.kind == "stale_alive":
+                for face, profile, how in (("canopen", "cia402", "counts each TPDO by the SYNC it answers"),
+                                           ("odrive", "odrive", "times each estimate by its arrival")):
+                    if getattr(core, face, None) is not None:
+                        raise FaultSpecError(f"stale_alive: the {profile} profile's frames carry no alive counter "
+                                             f"to freeze (the gateway {how})")
             if f.kind in ("stuck_encoder", "encoder_jump"):
                 self._encoder(core.by_name[axis], f["which"])  # refused now, not when the fault is due
         self._frame_faults = any(f.kind in FRAME_FAULTS or f.kind == "bus_off" for f in self.faults)

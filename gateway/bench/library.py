@@ -14,6 +14,7 @@ import dataclasses
 import os
 import statistics
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass
 from typing import Callable
 
@@ -112,35 +113,31 @@ def run_library(cfg: MachineConfig, axis: str, controllers: dict[str, Controller
     keys = [(case.name, label) for case in case_list for label in controllers]
     workers = workers or os.cpu_count() or 1
     results: dict[str, dict[str, dict]] = {case.name: {} for case in case_list}
-    if workers <= 1:
-        for i, (job, (case, label)) in enumerate(zip(jobs, keys)):
-            results[case][label] = _job(job)
-            progress(i + 1, len(jobs))
-        return results
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for i, ((case, label), m) in enumerate(zip(keys, pool.map(_job, jobs))):
+    with ProcessPoolExecutor(max_workers=workers) if workers > 1 else nullcontext() as pool:
+        for i, ((case, label), m) in enumerate(zip(keys, (pool.map if pool else map)(_job, jobs))):
             results[case][label] = m
             progress(i + 1, len(jobs))
     return results
 
 
+def versus_pid(m: dict, pid: dict) -> dict:
+    """A controller's figures over PID's on the same case: tracking, seat shock (the denominator at
+    least the perception threshold: two shocks nobody feels are not told apart by their ratio)
+    and torque."""
+    return {"rms_over_pid": m["rms_error"] / pid["rms_error"],
+            "shock_over_pid": m["seat_shock_peak"] / max(pid["seat_shock_peak"], PERCEPTION),
+            "torque_over_pid": m["torque_rms"] / pid["torque_rms"]}
+
+
 def against_pid(results: dict[str, dict[str, dict]], reference: str = "pid") -> dict[str, dict[str, dict]]:
-    """Per case and controller: rms error over the twin's, and seat shock and torque over PID's on
-    the same case. A shock ratio's denominator is at least the perception threshold: two shocks
-    nobody feels are not told apart by their ratio."""
+    """Per case and controller: rms error over the twin's, and versus_pid's figures."""
     table: dict[str, dict[str, dict]] = {}
     for case, by_controller in results.items():
         pid = by_controller[reference]
         table[case] = {}
         for label, m in by_controller.items():
-            table[case][label] = {
-                "rms_error_ratio": m["rms_error_ratio"],
-                "rms_over_pid": m["rms_error"] / pid["rms_error"],
-                "seat_shock": m["seat_shock_peak"],
-                "shock_over_pid": m["seat_shock_peak"] / max(pid["seat_shock_peak"], PERCEPTION),
-                "torque_over_pid": m["torque_rms"] / pid["torque_rms"],
-                "seat_jerk": m["seat_jerk_peak"],
-            }
+            table[case][label] = {"rms_error_ratio": m["rms_error_ratio"], **versus_pid(m, pid),
+                                  "seat_shock": m["seat_shock_peak"], "seat_jerk": m["seat_jerk_peak"]}
     return table
 
 

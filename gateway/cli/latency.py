@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import platform
 import sys
 
 import click
@@ -22,9 +21,10 @@ def latency_test(config: str | None, duration: float, as_json: bool) -> None:
     watchdog of the configuration keeps a margin over the worst. Exits 1 if it does not. Run it
     with the machine's usual load (the simulator, a browser) for it to mean anything."""
     from gateway.runners.latency import latency_test as measure
+    from gateway.runners.rt_setup import preempt_rt
 
     cfg = resolve_config(config)
-    rt = "PREEMPT_RT" in platform.version() or "PREEMPT_RT" in platform.release()
+    rt = preempt_rt()
     if not rt and not as_json:
         click.echo("lashgate latency-test: note: this kernel is not PREEMPT_RT; expect wake-ups of milliseconds "
                    "under load", err=True)

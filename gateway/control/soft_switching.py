@@ -46,8 +46,7 @@ class SoftSwitching:
         self.weight = v = switching_weight(feedback.last_torque, self.cfg.torque_min, self.cfg.torque_max)
         if self.cfg.integral == "shared":
             h, lo = self.cfg.high, self.cfg.low
-            area = self.high.trapezoid(e, dt)
-            self.low.trapezoid(e, dt)
+            area = self.high.trapezoid(e, dt)  # one integral: the low filter's own is not used
             i = self.integral.add((v * h.kp / h.ti + (1.0 - v) * lo.kp / lo.ti) * area)
             u_high, u_low = self.high.filtered(h.kp * e + i), self.low.filtered(lo.kp * e + i)
             return v * u_high + (1.0 - v) * u_low

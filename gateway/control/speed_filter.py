@@ -28,9 +28,7 @@ class SpeedFilter:
 
     def output(self, error: float, dt: float) -> float:
         c = self.cfg
-        prev = error if self._last_error is None else self._last_error
-        self._last_error = error
-        return self.filtered(c.kp * error + self.integral.add(c.kp / c.ti * 0.5 * (error + prev) * dt))
+        return self.filtered(c.kp * error + self.integral.add(c.kp / c.ti * self.trapezoid(error, dt)))
 
     def trapezoid(self, error: float, dt: float) -> float:
         """∫e over the last cycle by the trapezoid rule (and remember e for the next)."""

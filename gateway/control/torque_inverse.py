@@ -60,7 +60,7 @@ class TorqueInverse(CompensatedPosition):
         self._band: float | None = None  # frozen while crossing
         self._side = 0  # the flank last reached (+1, −1; 0: none yet): hysteresis holds it
         self._envelope: float | None = None  # peak |predicted torque|, decaying over fade_time
-        self.authority = 1.0  # share of the play compensated (fades out when reversals come too often)
+        self.authority = 1.0  # share of the play compensated (fades out where the torque's swings are weak)
 
     def _fade(self, ahead: float, dt: float) -> None:
         """The authority from how strong the predicted torque's swings are: its envelope (the peak of

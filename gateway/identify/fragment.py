@@ -13,14 +13,15 @@ from __future__ import annotations
 import math
 
 from gateway.config import MachineConfig
+from gateway.config.tables import controller_table
 
 
 def compensators_with_play(cfg: MachineConfig, axis: str) -> list[str]:
     """The TOML tables whose `play` the fragment sets."""
     tables = [f"controllers.{name}" for name, c in cfg.controllers.items() if hasattr(c, "play")]
-    own = cfg.axes[axis].controller
-    if hasattr(own, "play") and own not in cfg.controllers.values():
-        tables.append(f"axis.{axis}.controller")
+    own = controller_table(cfg, axis)
+    if hasattr(cfg.axes[axis].controller, "play") and own not in tables:
+        tables.append(own)
     return tables
 
 

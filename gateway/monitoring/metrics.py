@@ -41,8 +41,7 @@ def reason_kind(reason: str) -> str:
 
 
 class MetricsBook:
-    def __init__(self, name: str):
-        self.name = name
+    def __init__(self):
         self._lock = threading.Lock()
         self._snapshot: dict | None = None
         self._faults: dict[tuple[str, str], int] = {}

@@ -81,9 +81,10 @@ class Commissioner:
         judge(r, self.nodes[name].object_dictionary, self.cfg.axes[name])
         return r
 
-    def configure(self, name: str) -> DriveReport:
-        """Write the mapping, the cycle, CST, the heartbeats and the stop reactions; then NMT start."""
-        r = self.check(name)
+    def configure(self, name: str, checked: DriveReport | None = None) -> DriveReport:
+        """Write the mapping, the cycle, CST, the heartbeats and the stop reactions; then NMT start
+        (after a check, or on the report of one just made)."""
+        r = checked if checked is not None else self.check(name)
         if r.problems:
             raise CommissioningError(f"axis {name} (node {r.node}): " + "; ".join(r.problems))
         cfg, node = self.cfg, self.nodes[name]
@@ -131,20 +132,20 @@ def commissioning(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0)
             network.disconnect()
 
 
-def preflight(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0, configure: bool = True) -> list[str]:
+def preflight(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0) -> list[str]:
     """Before a session on CiA 402 drives: every drive answers and can do what its axis needs, and
-    (configure) gets lashgate's mapping, cycle, CST, heartbeats and stop reactions, then NMT start,
-    as `lashgate drives configure` does. Raises CommissioningError naming the axis and the object
+    gets lashgate's mapping, cycle, CST, heartbeats and stop reactions, then NMT start, as
+    `lashgate drives configure` does. Raises CommissioningError naming the axis and the object
     at the first drive that cannot; returns a line per drive of what was done."""
     if not any(ax.drive.profile == "cia402" for ax in cfg.axes.values()):
         return []
     done = []
     with commissioning(cfg, with_emulator, timeout) as c:
-        names = [name for name, ax in cfg.axes.items() if ax.drive.profile == "cia402"]
-        problems = [f"axis {name} (node {cfg.axes[name].node}): {p}" for name in names for p in c.check(name).problems]
+        reports = {name: c.check(name) for name, ax in cfg.axes.items() if ax.drive.profile == "cia402"}
+        problems = [f"axis {name} (node {r.node}): {p}" for name, r in reports.items() for p in r.problems]
         if problems:
             raise CommissioningError("the drives cannot run this configuration: " + "; ".join(problems))
-        for name in names:
-            report = c.configure(name) if configure else c.check(name)
-            done.append(f"axis {name} (node {report.node}): " + ("; ".join(report.notes) or "checked"))
+        for name, checked in reports.items():
+            report = c.configure(name, checked)
+            done.append(f"axis {name} (node {report.node}): " + "; ".join(report.notes))
     return done

@@ -77,7 +77,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             st = runner.stats
             lat50, lat99 = st.latency_percentiles(50, 99)
             late50, late99 = st.lateness_percentiles(50, 99)
-            job50, job99 = st.job_work.percentiles(50, 99) if hasattr(st, "job_work") else (0.0, 0.0)
+            job50, job99 = st.job_work.percentiles(50, 99)
             doc["timing"] = {"cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
                              "lateness_p50_s": late50, "lateness_p99_s": late99,
                              "latency_p50_s": lat50, "latency_p99_s": lat99,
@@ -91,7 +91,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
         server = ControlServer(status_socket, handle) if status_socket else None
         if server is not None:
             stack.callback(server.close)
-        book = MetricsBook(cfg.name) if cfg.metrics.port else None
+        book = MetricsBook() if cfg.metrics.port else None
         if book is not None:
             metrics = MetricsServer(book, cfg.metrics.host, cfg.metrics.port)
             stack.callback(metrics.close)

@@ -133,4 +133,4 @@ def replay(cfg: MachineConfig, frames, references=None) -> Replay:
             if isinstance(m, TorqueCommand) and m.enable:
                 out[names[m.node]].replayed[cycle] = m.torque
     return Replay(out, "recorded" if isinstance(references, RecordedReferences) else "built-in cue", states,
-                  0.0 if first_sync is None or not frames else first_sync - frames[0].timestamp)
+                  0.0 if first_sync is None else first_sync - frames[0].timestamp)

@@ -22,12 +22,6 @@ TORQUE_WEIGHT = 20.0
 TORQUE_SLACK = 1.02
 
 
-def ratios(candidate: dict, pid: dict, perception: float) -> dict:
-    return {"rms_over_pid": candidate["rms_error"] / pid["rms_error"],
-            "shock_over_pid": candidate["seat_shock_peak"] / max(pid["seat_shock_peak"], perception),
-            "torque_over_pid": candidate["torque_rms"] / pid["torque_rms"]}
-
-
 def cost(rows: list[dict]) -> float:
     if not rows:
         return math.inf

@@ -72,8 +72,13 @@ def values_of(controller, space: tuple[Parameter, ...]) -> dict[str, float]:
     return {p.name: float(getattr(controller, p.name)) for p in space}
 
 
+def changes(controller, values: dict[str, float]) -> dict:
+    """The fields a tuning sets: its values, and what they need to take effect."""
+    out = dict(values)
+    if getattr(controller, "type", None) == "fuzzy_inverse" and "transition_speed" in out:
+        out["basis"] = "smooth"  # the paper's indicator basis has no width to tune
+    return out
+
+
 def with_values(controller, values: dict[str, float]):
-    changes = dict(values)
-    if getattr(controller, "type", None) == "fuzzy_inverse" and "transition_speed" in changes:
-        changes["basis"] = "smooth"  # the paper's indicator basis has no width to tune
-    return dataclasses.replace(controller, **changes)
+    return dataclasses.replace(controller, **changes(controller, values))

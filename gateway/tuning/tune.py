@@ -15,15 +15,16 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from typing import Callable
 
-from gateway.bench.library import Case, against_pid, cases, goals, run_library, summary
-from gateway.bench.metrics import PERCEPTION, score
+from gateway.bench.library import Case, against_pid, cases, goals, run_library, summary, versus_pid
+from gateway.bench.metrics import score
 from gateway.bench.motions import MotionSource
 from gateway.bench.simulate import simulate, zero_play
 from gateway.bench.variants import only_axis, with_controller
 from gateway.config import MachineConfig
-from gateway.tuning.objective import cost, ratios
+from gateway.config.tables import controller_table
+from gateway.tuning.objective import cost
 from gateway.tuning.search import Search
-from gateway.tuning.space import TuneError, space_of, values_of, with_values
+from gateway.tuning.space import TuneError, changes, space_of, values_of, with_values
 
 START = 2.0
 _TWINS: dict[str, object] = {}  # per worker process: PID's twin trace of each case, by case name
@@ -42,21 +43,22 @@ def _evaluate(args) -> dict:
     return score(tr, twin, start=START)
 
 
-def named_controller(cfg: MachineConfig, axis: str, name: str | None) -> tuple[str | None, object]:
-    """(the [controllers.NAME] it is, or None for the axis' inline one; the controller config)."""
+def tuned_controller(cfg: MachineConfig, axis: str, name: str | None) -> tuple[str, object]:
+    """(the TOML table it is written in, the controller config): [controllers.NAME] when named,
+    else the axis' own."""
     if name is not None:
         if name not in cfg.controllers:
             raise TuneError(f"no [controllers.{name}] in {cfg.name} (it has: {', '.join(cfg.controllers) or 'none'})")
-        return name, cfg.controllers[name]
-    own = cfg.axes[axis].controller
-    found = next((n for n, c in cfg.controllers.items() if c == own), None)
-    return found, own
+        return f"controllers.{name}", cfg.controllers[name]
+    return controller_table(cfg, axis), cfg.axes[axis].controller
 
 
-def fragment(table: str, values: dict[str, float], space, note: list[str]) -> str:
+def fragment(table: str, fields: dict, space, note: list[str]) -> str:
     lines = [f"# {line}" for line in note] + [f"[{table}]"]
     units = {p.name: p.unit for p in space}
-    lines += [f"{k} = {v:.6g}  # {units[k]}" if units[k] else f"{k} = {v:.6g}" for k, v in values.items()]
+    for k, v in fields.items():
+        text = f'"{v}"' if isinstance(v, str) else f"{v:.6g}"
+        lines.append(f"{k} = {text}  # {units[k]}" if units.get(k) else f"{k} = {text}")
     return "\n".join(lines) + "\n"
 
 
@@ -67,11 +69,11 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
         raise TuneError(f"no axis {axis!r} in {cfg.name} (axes: {', '.join(cfg.axes)})")
     if "pid" not in cfg.controllers:
         raise TuneError(f"{cfg.name} has no [controllers.pid]: the tuning judges a compensator against PID")
-    name, controller = named_controller(cfg, axis, controller_name)
+    table_name, controller = tuned_controller(cfg, axis, controller_name)
     space = space_of(controller)
     pid = cfg.controllers["pid"]
     base = only_axis(cfg, axis)
-    play = float(getattr(controller, "play", base.axes[axis].plant.shaft.backlash)) or base.axes[axis].plant.shaft.backlash
+    play = getattr(controller, "play", 0.0) or base.axes[axis].plant.shaft.backlash
     train = cases(play, seed=0) if train is None else train
     held = cases(play, seed=seed + 1) if held is None else held
     search = Search(space, values_of(controller, space), seed, budget)
@@ -91,7 +93,6 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
         for m in pool.map(_evaluate, [(base, axis, c, pid, pid) for c in train]):
             pid_runs.append(m)
             tick("PID on the training cases")
-        history = []
         while not search.done:
             points = search.propose()
             jobs = [(base, axis, c, with_values(controller, p), pid) for p in points for c in train]
@@ -101,9 +102,7 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
                 tick(f"candidate {len(search.tried) + 1 + (len(results) - 1) // len(train)}/{budget}")
             costs = []
             for k, p in enumerate(points):
-                rows = [ratios(results[k * len(train) + i], pid_runs[i], PERCEPTION) for i in range(len(train))]
-                costs.append(cost(rows))
-                history.append({"values": p, "cost": costs[-1]})
+                costs.append(cost([versus_pid(results[k * len(train) + i], pid_runs[i]) for i in range(len(train))]))
             search.tell(points, costs)
     best, best_cost = search.best
     default_cost = search.tried[0][1]
@@ -115,19 +114,16 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
     results = run_library(base, axis, {"pid": pid, "default": controller, "tuned": tuned}, held, workers=workers,
                           progress=reported)
     table = against_pid(results)
-    table_name = f"controllers.{name}" if name else f"axis.{axis}.controller"
     note = [f"lashgate tune: {table_name} on axis {axis} of {source or cfg.name}, seed {seed}, {budget} candidates",
             f"training cost {default_cost:.3f} (present parameters) -> {best_cost:.3f} over {len(train)} cases;",
             f"held-out: {len(held)} cases, see the report"]
-    text = fragment(table_name, best, space, note)
-    if tuned.type == "fuzzy_inverse":  # the paper's indicator basis has no width to tune
-        text += 'basis = "smooth"\n'
+    text = fragment(table_name, changes(controller, best), space, note)
     return {
         "axis": axis, "controller": table_name, "type": controller.type, "seed": seed, "budget": budget,
         "space": [{"name": p.name, "low": p.low, "high": p.high, "log": p.log, "unit": p.unit} for p in space],
         "default": values_of(controller, space), "tuned": best,
         "training": {"cases": [c.name for c in train], "cost_default": default_cost, "cost_tuned": best_cost,
-                     "history": history},
+                     "history": [{"values": p, "cost": c} for p, c in search.tried]},
         "held_out": {"cases": [c.name for c in held], "table": table, "summary": summary(table),
                      "goals": {label: goals(table, label) for label in ("default", "tuned")}},
         "fragment": text,

@@ -39,13 +39,14 @@ def _run(progress) -> dict:
     axis = AXIS if given is None else next(iter(given.axes))
     cfg = balanced_axis() if given is None else only_axis(given, axis)
     case_list = cases(cfg.axes[axis].plant.shaft.backlash)
-    step = max(1, len(case_list) * len(CONTROLLERS) // 20)
+    compared = controllers(cfg)
+    step = max(1, len(case_list) * len(compared) // 20)
 
     def told(done: int, total: int) -> None:
         if done % step == 0 or done == total:
             progress(f"[{done}/{total}] runs")
 
-    results = run_library(cfg, axis, controllers(cfg), case_list, progress=told)
+    results = run_library(cfg, axis, compared, case_list, progress=told)
     table = against_pid(results)
     return {
         "scenario": "library",
