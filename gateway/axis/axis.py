@@ -232,7 +232,8 @@ class Axis:
         if self.state == AxisState.ENABLED:
             self._check_enabled(reference, dt)
         if self.state == AxisState.ENABLED:
-            fb = AxisFeedback(self.motor_position, self.motor_velocity, self.load_position, self.torque)
+            fb = AxisFeedback(self.motor_position, self.motor_velocity, self.load_position, self.torque,
+                              self.feedback.complete)
             try:
                 torque = self.limiter.apply(self.controller.step(reference, fb, dt), dt)
                 enable = True

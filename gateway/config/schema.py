@@ -236,9 +236,11 @@ class PlayAdaptationConfig:
         "", "error source: load encoder, motor side (gap crossings through the torque estimate; "
         "experimental: up to 240 % off on the identify bench), auto (load with a load encoder, else none), "
         "none (the configured play, fixed)", default="auto")
-    error: Literal["model", "tracking"] = q(
-        "", "load sensor only: model (twist − d̂ − T̂/ks, the backlash model's output error) or tracking "
-        "(yd − y, Amara & Bordeneuve-Guibé's literal law, which also learns the loop's lag)", default="model")
+    error: Literal["model", "fit", "tracking"] = q(
+        "", "load sensor only: model (twist − d̂ − T̂/ks, the backlash model's output error), fit (a robust "
+        "fit of the twist on both flanks against the load-side torque, which learns the stiffness with the "
+        "play and does not use the motor inertia) or tracking (yd − y, Amara & Bordeneuve-Guibé's literal "
+        "law, which also learns the loop's lag)", default="fit")
     gain: float = q("1", "Kb: share of the error taken per sample (load) or per crossing (motor)",
                     default=0.02, ge=0.0, le=1.0)
     max_play: float = q("rad", "projection: the estimate of the total play stays in [0, max_play]",
@@ -251,6 +253,17 @@ class PlayAdaptationConfig:
     filter_time: float = q("s", "time constant of the shaft-torque estimate (and of the measured twist it is "
                            "compared with); Ĵm·ω̇m from the drive's speed is noisy, ~26 N·m RMS unfiltered at "
                            "500 Hz on the default machine", default=0.03, gt=0.0)
+    fit_threshold: float = q("N·m", "fit error: |load-side torque| above which a sample is on a flank",
+                             default=10.0, gt=0.0)
+    fit_relative_threshold: float = q(
+        "1", "fit error: the fit also leaves out samples under this share of the window's rms load-side torque "
+        "(strong motions ring through the filter near zero torque)", default=0.5, ge=0.0, le=2.0)
+    fit_filter_time: float = q("s", "fit error: time constant of the double filter on the load encoder",
+                               default=0.01, gt=0.0)
+    fit_min_samples: int = q("1", "fit error: samples on each flank before the fit replaces the "
+                             "configured play", default=30, ge=3)
+    memory: float = q("s", "fit error: the fit uses the last memory × cycle rate samples on a flank (the "
+                      "last `memory` s of contact)", default=20.0, gt=0.0, le=120.0)
     contact_time: float = q("s", "motor side: a contact on the new flank counts once it has lasted this long",
                             default=0.01, ge=0.0, le=1.0)
 

@@ -24,6 +24,7 @@ class AxisFeedback:
     motor_velocity: float  # rad/s
     load_position: float | None  # rad, unwrapped; None without a load encoder
     last_torque: float  # N·m, the command sent last cycle (after limits)
+    fresh: bool = True  # this cycle's feedback all came in (False: some position is last cycle's)
 
 
 class Controller(Protocol):

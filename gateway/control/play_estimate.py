@@ -9,7 +9,10 @@ the estimate cannot drift while nothing informative happens.
 Load encoder ("model" error): in contact on side s (|T̂| above the threshold, sign s), the
 backlash model predicts twist = d̂s + T̂/k̂s; the error e = (θm − θl) − d̂s − T̂/k̂s moves d̂s by
 Kb·e (only the active side learns, as in Amara & Bordeneuve-Guibé's Δd̂ = Kb·e·X). "tracking" uses Amara & Bordeneuve-Guibé's
-literal error yd − y instead, which also learns the loop's lag and the elastic twist.
+literal error yd − y instead, which also learns the loop's lag and the elastic twist. "fit" trusts
+neither the model's stiffness nor its motor inertia: the shaft torque comes from the load side and a
+robust fit of the twist on both flanks gives the offsets (gateway.control.flank_fit); d̂± follow
+the fit by Kb per sample.
 
 Motor side: the motor runs free across the gap (shaft torque ≈ 0). From the last sample in
 contact on one flank to the first on the other, the motor travels the play plus what the load
@@ -26,6 +29,10 @@ from dataclasses import dataclass
 from gateway.config.schema import DriveModelConfig, PlayAdaptationConfig
 from gateway.control.base import AxisFeedback
 from gateway.control.filters import lag
+from gateway.control.flank_fit import FlankFit
+from gateway.control.torque_observer import LoadTorqueObserver
+
+REFIT_PERIOD = 1.0  # s between the starts of two flank fits (each spread over some cycles)
 
 
 @dataclass
@@ -47,7 +54,7 @@ def resolve_sensor(sensor: str, has_load_encoder: bool) -> str:
 
 class PlayEstimate:
     def __init__(self, play: float, cfg: PlayAdaptationConfig, model: DriveModelConfig | None,
-                 has_load_encoder: bool, dt: float):
+                 has_load_encoder: bool, dt: float, gravity=None):
         self.cfg, self.model = cfg, model
         self._twist_filter = lag(cfg.filter_time, dt)
         self._twist_primed = False
@@ -60,10 +67,28 @@ class PlayEstimate:
         self._held: _Contact | None = None  # the last sample in contact on the current flank
         self._arrival: _Contact | None = None  # the first sample on the new flank, not yet confirmed
         self._t = 0.0
+        self.flank_fit: FlankFit | None = None
+        if sensor == "load" and cfg.error == "fit":
+            self._load_torque = LoadTorqueObserver(model, cfg.fit_filter_time, dt, gravity)
+            self.flank_fit = FlankFit(int(cfg.memory / dt) + 1, cfg.fit_min_samples,
+                                      relative=cfg.fit_relative_threshold)
+            self._next_fit = REFIT_PERIOD
+            self._target: tuple[float, float] | None = None
+            self._last_positions: tuple[tuple[float, float], tuple[float, float]] | None = None
 
     @property
     def play(self) -> float:
         return self.plus - self.minus
+
+    @property
+    def compliance(self) -> float:
+        """The shaft's twist per N·m of load-side torque: the flank fit's once it has one (held within
+        a factor of two of the model's), else 1/k̂s."""
+        model = 1.0 / self.model.stiffness if self.model is not None else 0.0
+        fit = self.flank_fit.compliance if self.flank_fit is not None and self._target is not None else None
+        if fit is None:
+            return model
+        return min(max(fit, 0.5 * model), 2.0 * model)
 
     @property
     def centre(self) -> float:
@@ -82,6 +107,11 @@ class PlayEstimate:
             k = min(1.0, self.cfg.leakage * dt)
             self.plus += k * (self.nominal / 2.0 - self.plus)
             self.minus += k * (-self.nominal / 2.0 - self.minus)
+        if self.flank_fit is not None:
+            if fb.load_position is not None:
+                self._fit_flanks(fb)
+            self._project()
+            return
         contact = self._contact_side(shaft_torque)
         twist = None
         if self.sensor == "load" and fb.load_position is not None:
@@ -99,6 +129,32 @@ class PlayEstimate:
         else:
             self._watch_crossing(contact, fb, shaft_torque)
         self._project()
+
+    def _fit_flanks(self, fb: AxisFeedback) -> None:
+        motor, load = fb.motor_position, fb.load_position
+        last = self._last_positions
+        if not fb.fresh and last is not None:
+            # a frame of this cycle came late: last cycle's position would put a step into the load's
+            # second derivative, so the filters get the positions carried on at their last speeds
+            # and the fit does not get the sample
+            (m1, l1), (m0, l0) = last
+            motor, load = 2.0 * m1 - m0, 2.0 * l1 - l0
+        self._last_positions = ((motor, load), last[0] if last is not None else (motor, load))
+        torque, twist = self._load_torque.step(load, motor - load)
+        th = self.cfg.fit_threshold
+        if abs(torque) > th and fb.fresh:
+            self.flank_fit.add(1 if torque > 0.0 else -1, torque, twist)
+        fit = self.flank_fit
+        if fit.busy:
+            if fit.step() and fit.result is not None:
+                self._target = fit.result
+        elif self._t >= self._next_fit:
+            self._next_fit = self._t + REFIT_PERIOD
+            fit.start()
+        if self._target is not None:
+            k = self.cfg.gain
+            self.plus += k * (self._target[0] - self.plus)
+            self.minus += k * (self._target[1] - self.minus)
 
     def _prime_twist(self, twist: float) -> float:
         self._twist_filter.reset(twist)

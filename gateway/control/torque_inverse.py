@@ -48,7 +48,7 @@ class TorqueInverse(CompensatedPosition):
         super().__init__(dataclasses.replace(cfg.loop, velocity_ff=0.0, acceleration_ff=0.0))
         self.cfg, self.m = cfg, cfg.model
         self.gravity = GravityTorque(cfg.gravity)
-        self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder, dt)
+        self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder, dt, self.gravity)
         self.observer = observer_for(cfg.model, cfg.adaptation.filter_time, dt)
         self.reset_shaper()
 
@@ -95,7 +95,7 @@ class TorqueInverse(CompensatedPosition):
             self._fade(ahead, dt)
             s *= self.authority
         half = 0.5 * est.play
-        offset = est.centre + half * s + ts / m.stiffness
+        offset = est.centre + half * s + ts * est.compliance
         ramp = self.offset_ramp
         if not self._primed:
             ramp.reset(offset)

@@ -43,3 +43,36 @@ def observer_for(model, filter_time: float, dt: float) -> ShaftTorqueObserver:
     """The observer of a compensator's drive model (its inertia and motor friction)."""
     return ShaftTorqueObserver(model.motor_inertia, filter_time, dt, viscous=model.motor_viscous,
                                coulomb=model.motor_coulomb, coulomb_speed=model.coulomb_speed)
+
+
+class LoadTorqueObserver:
+    """Shaft-torque estimate from the load side: what accelerates the load against its friction and
+    weight, T_L = Ĵl·θ̈l + ĉl·θ̇l + F̂l·sgn θ̇l + Tg(θl), with θl through 1/(τs + 1)² (the load
+    encoder's steps differentiated twice need it). `smoothed` passes any other signal through the
+    same filter, so that what is compared with T_L lines up with it in time."""
+
+    def __init__(self, model, filter_time: float, dt: float, gravity=None):
+        self.jl, self.cl, self.fl, self.cs = model.load_inertia, model.load_viscous, model.load_coulomb, \
+            model.coulomb_speed
+        self.gravity = gravity
+        den = [filter_time * filter_time, 2.0 * filter_time, 1.0]
+        self._position = DiscreteFilter.from_continuous([1.0], den, dt)
+        self._velocity = DiscreteFilter.from_continuous([1.0, 0.0], den, dt)
+        self._acceleration = DiscreteFilter.from_continuous([1.0, 0.0, 0.0], den, dt)
+        self._other = DiscreteFilter.from_continuous([1.0], den, dt)
+        self._primed = False
+
+    def step(self, load_position: float, other: float) -> tuple[float, float]:
+        """(T_L, `other` filtered alike) for this sample."""
+        if not self._primed:
+            for f in (self._position, self._velocity, self._acceleration):
+                f.reset(load_position)
+            self._other.reset(other)
+            self._primed = True
+        p = self._position.step(load_position)
+        v = self._velocity.step(load_position)
+        a = self._acceleration.step(load_position)
+        torque = self.jl * a + self.cl * v + self.fl * math.tanh(v / self.cs)
+        if self.gravity is not None:
+            torque += self.gravity(p)
+        return torque, self._other.step(other)
