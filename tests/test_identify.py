@@ -91,3 +91,22 @@ def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(t
     assert cfg.axes["front"].plant.shaft.backlash == pytest.approx(NOMINAL)  # the emulator's plant untouched
     r = CliRunner().invoke(main, ["identify", "--axis", "front", "--max-torque", "5"])
     assert r.exit_code == 1 and "max-torque too small" in r.output
+
+
+def test_the_identify_report_reads_as_a_table():
+    """`lashgate bench identify` without --json prints one row per run and a line per summary."""
+    from gateway.bench.scenarios import identify
+    from gateway.bench.scenarios.ensica import balanced_axis
+
+    _, m = identify._one(balanced_axis(), "torque_inverse", "load", 3.0)
+    m["kept_configured"] = False
+    run = {"controller": "torque_inverse", "plant": "backlash", "sensor": "load", "play_factor": 1.0,
+           "mismatch": "nominal", "duration": identify.DURATION, "metrics": m}
+    held = dict(run, motion="tones-s1", held_out=True)
+    summary = {"torque_inverse/load": {"worst_estimate_error": m["estimate_error"], "all_within_tolerance": True},
+               "torque_inverse/load, held-out motions": {"worst_estimate_error": None, "median_estimate_error": None,
+                                                         "kept_configured_play": 0, "runs": 1}}
+    text = identify._text({"runs": [run, held], "summary": summary})
+    assert "bench cue" in text and "tones-s1" in text
+    assert f"{m['estimate_error']:+.1%}" in text
+    assert "learnt on none of 1 runs" in text
