@@ -198,3 +198,40 @@ def test_soft_switching_with_one_shared_integral_settles_where_separate_integral
 
     assert run_case(("soft_switching", "shared", load, applied, offset)) < SETTLED
     assert run_case(("soft_switching", "separate", load, applied, offset)) > 10 * SETTLED
+
+
+@pytest.mark.parametrize("bandwidth", [0.0, 80.0])
+def test_the_offset_ramp_lands_on_a_step_within_its_limits(bandwidth):
+    from gateway.control.ramp import RampFollower
+
+    r, dt = RampFollower(0.0, bandwidth=bandwidth), 0.002
+    vmax, amax = 0.2, 0.75
+    positions = []
+    for _ in range(1000):
+        before = r.velocity
+        r.step(0.004, vmax, amax, dt)
+        assert abs(r.velocity) <= vmax + 1e-12
+        assert abs(r.velocity - before) <= amax * dt * (1 + 1e-9)
+        positions.append(r.position)
+    assert max(positions) <= 0.004 * 1.01  # overshoot under 1 % (critically damped, limits permitting)
+    assert positions[-1] == pytest.approx(0.004, rel=1e-4)
+
+
+def test_a_jittering_target_does_not_switch_the_offset_ramps_acceleration():
+    """A target jittering by ±5 µrad (a quantised reference): braking at full acceleration switches
+    ±max every cycle; the linear zone answers with a small fraction of it."""
+    from gateway.control.ramp import RampFollower
+
+    rng = np.random.default_rng(0)
+    amax, dt = 0.75, 0.002
+    rms = {}
+    for bandwidth in (0.0, 80.0):
+        r = RampFollower(0.0, bandwidth=bandwidth)
+        acc = []
+        for i in range(3000):
+            r.step(1e-3 + rng.uniform(-5e-6, 5e-6), 0.2, amax, dt)
+            if i > 1000:
+                acc.append(r.acceleration)
+        rms[bandwidth] = float(np.sqrt(np.mean(np.square(acc))))
+    assert rms[0.0] > 0.3 * amax  # the time-optimal follower hunts
+    assert rms[80.0] < 0.1 * amax

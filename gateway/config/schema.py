@@ -324,6 +324,11 @@ class TorqueInverseConfig:
     max_offset_speed: float = q("rad/s", "fastest the motor-side offset (twist) may change", default=0.2, gt=0.0)
     max_offset_acceleration: float = q("rad/s²", "largest acceleration of the offset (bounds the feed-forward "
                                        "torque Ĵm·z̈d a crossing asks for)", default=2.0, gt=0.0)
+    offset_bandwidth: float = q("rad/s", "the offset lands on its target as a critically damped second-order "
+                                "system of this natural frequency instead of braking at full acceleration, "
+                                "so that a jittering reference does not switch Ĵm·z̈d every cycle (0: "
+                                "time-optimal, braking at max_offset_acceleration)", default=0.0, ge=0.0,
+                                le=1000.0)
     gravity: GravityConfig = section(GravityConfig, "the weight and balance the inverse assumes")
     adaptation: PlayAdaptationConfig = section(PlayAdaptationConfig, "on-line estimate of the play")
 

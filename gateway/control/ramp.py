@@ -8,8 +8,18 @@ import math
 
 
 class RampFollower:
-    def __init__(self, position: float = 0.0):
+    """`bandwidth` ω (rad/s, 0: off) gives the follower a linear zone at the end of its travel: there
+    it behaves as a critically damped second-order system, a = ω²·e + 2ω·(v_target − v), instead of
+    braking at the full acceleration (where the acceleration limit binds there it overshoots by
+    under 1 % of the step). Without it a target that jitters by a few µrad (a quantised
+    or noisy reference) keeps the follower switching between ±max_acceleration every step, and
+    whatever feeds that acceleration forward turns the jitter into torque."""
+
+    def __init__(self, position: float = 0.0, bandwidth: float = 0.0):
+        if bandwidth < 0.0:
+            raise ValueError("the ramp's bandwidth must be >= 0")
         self.position, self.velocity, self.acceleration = position, 0.0, 0.0
+        self.bandwidth = bandwidth
 
     def reset(self, position: float, velocity: float = 0.0) -> None:
         self.position, self.velocity, self.acceleration = position, velocity, 0.0
@@ -23,9 +33,17 @@ class RampFollower:
         dv = max_acceleration * dt
         # the speed from which braking at max_acceleration every step ends on the target
         brake = -0.5 * dv + math.sqrt(0.25 * dv * dv + 2.0 * max_acceleration * abs(err))
+        w = self.bandwidth
+        linear = w and 0.5 * w * abs(err) < brake  # the end of the travel: critically damped at ω
+        if linear:
+            brake = 0.5 * w * abs(err)
         wanted = max(-max_velocity, min(max_velocity, target_velocity + math.copysign(brake, err)))
+        if linear:
+            # there the velocity approaches its wanted value at 2ω (a = ω²·e + 2ω·(v_target − v)),
+            # no faster than the acceleration limit and at most the whole way in one step
+            dv = min(dv, min(1.0, 2.0 * w * dt) * abs(wanted - self.velocity))
         rate = min(self.velocity + dv, max(self.velocity - dv, wanted))
-        if (not target_velocity and abs(rate * dt) >= abs(err)
+        if (not w and not target_velocity and abs(rate * dt) >= abs(err)
                 and abs(self.velocity) <= dv):  # lands within a step, slow enough to stop
             self.acceleration = -self.velocity / dt
             self.position, self.velocity = target, 0.0

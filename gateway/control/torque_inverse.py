@@ -55,7 +55,7 @@ class TorqueInverse(CompensatedPosition):
     def reset_shaper(self) -> None:
         self.observer.reset()
         self._last_ts: float | None = None
-        self.offset_ramp = RampFollower()
+        self.offset_ramp = RampFollower(bandwidth=self.cfg.offset_bandwidth)
         self._primed = False  # the offset ramp starts where the first offset is
         self._band: float | None = None  # frozen while crossing
         self._side = 0  # the flank last reached (+1, −1; 0: none yet): hysteresis holds it
