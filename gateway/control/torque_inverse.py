@@ -31,7 +31,7 @@ from gateway.control.compensated import CompensatedPosition
 from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
-from gateway.control.torque_observer import observer_for
+from gateway.control.torque_observer import load_torque, observer_for
 
 
 def smooth_step(x: float) -> float:
@@ -74,9 +74,7 @@ class TorqueInverse(CompensatedPosition):
         self.authority += k * (target - self.authority)
 
     def predicted_shaft_torque(self, ref: Reference) -> float:
-        m = self.m
-        return (m.load_inertia * ref.acceleration + m.load_viscous * ref.velocity
-                + m.load_coulomb * math.tanh(ref.velocity / m.coulomb_speed) + self.gravity(ref.position))
+        return load_torque(self.m, self.gravity, ref.position, ref.velocity, ref.acceleration)
 
     def shape(self, reference: Reference, feedback: AxisFeedback, dt: float) -> tuple[Reference, float]:
         c, m, est = self.cfg, self.m, self.estimate

@@ -45,15 +45,23 @@ def observer_for(model, filter_time: float, dt: float) -> ShaftTorqueObserver:
                                coulomb=model.motor_coulomb, coulomb_speed=model.coulomb_speed)
 
 
+def load_torque(model, gravity, position: float, velocity: float, acceleration: float) -> float:
+    """The shaft torque that moves the load so, by the model: Ĵl·θ̈ + ĉl·θ̇ + F̂l·sgn θ̇ (smoothed over
+    coulomb_speed) + Tg(θ) (gravity None: no weight). The torque inverse predicts it from the
+    reference; the load-side observer measures it from the load encoder."""
+    torque = (model.load_inertia * acceleration + model.load_viscous * velocity
+              + model.load_coulomb * math.tanh(velocity / model.coulomb_speed))
+    return torque + gravity(position) if gravity is not None else torque
+
+
 class LoadTorqueObserver:
     """Shaft-torque estimate from the load side: what accelerates the load against its friction and
-    weight, T_L = Ĵl·θ̈l + ĉl·θ̇l + F̂l·sgn θ̇l + Tg(θl), with θl through 1/(τs + 1)² (the load
-    encoder's steps differentiated twice need it). `smoothed` passes any other signal through the
-    same filter, so that what is compared with T_L lines up with it in time."""
+    weight, T_L = load_torque(θl, θ̇l, θ̈l), with θl through 1/(τs + 1)² (the load encoder's steps
+    differentiated twice need it). step's `other` goes through the same filter, so that what is
+    compared with T_L lines up with it in time."""
 
     def __init__(self, model, filter_time: float, dt: float, gravity=None):
-        self.jl, self.cl, self.fl, self.cs = model.load_inertia, model.load_viscous, model.load_coulomb, \
-            model.coulomb_speed
+        self.model = model
         self.gravity = gravity
         den = [filter_time * filter_time, 2.0 * filter_time, 1.0]
         self._position = DiscreteFilter.from_continuous([1.0], den, dt)
@@ -72,7 +80,4 @@ class LoadTorqueObserver:
         p = self._position.step(load_position)
         v = self._velocity.step(load_position)
         a = self._acceleration.step(load_position)
-        torque = self.jl * a + self.cl * v + self.fl * math.tanh(v / self.cs)
-        if self.gravity is not None:
-            torque += self.gravity(p)
-        return torque, self._other.step(other)
+        return load_torque(self.model, self.gravity, p, v, a), self._other.step(other)

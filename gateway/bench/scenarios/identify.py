@@ -11,7 +11,6 @@ and those runs are counted apart.
 from __future__ import annotations
 
 import dataclasses
-
 import statistics
 
 from gateway.bench.compare import estimate_metrics
