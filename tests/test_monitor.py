@@ -8,6 +8,7 @@ import time
 
 import can
 import cantools
+import pytest
 from click.testing import CliRunner
 
 from gateway.cli import main
@@ -37,9 +38,14 @@ def test_monitor_decodes_every_axis_of_a_running_session():
     doc = json.loads(r.stdout)
     assert doc["bad"] == 0 and doc["foreign"] == 0 and doc["frames"] > 1000
     assert 0.1 < doc["bus_load"] < 0.6  # 46 % typical at 500 Hz; less when a busy host slows the session
+    # the paced session runs slower than the wall clock when the host is busy: every axis answers
+    # each SYNC it was sent, whatever the rate the host allowed
+    sync_rate = doc["kinds"]["Sync"] / doc["span_s"]
+    assert 100 < sync_rate < 600
     for a in doc["axes"].values():
         assert a["state"] == "enabled" and a["enable"] is True
-        assert 400 < a["feedback_rate"] < 600 and 400 < a["command_rate"] < 600
+        assert a["feedback_rate"] == pytest.approx(sync_rate, rel=0.03)
+        assert a["command_rate"] == pytest.approx(sync_rate, rel=0.03)
         assert a["position"] is not None and a["load_position"] is not None
 
 
