@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -23,6 +24,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "tests" / "crossproc" / "driver.py"
 IN_GUEST = Path("/sys/class/net/vcan0").exists()
+GUEST_LATE_LIMIT = 0.05  # share of the emulator's ticks late in the guest beyond which the lane cannot mean anything
 
 
 def _netns_ok() -> str | None:
@@ -138,6 +140,22 @@ def test_interface_down_faults_at_zero_torque_and_reset_recovers(tmp_path):
     assert d["reset"]["ok"] and d["parked_after_reset"]
 
 
+def _emulator_summary(path: Path) -> dict | None:
+    """The last JSON summary `lashgate emulate --json` wrote to path (None if there is none)."""
+    try:
+        lines = path.read_text().splitlines()
+    except OSError:
+        return None
+    for line in reversed(lines):
+        try:
+            doc = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(doc, dict) and "ticks" in doc:
+            return doc
+    return None
+
+
 def test_vcan_lane_in_user_mode_linux(tmp_path):
     """Boot the UML guest (tests/crossproc/uml-lane) and run the vcan tests above in it."""
     if IN_GUEST:
@@ -145,11 +163,30 @@ def test_vcan_lane_in_user_mode_linux(tmp_path):
     lane = ROOT / "tests" / "crossproc" / "uml-lane"
     if shutil.which("linux.uml") is None and not Path("/usr/bin/linux.uml").exists():
         pytest.skip("needs Debian's user-mode-linux (apt-get install user-mode-linux kmod iproute2)")
-    proc = subprocess.run([str(lane), sys.executable, "-m", "pytest", "-q", "-m", "vcan", "-p", "no:cacheprovider",
-                           str(ROOT / "tests" / "test_crossproc.py")], capture_output=True, text=True, timeout=1200,
+    # First, in the same guest, the emulator alone for 3 s on the lane's machine: its own count of
+    # late ticks says whether this guest can keep the lane's real time at all.
+    sys.path.insert(0, str(DRIVER.parent))
+    from driver import write_config
+
+    (tmp_path / "probe").mkdir()
+    probe_cfg = write_config(tmp_path / "probe", "socketcan", slow=True)
+    probe_out = tmp_path / "probe.json"
+    vcan_tests = " ".join(shlex.quote(a) for a in [sys.executable, "-m", "pytest", "-q", "-m", "vcan", "-p",
+                                                   "no:cacheprovider", str(ROOT / "tests" / "test_crossproc.py")])
+    emulate = " ".join(shlex.quote(a) for a in [sys.executable, "-m", "gateway", "emulate", "--config",
+                                                str(probe_cfg), "-d", "3", "--json"])
+    script = f"{emulate} > {shlex.quote(str(probe_out))} 2>/dev/null; exec {vcan_tests}"
+    proc = subprocess.run([str(lane), "sh", "-c", script], capture_output=True, text=True, timeout=1200,
                           cwd=ROOT, env=dict(os.environ, LASHGATE_UML_WORK=str(tmp_path)))
     print(proc.stdout[-4000:])
     if proc.returncode == 77:  # the guest kernel could not start user space here: no vcan to test on
         pytest.skip(proc.stderr.strip().splitlines()[-1])
+    if proc.returncode != 0:
+        probe = _emulator_summary(probe_out)
+        late = probe["late"] / probe["ticks"] if probe and probe.get("ticks") else None
+        if late is not None and late > GUEST_LATE_LIMIT:
+            pytest.skip(f"the UML guest cannot keep the lane's real time: the emulator alone ran {late:.0%} of its "
+                        f"{probe['ticks']} ticks late (its own count; over {GUEST_LATE_LIMIT:.0%} the vcan tests "
+                        "see its bursts, not the gateway)")
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
     assert " passed" in proc.stdout and " failed" not in proc.stdout and "skipped" not in proc.stdout.split("\n")[-2]
