@@ -73,7 +73,6 @@ class PlayEstimate:
             self.flank_fit = FlankFit(int(cfg.memory / dt) + 1, cfg.fit_min_samples,
                                       relative=cfg.fit_relative_threshold)
             self._next_fit = REFIT_PERIOD
-            self._target: tuple[float, float] | None = None
             self._last_positions: tuple[tuple[float, float], tuple[float, float]] | None = None
 
     @property
@@ -85,7 +84,7 @@ class PlayEstimate:
         """The shaft's twist per N·m of load-side torque: the flank fit's once it has one (held within
         a factor of two of the model's), else 1/k̂s."""
         model = 1.0 / self.model.stiffness if self.model is not None else 0.0
-        fit = self.flank_fit.compliance if self.flank_fit is not None and self._target is not None else None
+        fit = self.flank_fit.compliance if self.flank_fit is not None and self.flank_fit.result is not None else None
         if fit is None:
             return model
         return min(max(fit, 0.5 * model), 2.0 * model)
@@ -146,15 +145,14 @@ class PlayEstimate:
             self.flank_fit.add(1 if torque > 0.0 else -1, torque, twist)
         fit = self.flank_fit
         if fit.busy:
-            if fit.step() and fit.result is not None:
-                self._target = fit.result
+            fit.step()
         elif self._t >= self._next_fit:
             self._next_fit = self._t + REFIT_PERIOD
             fit.start()
-        if self._target is not None:
+        if fit.result is not None:  # the last fit that had both flanks
             k = self.cfg.gain
-            self.plus += k * (self._target[0] - self.plus)
-            self.minus += k * (self._target[1] - self.minus)
+            self.plus += k * (fit.result[0] - self.plus)
+            self.minus += k * (fit.result[1] - self.minus)
 
     def _prime_twist(self, twist: float) -> float:
         self._twist_filter.reset(twist)
