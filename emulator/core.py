@@ -20,6 +20,10 @@ from gateway.protocol.cia402 import CanopenSync, Cia402Command, MasterHeartbeat,
 
 
 class EmulatorCore:
+    # the drives live in physical time: a real-time runner hands each frame over at the time it was
+    # on the bus (its receive timestamp), so a held-up host delays the answers, not the physics
+    bus_time = True
+
     def __init__(self, cfg: MachineConfig, codec: Codec | None = None):
         self.cfg = cfg
         self.codec = codec or codec_for(cfg)

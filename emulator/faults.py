@@ -185,6 +185,7 @@ class FaultInjector:
     def __init__(self, core, faults: list[Fault], seed: int = 0):
         self.core = core
         self.codec = core.codec
+        self.bus_time = getattr(core, "bus_time", False)  # as the drives behind it
         self.faults = list(faults)
         for f in self.faults:
             axis = f.params.get("axis")

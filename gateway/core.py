@@ -142,7 +142,7 @@ class GatewayCore:
                     a.stats.missed_cycles += 1
                 else:
                     out.append(self._command(a))
-            a.new_cycle()
+            a.new_cycle(t)
         out.append(Sync(self.cycles % 256))
         self.cycle_t = t
         self.cycles += 1

@@ -159,7 +159,7 @@ class Supervisor:
                        "backlash_estimate": est.play if est is not None else None,
                        "feedback": a.stats.feedback, "commands": a.stats.commands,
                        "missed_cycles": a.stats.missed_cycles, "alive_gaps": a.stats.feedback_alive_gaps,
-                       "stale_feedback": a.stats.stale_feedback}
+                       "stale_feedback": a.stats.stale_feedback, "feedback_lag_max": a.feedback_lag_max}
         inp = self.input
         return {"state": self.state.value, "reason": self.reason, "time": t, "axes": axes,
                 "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped,

@@ -118,3 +118,40 @@ def test_the_cross_check_faults_a_stuck_load_encoder_after_its_time_but_not_a_tr
     assert cc.update(0.0, 0.0, 0.001, 0.0, dt) is None  # back within: the count starts again
     reasons = [cc.update(0.0, 0.0, 0.006, 0.0, dt) for _ in range(6)]
     assert reasons[:5] == [None] * 5 and reasons[5].startswith("motor and load encoders disagree by +0.0060 rad")
+
+
+def test_a_late_sync_is_a_longer_sample_interval_not_an_encoder_jump():
+    """The drives sample at each SYNC: after a SYNC the host sent 8 ms late, the load moved for
+    10 ms, which its speed explains; a real 5 mrad jump is still caught."""
+    speed, period = 1.0, 0.002
+    tr = FeedbackTracker(0.0, 0.0, period=period, max_encoder_step=0.003, has_load_encoder=True)
+    syncs = [0.0, 0.002, 0.004, 0.006, 0.016, 0.018, 0.020]  # the fifth SYNC went out 8 ms late
+    reasons = []
+    for k, ts in enumerate(syncs):
+        tr.new_cycle(ts)
+        tr.take_feedback(fb(k, speed * ts, speed), ts + 0.0002, True)
+        reasons.append(tr.take_load_feedback(LoadFeedback(1, speed * ts, k), ts + 0.0002, True)[1])
+    assert reasons == [None] * len(syncs)
+    tr.new_cycle(0.022)
+    tr.take_feedback(fb(len(syncs), speed * 0.022, speed), 0.0222, True)
+    jump = tr.take_load_feedback(LoadFeedback(1, speed * 0.022 + 0.005, len(syncs)), 0.0222, True)[1]
+    assert jump is not None and jump.startswith("load encoder jumped +0.0050 rad in 2.0 ms")
+
+
+def test_an_answer_late_behind_bunched_syncs_is_timed_by_the_sync_it_answers():
+    """A drive held up 12 ms answers SYNC 3 after SYNCs 4 and 5 went out 0.5 ms apart: its samples
+    are still timed by the SYNCs they answer, in order (never by the last SYNC sent)."""
+    speed = 1.0
+    tr = FeedbackTracker(0.0, 0.0, period=0.005, max_encoder_step=0.003, has_load_encoder=True)
+    syncs = [0.0, 0.005, 0.010, 0.015, 0.027, 0.0275, 0.028]
+    answers = {0: 0.0002, 1: 0.0052, 2: 0.0102, 3: 0.0281, 4: 0.0283, 5: 0.0285, 6: 0.0290}  # SYNC -> arrival
+    events = sorted([(t, "sync", k) for k, t in enumerate(syncs)] + [(t, "answer", k) for k, t in answers.items()])
+    reasons = []
+    for t, what, k in events:
+        if what == "sync":
+            tr.new_cycle(t)
+        else:
+            tr.take_feedback(fb(k, speed * syncs[k], speed), t, True)
+            reasons.append(tr.take_load_feedback(LoadFeedback(1, speed * syncs[k], k), t, True)[1])
+    assert reasons == [None] * len(syncs)
+    assert tr.answer_lag_max == 3  # SYNC 3's answer came after SYNC 6 went out

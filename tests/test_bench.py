@@ -25,6 +25,34 @@ def test_two_identical_lock_step_runs_are_identical():
         assert json.dumps(score(a[name], None)) == json.dumps(score(b[name], None))
 
 
+class _Talker:
+    """Sends one numbered frame a tick; records what it receives."""
+
+    def __init__(self):
+        self.sent = 0
+        self.got: list[int] = []
+
+    def on_tick(self, t):
+        import can
+        self.sent += 1
+        return [can.Message(arbitration_id=0x100, data=self.sent.to_bytes(4, "little"), is_extended_id=False)]
+
+    def on_frame(self, frame, t):
+        self.got.append(int.from_bytes(frame.data, "little"))
+        return []
+
+
+def test_the_link_jitter_delays_but_never_reorders_one_senders_frames():
+    """A CAN bus is one wire: a jitter ten times the period delays frames, in their order."""
+    from gateway.runners.lockstep import LinkModel, LockStep
+    ls = LockStep(LinkModel(latency=1e-4, jitter=0.01, seed=3))
+    a, b = _Talker(), _Talker()
+    ls.add(a, 0.001)
+    ls.add(b, 0.001, phase=0.0005)
+    ls.run_until(0.5)
+    assert len(b.got) > 450 and b.got == sorted(b.got) and len(set(b.got)) == len(b.got)
+
+
 def test_the_twin_has_no_gap_and_the_backlash_plant_does():
     cfg = with_controller(load_preset("motion-base-3dof"), "pid")
     bl = simulate(cfg, 3.0)["front"]

@@ -75,6 +75,19 @@ def test_a_stall_is_counted_as_late_and_skipped_ticks_not_bunched(bus):
     assert len(core.ticks) == pytest.approx(0.2 / PERIOD - 5, abs=1)
 
 
+@pytest.mark.parametrize("stall", [0.0011, 0.003, 0.0039])
+def test_a_stall_of_one_or_two_periods_never_bunches_two_ticks(bus, stall):
+    """Late by 0.55 to 1.95 periods, the loop skips to a grid point at least half a period ahead
+    rather than ticking twice in a row (two SYNCs a few µs apart)."""
+    core = TickRecorder()
+    runner = RealTimeRunner(core, bus, PERIOD, clock=ScriptedClock(stall_at=0.05, stall=stall))
+    runner.run(0.1)
+    steps = np.diff(core.ticks)
+    assert steps.min() >= 0.5 * PERIOD - 0.0001 - 1e-12, f"two ticks {steps.min() * 1e3:.2f} ms apart"
+    st = runner.stats
+    assert st.skipped_ticks >= 1 and st.ticks + st.skipped_ticks == pytest.approx(0.1 / PERIOD, abs=1)
+
+
 def test_the_histogram_percentiles_are_the_samples_to_a_bin():
     rng = random.Random(1)
     samples = [rng.expovariate(1 / 0.0004) for _ in range(20000)] + [0.02, 0.3]
@@ -101,3 +114,50 @@ def test_the_latency_test_counts_late_wake_ups_and_finds_no_margin_after_a_stall
         assert result.lateness.max == pytest.approx(stall, abs=0.0005)
         assert result.late_cycles >= 1
         assert result.verdict()[0] is ok, result.verdict()[1]
+
+
+class StallingRecorder:
+    """Records the time each frame is handed over at; the first frame holds the loop up `stall` s."""
+
+    def __init__(self, stall, bus_time):
+        self.stall, self.bus_time, self.frames = stall, bus_time, []
+
+    def on_tick(self, t):
+        return []
+
+    def on_frame(self, frame, t):
+        import time
+        self.frames.append(t)
+        if len(self.frames) == 1:
+            time.sleep(self.stall)
+        return []
+
+
+@pytest.mark.parametrize("bus_time", [True, False])
+def test_a_bus_time_core_takes_frames_at_their_bus_time_and_the_gateway_at_their_arrival(bus, bus_time):
+    """A frame sent while the loop was held up reaches an emulator (bus_time) at the time it was on
+    the bus, so its physics answer for that moment; a gateway core sees it when it arrived."""
+    import threading
+    import time
+    stall, sent_after = 0.4, 0.05
+    core = StallingRecorder(stall, bus_time)
+    sender = can.Bus(interface="virtual", channel="runner-test")
+    runner = RealTimeRunner(core, bus, PERIOD)
+
+    def send_two():
+        time.sleep(0.1)
+        sender.send(can.Message(arbitration_id=0x10, data=b"\x01", is_extended_id=False))
+        time.sleep(sent_after)  # the loop is inside its stall now
+        sender.send(can.Message(arbitration_id=0x11, data=b"\x02", is_extended_id=False))
+
+    th = threading.Thread(target=send_two)
+    th.start()
+    runner.run(0.1 + stall + 0.2)
+    th.join()
+    sender.shutdown()
+    assert len(core.frames) == 2
+    gap = core.frames[1] - core.frames[0]
+    if bus_time:
+        assert gap < stall - 0.1, f"taken {gap:.3f} s after the first, it was on the bus {sent_after} s after"
+    else:
+        assert gap >= stall - 0.01

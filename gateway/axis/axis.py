@@ -118,6 +118,7 @@ class Axis:
     drive_state = _tracked("drive_state", "the drive's last reported DriveState, or None")
     last_feedback_t = _tracked("last_feedback_t", "when the last FEEDBACK was taken")
     fresh = _tracked("fresh", "FEEDBACK taken since the last SYNC")
+    feedback_lag_max = _tracked("answer_lag_max", "the most cycles a feedback frame came behind the SYNC it answered")
     duplicate_node = _tracked("duplicate_node", "two senders answer for this node: its values are no longer taken")
 
     @property
@@ -198,8 +199,9 @@ class Axis:
         if reason is not None and self.active:
             self.fault(reason)
 
-    def new_cycle(self) -> None:
-        self.feedback.new_cycle()
+    def new_cycle(self, sync_t: float | None = None) -> None:
+        """A new cycle, whose SYNC goes out at sync_t."""
+        self.feedback.new_cycle(sync_t)
         self.commanded = False
 
     def check(self, t: float) -> None:

@@ -9,6 +9,8 @@ speed does not explain, and the axis faults.
 
 from __future__ import annotations
 
+from collections import deque
+
 from gateway.axis.watchdogs import encoder_jump
 from gateway.protocol import DriveFeedback, DriveState, LoadFeedback
 from gateway.protocol.alive import AliveCounter
@@ -33,9 +35,13 @@ class Unwrapper:
         return angle + self._offset
 
 
+SYNC_HISTORY = 16  # SYNC times kept: the sample interval of an alive step up to 15
+
+
 class FeedbackTracker:
-    """One node's feedback. `period`: the cycle (feedback is sampled once a cycle, so the time
-    between two samples is the alive counter's step times the period, not the arrival times')."""
+    """One node's feedback. `period`: the cycle (feedback is sampled at each SYNC, so the time
+    between two samples is the span of the SYNC intervals the alive counter's step covers, not the
+    arrival times'; the SYNC times come with new_cycle)."""
 
     def __init__(self, position_span: float, load_position_span: float, period: float | None,
                  max_encoder_step: float, has_load_encoder: bool):
@@ -54,6 +60,12 @@ class FeedbackTracker:
         self._last_load_speed: float | None = None
         self.fresh = False  # FEEDBACK taken since the last SYNC
         self.load_fresh = False  # LOAD_FEEDBACK taken since the last SYNC
+        self._syncs: deque[float] = deque(maxlen=SYNC_HISTORY)  # when the last SYNCs went out
+        self._sync_count = 0  # SYNCs sent so far: the last one's index is this minus one
+        self._answered: dict[str, int] = {}  # stream -> index of the SYNC its last frame answered
+        # the most SYNCs that had gone out after the one a frame answered, when it came, while the
+        # axis controlled: a drive (or a host) that answers cycles late runs the loop on old samples
+        self.answer_lag_max = 0
 
     @property
     def duplicate_node(self) -> bool:
@@ -68,14 +80,13 @@ class FeedbackTracker:
         axis is active, so a jump matters."""
         # the hottest path of the gateway (every FEEDBACK frame): encoder_jump's test written out first
         counter = self.feedback_alive
-        first = counter.last is None
         if not self._taken(counter, fb.alive):
             return False, None
         position = self._unwrap_motor(fb.position)
         last_t = self.last_feedback_t
         jump = None
+        dt = self._sample_interval("motor", counter.step, 0.0 if last_t is None else t - last_t, check_step)
         if last_t is not None and check_step:
-            dt = counter.step * self.period if self.period is not None and not first else t - last_t
             speed = 0.5 * (fb.velocity + self.motor_velocity)
             unexplained = position - self.motor_position - speed * max(dt, 0.0)
             if abs(unexplained) > self.max_encoder_step:
@@ -90,14 +101,14 @@ class FeedbackTracker:
     def take_load_feedback(self, lf: LoadFeedback, t: float, check_step: bool) -> tuple[bool, str | None]:
         """(taken, the reason of an unexplained load encoder step or None)."""
         counter = self.load_alive
-        first = counter.last is None
         if not self._taken(counter, lf.alive):
             return False, None
         position = self._unwrap_load(lf.position)
         jump = None
+        dt = self._sample_interval("load", counter.step, 0.0 if self._last_load_t is None else t - self._last_load_t,
+                                   check_step)
         if self.load_position is not None and self._last_load_t is not None:
             # no speed is reported for the load: its last step, at constant speed, is what it explains
-            dt = counter.step * self.period if self.period is not None and not first else t - self._last_load_t
             step = position - self.load_position
             if self._last_load_speed is not None and check_step:
                 jump = encoder_jump("load", step, self._last_load_speed, dt, self.max_encoder_step)
@@ -112,5 +123,30 @@ class FeedbackTracker:
         """This cycle's feedback is all in (FEEDBACK, and LOAD_FEEDBACK where there is a load encoder)."""
         return self.fresh and (self.load_fresh or not self.has_load_encoder)
 
-    def new_cycle(self) -> None:
+    def _sample_interval(self, which: str, step: int, arrivals: float, active: bool) -> float:
+        """Time between the samples of two frames of one stream (`which`: "motor" or "load") whose
+        alive counters are `step` apart. A drive answers each SYNC once, in order, so this frame
+        answers the SYNC `step` after the one the last frame answered (never one not sent yet): the
+        time between those two SYNCs, however late or bunched they went out, and however late the
+        drive answers. Without a period (no alive counter), the arrivals' interval; with too few
+        SYNCs known, the nominal period times the step. `active`: the axis controls, so how late
+        the frame came (answer_lag_max) matters."""
+        if self.period is None:
+            return arrivals
+        latest = self._sync_count - 1
+        before = self._answered.get(which)
+        now = latest if before is None else min(before + step, latest)
+        self._answered[which] = now
+        if active and latest - now > self.answer_lag_max:
+            self.answer_lag_max = latest - now
+        if before is None or now <= before or latest - before >= len(self._syncs):
+            return step * self.period
+        syncs = self._syncs
+        return syncs[now - latest - 1] - syncs[before - latest - 1]
+
+    def new_cycle(self, sync_t: float | None = None) -> None:
+        """A new cycle; `sync_t`: when its SYNC went out (the drives sample at it)."""
         self.fresh = self.load_fresh = False
+        if sync_t is not None:
+            self._syncs.append(sync_t)
+            self._sync_count += 1

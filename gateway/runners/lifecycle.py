@@ -145,6 +145,7 @@ def summary(result: Result, cfg: MachineConfig) -> dict:
             "feedback_alive_gaps": s.feedback_alive_gaps,
             "feedback_lost": s.feedback_lost,
             "stale_feedback": s.stale_feedback,
+            "feedback_lag_max_cycles": a.feedback_lag_max,
             "faults": s.fault_reasons,
         }
     return {

@@ -1,7 +1,9 @@
 """Lock-step runner: cores exchange encoded frames under a simulated clock.
 
 Every frame a core returns is delivered to every other core (a CAN bus is a broadcast medium)
-after `latency` seconds, plus a uniform jitter, unless the seeded loss draw drops it. Ticks and
+after `latency` seconds, plus a uniform jitter, unless the seeded loss draw drops it. The jitter
+never reorders one sender's frames (a CAN bus is one wire, first in first out: a frame waits for
+the one before it); reordering is a fault to inject (emulator.faults), not the link. Ticks and
 deliveries are events in one queue ordered by time and then by insertion, so two runs with the
 same inputs are identical.
 """
@@ -21,7 +23,7 @@ from gateway.runners.node import Core
 @dataclass(frozen=True)
 class LinkModel:
     latency: float = 50e-6  # s, from send to delivery (a 100-bit frame at 1 Mbit/s is 0.1 ms)
-    jitter: float = 0.0  # s, uniform extra delay
+    jitter: float = 0.0  # s, uniform extra delay (one sender's frames stay in order)
     loss: float = 0.0  # probability that a frame is lost
     seed: int = 0
 
@@ -41,6 +43,7 @@ class LockStep:
         self._nodes: list[_Node] = []
         self._queue: list[tuple[float, int, int, object]] = []
         self._seq = 0
+        self._last_due: dict[tuple[int, int], float] = {}  # (sender, receiver) -> its last frame's delivery
         self.t = 0.0
         self.frames_delivered = self.frames_lost = 0
         self.trace: Callable[[float, int, can.Message], None] | None = None  # (t, sender, frame)
@@ -68,8 +71,11 @@ class LockStep:
                 if link.loss and self._rng.random() < link.loss:
                     self.frames_lost += 1
                     continue
-                delay = link.latency + (self._rng.uniform(0.0, link.jitter) if link.jitter else 0.0)
-                self._push(t + delay, idx, f)
+                due = t + link.latency
+                if link.jitter:
+                    due = max(due + self._rng.uniform(0.0, link.jitter), self._last_due.get((sender, idx), 0.0))
+                    self._last_due[sender, idx] = due
+                self._push(due, idx, f)
 
     def run_until(self, t_end: float, on_tick: Callable[[int, float], None] | None = None) -> None:
         """Process events up to t_end. on_tick(node index, t) is called before each tick."""

@@ -9,6 +9,12 @@ interface that went down) and error frames (bus-off) instead of dying on them; t
 watchdogs turn a lasting loss into a fault at zero torque. Core time starts at 0 when run() starts; frames written to the log carry
 wall-clock time (epoch seconds), so a recording lines up with the rest of the machine's logs.
 
+A core that models hardware on the bus (the emulator: `bus_time = True`) takes each frame at
+the time it was on the bus, its receive timestamp, not when the loop got to it: a real drive
+samples at the SYNC and applies a command when it comes, so a loop held up by its host answers
+late but with the state the drives had at the SYNC, never with a burst of physics. The
+gateway's own core judges by arrival, so its watchdogs stay as strict as the loop is late.
+
 An exception anywhere in the core (or in the tick callback) ends the loop: the runner sends the
 core's failsafe frames (every drive at zero torque with Enable=0) for a few cycles, logs the
 reason with its traceback, and raises CoreFailure; the command line exits 1.
@@ -17,6 +23,7 @@ reason with its traceback, and raises CoreFailure; the command line exits 1.
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -29,6 +36,7 @@ from gateway.runners.node import Core
 
 
 FAILSAFE_CYCLES = 5  # cycles the failsafe frames are sent after a core raised
+MAX_BACKDATE = 1.0  # s: a bus-time core's frame is taken at most this long before its arrival
 
 log = logging.getLogger("lashgate.runner")
 
@@ -58,7 +66,7 @@ def cut_drives(core, exc: Exception, deliver: Callable[[list[can.Message], int],
 class RunnerStats:
     ticks: int = 0
     late_ticks: int = 0  # ticks that ran more than late_threshold after their deadline
-    skipped_ticks: int = 0  # deadlines passed over entirely because the loop fell a period behind
+    skipped_ticks: int = 0  # deadlines passed over entirely because the loop fell over half a period behind
     frames_sent: int = 0
     frames_received: int = 0
     send_errors: int = 0
@@ -155,6 +163,8 @@ class RealTimeRunner:
         self._epoch = 0.0  # wall-clock time at core time 0, for the log
         self._next_tick = 0.0
         self.failure: str | None = None  # why the core failed, once it has
+        self.bus_time = bool(getattr(core, "bus_time", False))  # frames at their bus time (see above)
+        self._last_frame_t = 0.0
 
     def now(self) -> float:
         """Core time: seconds since the first run() started (0 before it)."""
@@ -232,9 +242,10 @@ class RealTimeRunner:
                     on_tick(now)
                     st.job_work.record(self.now() - began)
                 next_tick += self.period
-                if now - next_tick > self.period:  # fell more than a period behind: skip to the
-                    # next grid point still ahead (not one already past, which would tick at once)
-                    missed = int((now - next_tick) / self.period) + 1
+                if next_tick < now + 0.5 * self.period:  # late by more than half a period: skip to
+                    # the first grid point at least half a period ahead, so two ticks (two SYNCs) never
+                    # come closer than that and a stall is never caught up in a burst
+                    missed = math.ceil((now + 0.5 * self.period - next_tick) / self.period)
                     st.skipped_ticks += missed
                     next_tick += missed * self.period
                 self._next_tick = next_tick  # a later run() resumes here, also after an exception
@@ -260,6 +271,13 @@ class RealTimeRunner:
         if frame is None:
             return False
         t = self.now()
+        stamp = frame.timestamp
+        if self.bus_time and stamp:
+            # the frame's age on the wall clock (both ends read time.time(), so no clock offset),
+            # taken back from core time; never before an earlier frame, and never by more than a second
+            age = min(max(time.time() - stamp, 0.0), MAX_BACKDATE)
+            t = max(t - age, self._last_frame_t)
+            self._last_frame_t = t
         st.frames_received += 1
         if frame.is_error_frame:  # the interface's report of a bus problem: counted, said, not fed to the core
             st.error_frames += 1
@@ -267,7 +285,6 @@ class RealTimeRunner:
             if frame.arbitration_id & CAN_ERR_BUSOFF:
                 st.bus_off += 1
             return True
-        stamp = frame.timestamp
         if self.log is not None:
             frame.timestamp, frame.is_rx, frame.channel = self._epoch + t, True, self.channel
             self.log(frame)

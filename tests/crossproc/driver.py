@@ -62,6 +62,13 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         # cross-check (tested in lock-step, tests/test_faults.py) would trip on the emulator's
         # timing, not on an encoder
         text = text.replace("max_position_error = 0.05", "max_position_error = 0.05\nmax_encoder_disagreement = 1.0")
+        # and its answers come 3 to 12 ms after the SYNC when the host is busy: the default 20 rad/s
+        # loop (kp = J·ω², kd = 2·0.8·ω·J, ki = kp / 0.25 s on J = 56.6 kg·m²) loses the two-mass
+        # resonance past about 6 ms of loop delay, a 10 rad/s loop (ki = kp / 0.5 s) keeps it past
+        # 10 ms (lock-step with that link delay: test_the_slow_lanes_loop_holds_10_ms_of_loop_delay)
+        j, w = 56.6, 10.0
+        text = text.replace("kp = 22640.0", f"kp = {j * w * w:.1f}").replace(
+            "kd = 1811.0", f"kd = {2 * 0.8 * w * j:.1f}").replace("ki = 90560.0", f"ki = {j * w * w / 0.5:.1f}")
     text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n'
     path = work / "machine.toml"
     path.write_text(text)
