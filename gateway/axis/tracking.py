@@ -130,7 +130,8 @@ class FeedbackTracker:
         time between those two SYNCs, however late or bunched they went out, and however late the
         drive answers. Without a period (no alive counter), the arrivals' interval; with too few
         SYNCs known, the nominal period times the step. `active`: the axis controls, so how late
-        the frame came (answer_lag_max) matters."""
+        the frame came (answer_lag_max) matters. A SYNC a drive never answered shifts the match by
+        one SYNC for good: in steady cycles the intervals stay right, and the lag counts one more."""
         if self.period is None:
             return arrivals
         latest = self._sync_count - 1
