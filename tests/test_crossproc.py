@@ -171,7 +171,9 @@ def test_loss_of_the_motion_input_parks_the_machine(tmp_path, transport):
     parked = d["parked_after_loss"]
     assert parked is not None
     for a in parked["axes"].values():
-        assert a["reference"] == 0.0 and abs(a["load_position"]) < 0.01
+        # an axis' reference is the one it followed last cycle: a status read in the cycle the
+        # machine became parked shows the ramp's last step before the park position (here 0.6 µrad)
+        assert abs(a["reference"]) < 1e-5 and abs(a["load_position"]) < 0.01
     assert d["gateway"]["returncode"] == 0
 
 
