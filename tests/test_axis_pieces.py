@@ -155,3 +155,19 @@ def test_an_answer_late_behind_bunched_syncs_is_timed_by_the_sync_it_answers():
             reasons.append(tr.take_load_feedback(LoadFeedback(1, speed * syncs[k], k), t, True)[1])
     assert reasons == [None] * len(syncs)
     assert tr.answer_lag_max == 3  # SYNC 3's answer came after SYNC 6 went out
+
+
+def test_a_sync_sent_later_than_its_tick_was_timed_is_not_an_encoder_jump():
+    """The host held the gateway up between a tick (timed 8 ms) and its SYNC's send (21.2 ms): the
+    drive sampled then. Timed by the SYNCs the next step looks 30 mrad short; the nominal period
+    explains it, so it is motion, not a jump (seen on udp_multicast beside two busy processes)."""
+    speed = 0.25
+    tr = FeedbackTracker(0.0, 0.0, period=0.002, max_encoder_step=0.01, has_load_encoder=True)
+    ticks = [0.0, 0.002, 0.004, 0.006, 0.008, 0.0252]  # when the gateway thinks each SYNC went out
+    sampled = [0.0, 0.002, 0.004, 0.006, 0.0212, 0.0252]  # when it did, and the drive sampled
+    reasons = []
+    for k, (tick, at) in enumerate(zip(ticks, sampled)):
+        tr.new_cycle(tick)
+        tr.take_feedback(fb(k, speed * at, speed), at + 0.0003, True)
+        reasons.append(tr.take_load_feedback(LoadFeedback(1, speed * at, k), at + 0.0003, True)[1])
+    assert reasons == [None] * len(ticks)

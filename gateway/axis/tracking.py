@@ -57,7 +57,8 @@ class FeedbackTracker:
         self.drive_state: DriveState | None = None
         self.last_feedback_t: float | None = None
         self._last_load_t: float | None = None
-        self._last_load_speed: float | None = None
+        # the load's last speed, by the SYNC-timed and by the nominal sample interval (rad/s)
+        self._last_load_speed: tuple[float, float] | None = None
         self.fresh = False  # FEEDBACK taken since the last SYNC
         self.load_fresh = False  # LOAD_FEEDBACK taken since the last SYNC
         self._syncs: deque[float] = deque(maxlen=SYNC_HISTORY)  # when the last SYNCs went out
@@ -88,9 +89,10 @@ class FeedbackTracker:
         dt = self._sample_interval("motor", counter.step, 0.0 if last_t is None else t - last_t, check_step)
         if last_t is not None and check_step:
             speed = 0.5 * (fb.velocity + self.motor_velocity)
-            unexplained = position - self.motor_position - speed * max(dt, 0.0)
-            if abs(unexplained) > self.max_encoder_step:
-                jump = encoder_jump("motor", position - self.motor_position, speed, dt, self.max_encoder_step)
+            step = position - self.motor_position
+            if abs(step - speed * max(dt, 0.0)) > self.max_encoder_step:
+                nominal = self._nominal_interval(counter.step, dt)
+                jump = self._unexplained("motor", step, ((speed, dt), (speed, nominal)))
         self.motor_position = position
         self.motor_velocity = fb.velocity
         self.drive_state = fb.state
@@ -110,9 +112,11 @@ class FeedbackTracker:
         if self.load_position is not None and self._last_load_t is not None:
             # no speed is reported for the load: its last step, at constant speed, is what it explains
             step = position - self.load_position
+            nominal = self._nominal_interval(counter.step, dt)
             if self._last_load_speed is not None and check_step:
-                jump = encoder_jump("load", step, self._last_load_speed, dt, self.max_encoder_step)
-            self._last_load_speed = step / dt if dt > 0.0 else None
+                jump = self._unexplained("load", step, ((self._last_load_speed[0], dt),
+                                                        (self._last_load_speed[1], nominal)))
+            self._last_load_speed = (step / dt, step / nominal) if dt > 0.0 and nominal > 0.0 else None
         self.load_position = position
         self._last_load_t = t
         self.load_fresh = True
@@ -122,6 +126,21 @@ class FeedbackTracker:
     def complete(self) -> bool:
         """This cycle's feedback is all in (FEEDBACK, and LOAD_FEEDBACK where there is a load encoder)."""
         return self.fresh and (self.load_fresh or not self.has_load_encoder)
+
+    def _nominal_interval(self, step: int, measured: float) -> float:
+        """The sample interval if every SYNC had gone out on time: the alive step times the period."""
+        return step * self.period if self.period is not None else measured
+
+    def _unexplained(self, which: str, step: float, hypotheses) -> str | None:
+        """The reason of an encoder jump, or None: a step that the speed explains over one of the
+        sample intervals that may be true ((speed, interval) each) is motion. The SYNCs' send
+        times give one; a host that held the gateway up between a tick and its SYNC's send makes
+        them wrong, and the nominal period gives the other. Motion between them explains it too."""
+        unexplained = [step - v * max(dt, 0.0) for v, dt in hypotheses]
+        if min(unexplained) <= 0.0 <= max(unexplained) or min(abs(u) for u in unexplained) <= self.max_encoder_step:
+            return None
+        v, dt = min(hypotheses, key=lambda h: abs(step - h[0] * max(h[1], 0.0)))
+        return encoder_jump(which, step, v, dt, self.max_encoder_step)
 
     def _sample_interval(self, which: str, step: int, arrivals: float, active: bool) -> float:
         """Time between the samples of two frames of one stream (`which`: "motor" or "load") whose
