@@ -106,6 +106,12 @@ class GatewayCore:
         for a in self.axes.values():
             a.fault(reason)
 
+    def sync_sequence(self) -> list[can.Message]:
+        """The SYNC frames this core sends, one per cycle, in the order they repeat (for the
+        kernel's broadcast manager to send instead: gateway/runners/kernel_sync.py)."""
+        return [self.codec.encode(m, 0.0) for k in range(256) for m in self.link.outgoing([Sync(k)])
+                if isinstance(m, Sync)]
+
     def failsafe(self, t: float) -> list[can.Message]:
         """Zero torque with Enable=0 for every drive, built from nothing but the nodes and the codec."""
         commands = [TorqueCommand(a.node, 0.0, False, False, a.next_alive()) for a in self.axes.values()]

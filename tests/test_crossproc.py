@@ -188,6 +188,29 @@ def test_interface_down_faults_at_zero_torque_and_reset_recovers(tmp_path):
     assert d["reset"]["ok"] and d["parked_after_reset"]
 
 
+@pytest.mark.vcan
+@judged_by_guest_timing
+def test_with_kernel_sync_the_broadcast_manager_paces_the_machine_and_dies_with_the_gateway(tmp_path):
+    """[bus] sync = "kernel": SYNC comes from SocketCAN's broadcast manager at the period, with
+    its counter in order; the gateway follows it (parks, runs the motion, no fault); killed -9,
+    the kernel's SYNC stops with its socket."""
+    d = drive("kernel_sync", tmp_path, "socketcan")
+    # first what the kernel does, whatever the guest's load: SYNC at the period, in order, ended by the kill
+    syncs = [(t, c) for t, c in d["syncs"] if t < d["killed_at"]]
+    assert len(syncs) > 200
+    intervals = sorted(b[0] - a[0] for a, b in zip(syncs, syncs[1:]))
+    period = 1 / 200.0  # the lane's cycle
+    assert abs(intervals[len(intervals) // 2] - period) < 0.1 * period, intervals[len(intervals) // 2]
+    assert all((b[1] - a[1]) % 256 == 1 for a, b in zip(syncs, syncs[1:]))  # the kernel's sequence, none lost
+    late = [t for t, _ in d["syncs"] if t > d["killed_at"] + 0.1]
+    assert not late, f"{len(late)} SYNCs after the gateway was killed"
+    # then the gateway following it (judged by the guest's timing: a starved guest falls behind the SYNC)
+    assert d["parked"] and d["arm"]["ok"]
+    running = d["running"]
+    assert running["state"] == "running", running
+    assert all(a["state"] == "enabled" and a["fault"] is None for a in running["axes"].values()), running["axes"]
+
+
 def _lane_loop_holds(cfg_path: Path, latency: float, seconds: float = 5.0) -> dict:
     """The lane's machine in lock-step on a link of `latency` (+ half of it in jitter), following
     its cue: each axis' state and fault reason at the end."""

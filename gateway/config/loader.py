@@ -188,6 +188,14 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
     if cfg.bus.interface not in can.VALID_INTERFACES:
         b.fail("bus.interface", f"expected a python-can interface ({', '.join(sorted(can.VALID_INTERFACES))}), "
                f"got {cfg.bus.interface!r}")
+    if cfg.bus.sync == "kernel":
+        if cfg.bus.interface != "socketcan":
+            b.fail("bus.sync", f"\"kernel\" needs SocketCAN's broadcast manager (bus.interface = \"socketcan\"), "
+                   f"got interface {cfg.bus.interface!r}")
+        others = sorted({ax.drive.profile for ax in cfg.axes.values()} - {"native"})
+        if others:
+            b.fail("bus.sync", f"\"kernel\" is offered for native drives (their SYNC carries a counter the kernel "
+                   f"cycles through); got the {', '.join(others)} profile")
     nodes: dict[int, str] = {}
     for name, ax in cfg.axes.items():
         if ax.node in nodes:

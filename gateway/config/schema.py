@@ -29,6 +29,10 @@ class BusConfig:
     channel: str = q("", "python-can channel, e.g. can0", default="lashgate")
     bitrate: int = q("bit/s", "nominal bit rate of the bus", default=1_000_000, ge=10_000, le=1_000_000)
     load_limit: float = q("1", "largest worst-case bus load the gateway accepts", default=0.7, gt=0.0, le=1.0)
+    sync: Literal["gateway", "kernel"] = q(
+        "", "who sends SYNC: the gateway's loop at each deadline, or SocketCAN's broadcast manager in the "
+        "kernel (socketcan, native drives), the gateway's cycle then following each SYNC it sees",
+        default="gateway")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -151,6 +151,9 @@ def summary(result: Result, cfg: MachineConfig) -> dict:
     return {
         "machine": cfg.name,
         "cycle_hz": cfg.cycle_hz,
+        # sync "kernel": SYNC from the broadcast manager; lateness is then SYNC sent to cycle run
+        "sync": cfg.bus.sync,
+        **({"kernel_syncs_missed": st.kernel_syncs_missed} if cfg.bus.sync == "kernel" else {}),
         "bus": {"interface": cfg.bus.interface, "channel": cfg.bus.channel, "load_worst": bus_load(cfg).worst,
                 **st.bus_counters(), **gw.bus_counters()},
         "cycles": st.ticks,

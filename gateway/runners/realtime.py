@@ -32,6 +32,7 @@ from typing import Callable
 import can
 
 from gateway.runners.histogram import DurationHistogram
+from gateway.runners.kernel_sync import KernelSync, KernelSyncLost
 from gateway.runners.node import Core
 
 
@@ -75,6 +76,7 @@ class RunnerStats:
     last_receive_error: str = ""
     error_frames: int = 0  # CAN error frames the interface reported
     bus_off: int = 0  # of them, the controller went bus-off
+    kernel_syncs_missed: int = 0  # with the kernel sending SYNC: its SYNCs this process never saw
     cpu_seconds: float = 0.0  # process CPU time (all threads) since the loop started
     last_bus_error: str = ""
     lateness: DurationHistogram = field(default_factory=DurationHistogram)  # s, one per tick
@@ -151,8 +153,11 @@ def guarded(runner, loop: Callable[[], None]) -> RunnerStats:
 class RealTimeRunner:
     def __init__(self, core: Core, bus: can.BusABC, period: float, *,
                  clock: Callable[[], float] = time.monotonic, log: can.Listener | None = None,
-                 channel: str | None = None):
+                 channel: str | None = None, kernel_sync: KernelSync | None = None):
         self.core, self.bus, self.period = core, bus, period
+        # SYNC from the kernel's broadcast manager: the core ticks on each one (kernel_sync.py)
+        self.kernel_sync = kernel_sync
+        self._on_tick: Callable[[float], None] | None = None
         self.channel = channel  # the channel name written to the log
         self.clock, self.log = clock, log
         keep_records(core, log)
@@ -194,11 +199,19 @@ class RealTimeRunner:
         The first call starts the core's clock at 0; a later call resumes on the same clock.
         """
         if self._t0 is None:
+            if self.kernel_sync is not None:
+                from gateway.runners.bus import BusOpenError
+                try:
+                    self.kernel_sync.start()
+                except (RuntimeError, can.CanError, OSError) as exc:
+                    raise BusOpenError(f"the kernel cannot send SYNC: {exc}") from exc
             self._t0 = self.clock()
             self._epoch = time.time()
             self._cpu0 = time.process_time()
         if self.failure is not None:
             raise CoreFailure(self.failure)
+        if self.kernel_sync is not None:
+            return guarded(self, lambda: self._loop_on_kernel_sync(until, stop, on_tick))
         return guarded(self, lambda: self._loop(until, stop, on_tick))
 
     def _fail(self, exc: Exception) -> None:
@@ -208,6 +221,8 @@ class RealTimeRunner:
                 time.sleep(self.period)
             self._send(frames, self.now())
 
+        if self.kernel_sync is not None:  # no SYNC outlives the failure
+            self.kernel_sync.stop()
         self.failure = cut_drives(self.core, exc, deliver, self.now)
 
 
@@ -252,6 +267,45 @@ class RealTimeRunner:
                 continue
             self._receive(max(0.0, next_tick - now))
 
+    def _loop_on_kernel_sync(self, until: float | None, stop: threading.Event | None,
+                             on_tick: Callable[[float], None] | None) -> None:
+        """The kernel sends SYNC: wait for frames; each kernel SYNC ticks the core (_tick_on)."""
+        self._on_tick = on_tick
+        waiting_since = self.now()
+        while True:
+            now = self.now()
+            if until is not None and now >= until:
+                break
+            if stop is not None and stop.is_set():
+                break
+            lost = self.kernel_sync.lost(now, waiting_since)
+            if lost is not None:
+                raise KernelSyncLost(lost)
+            self._receive(self.period if until is None else max(0.0, min(self.period, until - now)))
+
+    def _tick_on(self, now: float, stamp: float) -> None:
+        """A kernel SYNC came: tick the core now, without its own SYNC (the kernel sent it). Its
+        lateness is how long after the kernel sent the SYNC the core ticked. Every kernel SYNC is
+        a cycle, also those that piled up while the loop was held up: each is followed in the
+        queue by the drives' answers to it, so the core takes them in their order (and counts
+        how late the answers come, FeedbackTracker.answer_lag_max)."""
+        st = self.stats
+        late = max(0.0, time.time() - stamp) if stamp else 0.0
+        st.lateness.record(late)
+        if late > self.late_threshold:
+            st.late_ticks += 1
+        self.t = now
+        sync_id = self.kernel_sync.id
+        self._send([f for f in self.core.on_tick(now) if f.arbitration_id != sync_id], now)
+        st.ticks += 1
+        st.kernel_syncs_missed = self.kernel_sync.missed
+        if self.log is not None:
+            write_records(self.core, self.log, self._epoch, self.channel)
+        if self._on_tick is not None:
+            began = self.now()
+            self._on_tick(now)
+            st.job_work.record(self.now() - began)
+
     def _drain(self, limit: int = 256) -> None:
         """Take the frames already waiting (at most `limit`), without blocking."""
         for _ in range(limit):
@@ -288,6 +342,9 @@ class RealTimeRunner:
         if self.log is not None:
             frame.timestamp, frame.is_rx, frame.channel = self._epoch + t, True, self.channel
             self.log(frame)
+        if self.kernel_sync is not None and self.kernel_sync.take(frame, t, stamp):
+            self._tick_on(t, stamp)
+            return True
         out = self.core.on_frame(frame, t)
         if out:
             self._send(out, t)

@@ -64,7 +64,13 @@ def session_runner(cfg: MachineConfig, core, with_emulator: bool, log: can.Liste
     bus = open_bus(cfg.bus)
     try:
         with emulated(cfg, with_emulator) as emulator:
-            yield RealTimeRunner(core, bus, period, log=log, channel=cfg.bus.channel), emulator
+            kernel_sync = None
+            master = getattr(core, "gateway", core)  # the gateway inside a job (identify), or the core itself
+            if cfg.bus.sync == "kernel" and hasattr(master, "sync_sequence"):  # not `emulate`: drives send no SYNC
+                from gateway.runners.kernel_sync import KernelSync
+                silence = min(ax.watchdog.feedback_timeout for ax in cfg.axes.values())
+                kernel_sync = KernelSync(bus, master.sync_sequence(), period, loss_timeout=silence)
+            yield RealTimeRunner(core, bus, period, log=log, channel=cfg.bus.channel, kernel_sync=kernel_sync), emulator
     finally:
         bus.shutdown()
 

@@ -34,7 +34,8 @@ CHANNELS = {"udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
 UDP_PORT = 47310
 
 
-def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz: float | None = None) -> Path:
+def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz: float | None = None,
+                 sync: str = "gateway") -> Path:
     """The default machine on this transport. axes > 3 adds copies of the front axis (nodes 4..);
     with more than 3 axes or a faster cycle than 500 Hz the load encoders are left out and the
     bus budget raised to 0.9, or the frames would not fit a 1 Mbit/s bus (lashgate busload)."""
@@ -54,6 +55,8 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         "command_timeout = 0.05", "command_timeout = 0.25")
     text = text.replace('interface = "virtual"', f'interface = "{interface}"')
     text = text.replace('channel = "lashgate"', f'channel = "{CHANNELS[interface]}"')
+    if sync != "gateway":  # who sends SYNC ([bus] sync)
+        text = text.replace("load_limit = 0.7", f'load_limit = 0.7\nsync = "{sync}"', 1)
     if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 10 kHz in real time
         text = text.replace("cycle_hz = 500.0", "cycle_hz = 200.0").replace("physics_hz = 10000.0",
                                                                             "physics_hz = 2000.0")
@@ -104,9 +107,10 @@ class Sender(threading.Thread):
 
 
 class Session:
-    def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True, axes=3, cycle_hz=None):
+    def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True, axes=3, cycle_hz=None,
+                 sync="gateway"):
         self.work = work
-        self.cfg = write_config(work, interface, slow, axes, cycle_hz)
+        self.cfg = write_config(work, interface, slow, axes, cycle_hz, sync)
         self.sock = work / "lashgate.sock"
         self.log = work / "session.log" if log else None
         env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -290,7 +294,53 @@ def link_down(s: Session, args) -> dict:
     return finish(s, doc)
 
 
-SCENARIOS = {f.__name__: f for f in (full, kill9, silent_drive, faulty_drive, input_loss, link_down)}
+class SyncListener(threading.Thread):
+    """Records every SYNC on vcan0 with its kernel receive timestamp (epoch s) and counter."""
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        import can
+        self.bus = can.Bus(interface="socketcan", channel=CHANNELS["socketcan"],
+                           can_filters=[{"can_id": 0x080, "can_mask": 0x7FF}])
+        self.syncs: list[tuple[float, int]] = []
+        self.running = threading.Event()
+        self.running.set()
+
+    def run(self) -> None:
+        while self.running.is_set():
+            m = self.bus.recv(0.05)
+            if m is not None and m.arbitration_id == 0x080 and m.data:
+                self.syncs.append((m.timestamp, m.data[0]))
+
+    def stop(self) -> list[tuple[float, int]]:
+        self.running.clear()
+        self.join(timeout=2.0)
+        self.bus.shutdown()
+        return self.syncs
+
+
+def kernel_sync(s: Session, args) -> dict:
+    """SocketCAN only, [bus] sync = "kernel": the broadcast manager sends SYNC; park, follow UDP
+    motion, then kill -9 the gateway: the kernel's SYNC ends with its socket."""
+    listener = SyncListener()
+    listener.start()
+    doc, sender = armed(s, args)
+    time.sleep(2.0)
+    doc["running"] = s.status()
+    sender.stop()
+    killed = time.time()
+    s.gateway.kill()
+    s.gateway.wait()
+    s.note("gateway killed")
+    time.sleep(1.0)
+    syncs = listener.stop()
+    doc["killed_at"] = killed
+    doc["syncs"] = syncs
+    doc["emulator"] = s.stop_emulator()
+    return doc
+
+
+SCENARIOS = {f.__name__: f for f in (full, kill9, silent_drive, faulty_drive, input_loss, link_down, kernel_sync)}
 
 
 def main() -> int:
@@ -308,7 +358,8 @@ def main() -> int:
         prepare_loopback()
     args.work.mkdir(parents=True, exist_ok=True)
     emulate_args = ("--fault", f"rear_left@{args.fault_at}") if args.scenario == "faulty_drive" else ()
-    s = Session(args.work, args.interface, args.slow, emulate_args)
+    s = Session(args.work, args.interface, args.slow, emulate_args,
+                sync="kernel" if args.scenario == "kernel_sync" else "gateway")
     try:
         doc = SCENARIOS[args.scenario](s, args)
     finally:

@@ -1,0 +1,78 @@
+"""SYNC from the kernel's broadcast manager (`[bus] sync = "kernel"`): which SYNCs tick the
+gateway, and what is refused. On a real BCM (vcan in the UML guest) in tests/test_crossproc.py."""
+
+from __future__ import annotations
+
+import can
+import pytest
+from click.testing import CliRunner
+
+from gateway.cli import main
+from gateway.config import load_preset
+from gateway.core import GatewayCore
+from gateway.motion import MotionCue
+from gateway.runners.bus import BusOpenError
+from gateway.runners.kernel_sync import KernelSync
+from gateway.runners.realtime import RealTimeRunner
+
+PERIOD = 0.002
+
+
+@pytest.fixture
+def bus():
+    b = can.Bus(interface="virtual", channel="kernel-sync-test")
+    yield b
+    b.shutdown()
+
+
+def sequence():
+    cfg = load_preset("motion-base-3dof")
+    return GatewayCore(cfg, MotionCue(cfg)).sync_sequence()
+
+
+def test_the_sequence_is_the_gateways_own_256_syncs_in_order():
+    frames = sequence()
+    assert len(frames) == 256 and {f.arbitration_id for f in frames} == {0x080}
+    assert [f.data[0] for f in frames] == list(range(256))
+
+
+def test_kernel_syncs_tick_in_order_a_missed_one_is_counted_and_a_foreign_one_is_not_taken(bus):
+    frames = sequence()
+    ks = KernelSync(bus, frames, PERIOD)
+    on_bus = [1000.0]
+
+    def take(k, after=PERIOD, arbitration_id=0x080):
+        on_bus[0] += after
+        frame = can.Message(arbitration_id=arbitration_id, data=frames[k % 256].data, is_extended_id=False)
+        return ks.take(frame, 0.0, on_bus[0])
+
+    assert [take(0), take(1), take(2)] == [True, True, True]
+    assert take(4) and ks.missed == 1  # SYNC 3 never reached this process: still the kernel's sequence
+    assert not take(5, after=0.0002)  # on the bus 0.2 ms after the last: not the kernel's
+    assert not take(77)  # out of the sequence: another master's
+    assert not take(5, arbitration_id=0x181)  # not a SYNC at all
+    assert take(5) and ks.seen == 5
+
+
+def test_a_bus_without_a_broadcast_manager_is_refused_before_any_cycle(bus):
+    cfg = load_preset("motion-base-3dof")
+    gw = GatewayCore(cfg, MotionCue(cfg))
+    runner = RealTimeRunner(gw, bus, PERIOD, kernel_sync=KernelSync(bus, gw.sync_sequence(), PERIOD))
+    with pytest.raises(BusOpenError, match="no broadcast manager"):
+        runner.run(0.05)
+    assert runner.stats.ticks == 0 and runner.stats.frames_sent == 0
+
+
+@pytest.mark.parametrize("preset, bus, message", [
+    ("motion-base-3dof", 'interface = "virtual"\nsync = "kernel"', "needs SocketCAN's broadcast manager"),
+    ("motion-base-3dof-cia402", 'interface = "socketcan"\nchannel = "vcan0"\nsync = "kernel"',
+     "offered for native drives"),
+])
+def test_config_check_refuses_kernel_sync_where_it_cannot_work(tmp_path, preset, bus, message):
+    from gateway.resources import preset_path
+    base = tmp_path / "base.toml"
+    base.write_text(preset_path(preset).read_text())
+    path = tmp_path / "m.toml"
+    path.write_text(f'base = "{base}"\n[bus]\n{bus}\n')
+    r = CliRunner().invoke(main, ["config", "check", str(path)])
+    assert r.exit_code == 2 and message in r.output, r.output
