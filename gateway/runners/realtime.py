@@ -229,12 +229,11 @@ class RealTimeRunner:
     def _loop(self, until: float | None, stop: threading.Event | None,
               on_tick: Callable[[float], None] | None) -> None:
         st = self.stats
+        self._on_tick = on_tick
         next_tick = self._next_tick
         while True:
             now = self.now()
-            if until is not None and now >= until:
-                break
-            if stop is not None and stop.is_set():
+            if self._done(now, until, stop):
                 break
             if now >= next_tick:
                 if now - next_tick > self.late_threshold:
@@ -242,20 +241,7 @@ class RealTimeRunner:
                     # is taken first, so a core does not judge its peers silent for our delay
                     self._drain()
                     now = self.now()
-                late = now - next_tick
-                st.lateness.record(late)
-                if late > self.late_threshold:
-                    st.late_ticks += 1
-                self.t = now
-                self._send(self.core.on_tick(now), now)
-                st.ticks += 1
-                if self.log is not None:
-                    write_records(self.core, self.log, self._epoch, self.channel)
-                if on_tick is not None:  # the job's own work (input, control socket, notify) after the
-                    # cycle's frames are out: nothing but the core stands between the deadline and the SYNC
-                    began = self.now()
-                    on_tick(now)
-                    st.job_work.record(self.now() - began)
+                self._tick(now, now - next_tick)
                 next_tick += self.period
                 if next_tick < now + 0.5 * self.period:  # late by more than half a period: skip to
                     # the first grid point at least half a period ahead, so two ticks (two SYNCs) never
@@ -274,9 +260,7 @@ class RealTimeRunner:
         waiting_since = self.now()
         while True:
             now = self.now()
-            if until is not None and now >= until:
-                break
-            if stop is not None and stop.is_set():
+            if self._done(now, until, stop):
                 break
             lost = self.kernel_sync.lost(now, waiting_since)
             if lost is not None:
@@ -289,16 +273,25 @@ class RealTimeRunner:
         a cycle, also those that piled up while the loop was held up: each is followed in the
         queue by the drives' answers to it, so the core takes them in their order (and counts
         how late the answers come, FeedbackTracker.answer_lag_max)."""
+        self._tick(now, max(0.0, time.time() - stamp) if stamp else 0.0, drop=self.kernel_sync.id)
+        self.stats.kernel_syncs_missed = self.kernel_sync.missed
+
+    @staticmethod
+    def _done(now: float, until: float | None, stop: threading.Event | None) -> bool:
+        return (until is not None and now >= until) or (stop is not None and stop.is_set())
+
+    def _tick(self, now: float, late: float, drop: int | None = None) -> None:
+        """One cycle of the core at `now`, `late` s after its moment: its frames out (less those of
+        ID `drop`), then the job's own work (input, control socket, notify), measured: nothing
+        but the core stands between the cycle's moment and its frames."""
         st = self.stats
-        late = max(0.0, time.time() - stamp) if stamp else 0.0
         st.lateness.record(late)
         if late > self.late_threshold:
             st.late_ticks += 1
         self.t = now
-        sync_id = self.kernel_sync.id
-        self._send([f for f in self.core.on_tick(now) if f.arbitration_id != sync_id], now)
+        frames = self.core.on_tick(now)
+        self._send(frames if drop is None else [f for f in frames if f.arbitration_id != drop], now)
         st.ticks += 1
-        st.kernel_syncs_missed = self.kernel_sync.missed
         if self.log is not None:
             write_records(self.core, self.log, self._epoch, self.channel)
         if self._on_tick is not None:
