@@ -60,27 +60,27 @@ def drive(scenario: str, tmp_path: Path, transport: str) -> dict:
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     doc = json.loads(proc.stdout)
-    _guest_lag[:] = [_worst_feedback_lag(doc)] if transport == "socketcan" else []
+    _guest_behind[:] = [_cycles_behind(doc)] if transport == "socketcan" else []
     return doc
 
 
-_guest_lag: list[int] = []  # the last vcan session's worst feedback lag (cycles), for judged_by_guest_timing
+_guest_behind: list[int] = []  # how many cycles the last vcan session's gateway ran behind, for judged_by_guest_timing
 
 
 def judged_by_guest_timing(test):
     """A vcan session whose checks fail while the gateway counted itself GUEST_LAG_LIMIT or more
-    cycles behind (_worst_feedback_lag) says that the guest could not keep the lane's real time
+    cycles behind (_cycles_behind) says that the guest could not keep the lane's real time
     (the loop ran on samples older than it holds), not that the gateway is wrong: it skips, with
     the figure and the failed check. A failure without that evidence fails."""
     @functools.wraps(test)
     def judged(*args, **kwargs):
-        _guest_lag.clear()
+        _guest_behind.clear()
         try:
             return test(*args, **kwargs)
         except AssertionError as failed:
-            if _guest_lag and _guest_lag[0] >= GUEST_LAG_LIMIT:
+            if _guest_behind and _guest_behind[0] >= GUEST_LAG_LIMIT:
                 check = str(failed).strip().splitlines()[0][:160] if str(failed).strip() else "a check"
-                pytest.skip(f"the UML guest could not keep the lane's real time: the gateway ran up to {_guest_lag[0]} "
+                pytest.skip(f"the UML guest could not keep the lane's real time: the gateway ran up to {_guest_behind[0]} "
                             f"cycles behind (its own counts: feedback behind its SYNC, cycle lateness at p99; from "
                             f"{GUEST_LAG_LIMIT} on the loop runs on samples older than the 20 ms it holds), and "
                             f"{check} failed")
@@ -91,7 +91,7 @@ def judged_by_guest_timing(test):
 LANE_PERIOD = 1 / 200.0  # s: the vcan lane's cycle (driver.write_config, slow)
 
 
-def _worst_feedback_lag(doc) -> int:
+def _cycles_behind(doc) -> int:
     """How many cycles the gateway ran behind, by its own counts in every status and summary in
     doc: the most cycles a feedback came behind its SYNC, and its cycles' lateness at p99 (with
     the kernel sending SYNC, from the SYNC to the cycle run: answers processed in order look on
@@ -99,9 +99,9 @@ def _worst_feedback_lag(doc) -> int:
     if isinstance(doc, dict):
         own = [v for k, v in doc.items() if k in ("feedback_lag_max", "feedback_lag_max_cycles") and isinstance(v, int)]
         own += [int(v / LANE_PERIOD) for k, v in doc.items() if k == "lateness_p99_s" and isinstance(v, float)]
-        return max(own + [_worst_feedback_lag(v) for v in doc.values()] + [0])
+        return max(own + [_cycles_behind(v) for v in doc.values()] + [0])
     if isinstance(doc, list):
-        return max([_worst_feedback_lag(v) for v in doc] + [0])
+        return max([_cycles_behind(v) for v in doc] + [0])
     return 0
 
 
