@@ -37,6 +37,7 @@ from gateway.protocol import (
     TorqueCommand,
 )
 from gateway.protocol.echo import OwnFrames
+from gateway.protocol.native import SYNC_COUNTER_SPAN
 from gateway.protocol.port import Port
 from gateway.fieldbus.codec import codec_for
 from gateway.fieldbus.links import LinkFault, link_for
@@ -109,8 +110,7 @@ class GatewayCore:
     def sync_sequence(self) -> list[can.Message]:
         """The SYNC frames this core sends, one per cycle, in the order they repeat (for the
         kernel's broadcast manager to send instead: gateway/runners/kernel_sync.py)."""
-        return [self.codec.encode(m, 0.0) for k in range(256) for m in self.link.outgoing([Sync(k)])
-                if isinstance(m, Sync)]
+        return [self.codec.encode(m, 0.0) for m in self.link.sync_messages()]
 
     def failsafe(self, t: float) -> list[can.Message]:
         """Zero torque with Enable=0 for every drive, built from nothing but the nodes and the codec."""
@@ -149,7 +149,7 @@ class GatewayCore:
                 else:
                     out.append(self._command(a))
             a.new_cycle(t)
-        out.append(Sync(self.cycles % 256))
+        out.append(Sync(self.cycles % SYNC_COUNTER_SPAN))
         self.cycle_t = t
         self.cycles += 1
         if t >= self._next_heartbeat:

@@ -44,7 +44,7 @@ GUEST_LAG_LIMIT = 4  # cycles (20 ms at the lane's 200 Hz) a feedback may come b
 SENDER_AMPLITUDE = 0.04  # rad: the driver's motion software sends this sine (driver.Sender)
 
 
-def drive(scenario: str, tmp_path: Path, transport: str) -> dict:
+def drive(scenario: str, tmp_path: Path, transport: str, *options: str) -> dict:
     if transport == "udp_multicast":
         if NETNS_SKIP:
             pytest.skip(NETNS_SKIP)
@@ -55,7 +55,7 @@ def drive(scenario: str, tmp_path: Path, transport: str) -> dict:
         if not IN_GUEST:
             pytest.skip("needs SocketCAN vcan0: runs inside the UML guest (test_vcan_lane_in_user_mode_linux)")
         cmd = [sys.executable, str(DRIVER), scenario, str(tmp_path / scenario), "--interface", "socketcan",
-               "--slow", "--timeout", "60"]
+               "--slow", "--timeout", "60", *options]
         timeout = 600
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -197,19 +197,21 @@ def test_interface_down_faults_at_zero_torque_and_reset_recovers(tmp_path):
 
 
 @pytest.mark.vcan
+@pytest.mark.parametrize("profile, counters", [("native", 256), ("cia402", 240)])
 @judged_by_guest_timing
-def test_with_kernel_sync_the_broadcast_manager_paces_the_machine_and_dies_with_the_gateway(tmp_path):
+def test_with_kernel_sync_the_broadcast_manager_paces_the_machine_and_dies_with_the_gateway(tmp_path, profile,
+                                                                                             counters):
     """[bus] sync = "kernel": SYNC comes from SocketCAN's broadcast manager at the period, with
-    its counter in order; the gateway follows it (parks, runs the motion, no fault); killed -9,
-    the kernel's SYNC stops with its socket."""
-    d = drive("kernel_sync", tmp_path, "socketcan")
+    its counter in order (native 0..255, CANopen 1..240); the gateway follows it (parks, runs the
+    motion, no fault); killed -9, the kernel's SYNC stops with its socket."""
+    d = drive("kernel_sync", tmp_path, "socketcan", "--profile", profile)
     # first what the kernel does, whatever the guest's load: SYNC at the period, in order, ended by the kill
     syncs = [(t, c) for t, c in d["syncs"] if t < d["killed_at"]]
     assert len(syncs) > 200
     intervals = sorted(b[0] - a[0] for a, b in zip(syncs, syncs[1:]))
     period = 1 / 200.0  # the lane's cycle
     assert abs(intervals[len(intervals) // 2] - period) < 0.1 * period, intervals[len(intervals) // 2]
-    assert all((b[1] - a[1]) % 256 == 1 for a, b in zip(syncs, syncs[1:]))  # the kernel's sequence, none lost
+    assert all((b[1] - a[1]) % counters == 1 for a, b in zip(syncs, syncs[1:]))  # the kernel's sequence, none lost
     late = [t for t, _ in d["syncs"] if t > d["killed_at"] + 0.1]
     assert not late, f"{len(late)} SYNCs after the gateway was killed"
     # then the gateway following it (judged by the guest's timing: a starved guest falls behind the SYNC)

@@ -25,8 +25,8 @@ def bus():
     b.shutdown()
 
 
-def sequence():
-    cfg = load_preset("motion-base-3dof")
+def sequence(preset="motion-base-3dof"):
+    cfg = load_preset(preset)
     return GatewayCore(cfg, MotionCue(cfg)).sync_sequence()
 
 
@@ -34,6 +34,19 @@ def test_the_sequence_is_the_gateways_own_256_syncs_in_order():
     frames = sequence()
     assert len(frames) == 256 and {f.arbitration_id for f in frames} == {0x080}
     assert [f.data[0] for f in frames] == list(range(256))
+
+
+def test_on_cia402_the_sequence_is_the_canopen_syncs_1_to_240_and_the_gateway_still_starts_the_drives():
+    cfg = load_preset("motion-base-3dof-cia402")
+    gw = GatewayCore(cfg, MotionCue(cfg))
+    frames = gw.sync_sequence()
+    assert len(frames) == 240 and {f.arbitration_id for f in frames} == {0x080}
+    assert [f.data[0] for f in frames] == list(range(1, 241))
+    # building it sent nothing through the link: the first cycle still starts every node (NMT
+    # start, ID 0x000) and its own SYNC (the one the runner leaves to the kernel) is counter 1
+    first = gw.on_tick(0.0)
+    assert [(f.arbitration_id, bytes(f.data)) for f in first if f.arbitration_id in (0x000, 0x080)] == [
+        (0x000, bytes([0x01, 0x00])), (0x080, bytes([1]))]
 
 
 def test_kernel_syncs_tick_in_order_a_missed_one_is_counted_and_a_foreign_one_is_not_taken(bus):
@@ -65,8 +78,8 @@ def test_a_bus_without_a_broadcast_manager_is_refused_before_any_cycle(bus):
 
 @pytest.mark.parametrize("preset, bus, message", [
     ("motion-base-3dof", 'interface = "virtual"\nsync = "kernel"', "needs SocketCAN's broadcast manager"),
-    ("motion-base-3dof-cia402", 'interface = "socketcan"\nchannel = "vcan0"\nsync = "kernel"',
-     "offered for native drives"),
+    ("motion-base-3dof-odrive", 'interface = "socketcan"\nchannel = "vcan0"\nsync = "kernel"',
+     "the odrive profile has none"),
 ])
 def test_config_check_refuses_kernel_sync_where_it_cannot_work(tmp_path, preset, bus, message):
     from gateway.resources import preset_path
@@ -76,3 +89,14 @@ def test_config_check_refuses_kernel_sync_where_it_cannot_work(tmp_path, preset,
     path.write_text(f'base = "{base}"\n[bus]\n{bus}\n')
     r = CliRunner().invoke(main, ["config", "check", str(path)])
     assert r.exit_code == 2 and message in r.output, r.output
+
+
+def test_config_check_takes_kernel_sync_on_socketcan_for_native_and_cia402_drives(tmp_path):
+    from gateway.resources import preset_path
+    for preset in ("motion-base-3dof", "motion-base-3dof-cia402"):
+        base = tmp_path / f"{preset}.toml"
+        base.write_text(preset_path(preset).read_text())
+        path = tmp_path / "m.toml"
+        path.write_text(f'base = "{base}"\n[bus]\ninterface = "socketcan"\nchannel = "vcan0"\nsync = "kernel"\n')
+        r = CliRunner().invoke(main, ["config", "check", str(path)])
+        assert r.exit_code == 0, r.output

@@ -16,7 +16,7 @@ from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from gateway.config.schema import AxisConfig, AxisModelConfig, ControllerConfig, MachineConfig
 from gateway.protocol.model import TORQUE_PERMILLE
-from gateway.protocol.profiles import id_collisions, profile
+from gateway.protocol.profiles import PROFILES, id_collisions, profile
 from gateway.resources import preset_names, preset_path
 
 
@@ -192,10 +192,11 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if cfg.bus.interface != "socketcan":
             b.fail("bus.sync", f"\"kernel\" needs SocketCAN's broadcast manager (bus.interface = \"socketcan\"), "
                    f"got interface {cfg.bus.interface!r}")
-        others = sorted({ax.drive.profile for ax in cfg.axes.values()} - {"native"})
-        if others:
-            b.fail("bus.sync", f"\"kernel\" is offered for native drives (their SYNC carries a counter the kernel "
-                   f"cycles through); got the {', '.join(others)} profile")
+        unsynced = sorted({ax.drive.profile for ax in cfg.axes.values()
+                           if ax.drive.profile in PROFILES and not PROFILES[ax.drive.profile].synchronous})
+        if unsynced:
+            b.fail("bus.sync", f"\"kernel\" sends the SYNC the drives answer; the {', '.join(unsynced)} profile has "
+                   "none (its drives report at their own rate): expected \"gateway\"")
     nodes: dict[int, str] = {}
     for name, ax in cfg.axes.items():
         if ax.node in nodes:

@@ -31,7 +31,7 @@ class BusConfig:
     load_limit: float = q("1", "largest worst-case bus load the gateway accepts", default=0.7, gt=0.0, le=1.0)
     sync: Literal["gateway", "kernel"] = q(
         "", "who sends SYNC: the gateway's loop at each deadline, or SocketCAN's broadcast manager in the "
-        "kernel (socketcan, native drives), the gateway's cycle then following each SYNC it sees",
+        "kernel (socketcan; native or CiA 402 drives), the gateway's cycle then following each SYNC it sees",
         default="gateway")
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from gateway.protocol import DriveFeedback, DriveState, GatewayHeartbeat, LoadFeedback, Sync, TorqueCommand
+from gateway.protocol.native import SYNC_COUNTER_SPAN
 from gateway.protocol.cia402 import (
     SYNC_OVERFLOW, CanopenSync, Cia402Command, Cia402Motion, Cia402Status, MasterHeartbeat, NmtCommand, NmtControl,
 )
@@ -42,6 +43,10 @@ class NativeLink:
 
     def outgoing(self, msgs: list) -> list:
         return msgs
+
+    def sync_messages(self) -> list:
+        """The SYNCs this link sends, one a cycle, in the order they repeat (kernel_sync.py)."""
+        return [Sync(k) for k in range(SYNC_COUNTER_SPAN)]
 
 
 _DRIVE_STATE = {s402.Cia402State.OPERATION_ENABLED: DriveState.ENABLED, s402.Cia402State.FAULT: DriveState.FAULT,
@@ -92,7 +97,7 @@ class Cia402Link:
                     out.append(NmtControl(NmtCommand.START, 0))
                     self.started = True
                 self.sync = m.counter
-                out.append(CanopenSync(self.cycles % SYNC_OVERFLOW + 1))
+                out.append(self._canopen_sync(self.cycles))
                 self.cycles += 1
             elif isinstance(m, TorqueCommand):
                 state = self.states.get(m.node)
@@ -104,6 +109,14 @@ class Cia402Link:
             else:
                 out.append(m)
         return out
+
+    @staticmethod
+    def _canopen_sync(cycle: int) -> CanopenSync:
+        return CanopenSync(cycle % SYNC_OVERFLOW + 1)
+
+    def sync_messages(self) -> list:
+        """The SYNCs this link sends, one a cycle, in the order they repeat (counter 1..240)."""
+        return [self._canopen_sync(k) for k in range(SYNC_OVERFLOW)]
 
 
 @dataclass
@@ -175,6 +188,10 @@ class OdriveLink:
             return []
         if isinstance(msg, SetInputTorque):  # someone else's (or our echo): the master check
             return [TorqueCommand(msg.node, msg.torque, False, False, 0)]
+        return []
+
+    def sync_messages(self) -> list:
+        """None: CANSimple has no SYNC (each drive reports at its own rate)."""
         return []
 
     def outgoing(self, msgs: list) -> list:

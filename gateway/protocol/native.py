@@ -61,6 +61,9 @@ _NMT_CHOICES = ((0, "BootUp"), (4, "Stopped"), (5, "Operational"), (127, "PreOpe
 _ALIVE = "Increments by one (mod 256) with every frame of this message; a gap means lost frames."
 
 
+SYNC_COUNTER_SPAN = 256  # the SYNC's counter runs 0..255 (its 8 bits)
+
+
 @wire_message("SYNC", 0x080, 1, sender="GATEWAY", comment=(
     "SYNC from the gateway, once per control cycle. Every drive samples its encoders and answers "
     "with FEEDBACK (and LOAD_FEEDBACK)."))

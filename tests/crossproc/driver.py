@@ -35,10 +35,11 @@ UDP_PORT = 47310
 
 
 def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz: float | None = None,
-                 sync: str = "gateway") -> Path:
-    """The default machine on this transport. axes > 3 adds copies of the front axis (nodes 4..);
-    with more than 3 axes or a faster cycle than 500 Hz the load encoders are left out and the
-    bus budget raised to 0.9, or the frames would not fit a 1 Mbit/s bus (lashgate busload)."""
+                 sync: str = "gateway", profile: str = "native") -> Path:
+    """The default machine on this transport, its drives on `profile`. axes > 3 adds copies of
+    the front axis (nodes 4..); with more than 3 axes or a faster cycle than 500 Hz the load
+    encoders are left out and the bus budget raised to 0.9, or the frames would not fit a
+    1 Mbit/s bus (lashgate busload)."""
     text = (ROOT / "config" / "motion-base-3dof.toml").read_text()
     if axes > 3 or (cycle_hz or 500.0) > 500.0:
         text = text.replace("load_counts_per_rev = 131072", "load_counts_per_rev = 0").replace(
@@ -55,6 +56,8 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         "command_timeout = 0.05", "command_timeout = 0.25")
     text = text.replace('interface = "virtual"', f'interface = "{interface}"')
     text = text.replace('channel = "lashgate"', f'channel = "{CHANNELS[interface]}"')
+    if profile != "native":  # as the motion-base-3dof-cia402 preset does
+        text = text.replace("[axis_defaults.drive]\n", f'[axis_defaults.drive]\nprofile = "{profile}"\n', 1)
     if sync != "gateway":  # who sends SYNC ([bus] sync)
         text = text.replace("load_limit = 0.7", f'load_limit = 0.7\nsync = "{sync}"', 1)
     if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 10 kHz in real time
@@ -108,9 +111,9 @@ class Sender(threading.Thread):
 
 class Session:
     def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True, axes=3, cycle_hz=None,
-                 sync="gateway"):
+                 sync="gateway", profile="native"):
         self.work = work
-        self.cfg = write_config(work, interface, slow, axes, cycle_hz, sync)
+        self.cfg = write_config(work, interface, slow, axes, cycle_hz, sync, profile)
         self.sock = work / "lashgate.sock"
         self.log = work / "session.log" if log else None
         env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -350,6 +353,7 @@ def main() -> int:
     ap.add_argument("--interface", choices=sorted(CHANNELS), required=True)
     ap.add_argument("--netns", action="store_true", help="set up the private namespace's loopback first")
     ap.add_argument("--slow", action="store_true", help="200 Hz cycle, 2 kHz physics (the UML guest)")
+    ap.add_argument("--profile", choices=("native", "cia402"), default="native", help="the drives' profile")
     ap.add_argument("--timeout", type=float, default=20.0)
     ap.add_argument("--motion", type=float, default=3.0)
     ap.add_argument("--fault-at", type=float, default=4.0)
@@ -359,7 +363,7 @@ def main() -> int:
     args.work.mkdir(parents=True, exist_ok=True)
     emulate_args = ("--fault", f"rear_left@{args.fault_at}") if args.scenario == "faulty_drive" else ()
     s = Session(args.work, args.interface, args.slow, emulate_args,
-                sync="kernel" if args.scenario == "kernel_sync" else "gateway")
+                sync="kernel" if args.scenario == "kernel_sync" else "gateway", profile=args.profile)
     try:
         doc = SCENARIOS[args.scenario](s, args)
     finally:
