@@ -1,6 +1,6 @@
 """Lock-step speed: simulated seconds per wall second per axis, and the codec's cost per frame.
 
-    python benchmarks/lockstep_speed.py [--seconds 5]
+    python benchmarks/lockstep_speed.py [--seconds 3] [--runs 3]
 
 Prints figures and ratios only; nothing here asserts a time (the machine is shared and noisy).
 The goal for the bench is >= 50 simulated s per wall s per axis.
@@ -9,6 +9,7 @@ The goal for the bench is >= 50 simulated s per wall s per axis.
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import can
@@ -21,11 +22,16 @@ from gateway.fieldbus.codec import codec_for
 from gateway.resources import dbc_path
 
 
-def lockstep(preset: str, seconds: float) -> None:
+def lockstep(preset: str, seconds: float, runs: int = 3) -> None:
+    """The best of `runs` runs, after a short one that compiles (or loads) the physics kernel: the
+    first run of a process otherwise counts numba's compilation as simulation."""
     cfg = load_preset(preset)
-    t0 = time.perf_counter()
-    simulate(cfg, seconds)
-    wall = time.perf_counter() - t0
+    simulate(cfg, 0.1)
+    wall = math.inf
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        simulate(cfg, seconds)
+        wall = min(wall, time.perf_counter() - t0)
     axes = len(cfg.axes)
     print(f"{preset:18s} {axes} axes, {cfg.cycle_hz:g} Hz cycle, {cfg.physics_hz:g} Hz physics: "
           f"{seconds:g} s simulated in {wall:.2f} s wall = {seconds / wall:.2f} x real time, "
@@ -57,8 +63,9 @@ def codec(n: int = 20000) -> None:
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per machine")
+    ap.add_argument("--seconds", type=float, default=3.0, help="simulated seconds per run")
+    ap.add_argument("--runs", type=int, default=3, help="runs per machine (the best is printed)")
     args = ap.parse_args()
     for preset in ("motion-base-3dof", "tue-dct-2006"):
-        lockstep(preset, args.seconds)
+        lockstep(preset, args.seconds, args.runs)
     codec()
