@@ -233,6 +233,53 @@ def test_the_gateways_own_echo_is_not_another_master():
     assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
 
 
+class LateEcho(Echo):
+    """A transport that loops frames back `delay` s late (a busy host's udp_multicast)."""
+
+    def __init__(self, owner_frames, delay):
+        super().__init__(owner_frames)
+        self.delay, self.held = delay, []
+
+    def on_frame(self, frame, t):
+        self.held += [(t, f) for f in super().on_frame(frame, t)]
+        return []
+
+    def on_tick(self, t):
+        due = [f for sent, f in self.held if t - sent >= self.delay]
+        self.held = [(sent, f) for sent, f in self.held if t - sent < self.delay]
+        return due
+
+
+def test_an_echo_cycles_late_of_frames_that_repeat_exactly_is_not_another_master():
+    """CiA 402's RPDO1 has no counter: a drive held disabled gets the same frame every cycle, and
+    an echo three cycles late brings back several copies sent before the first came back."""
+    cfg = load_preset("motion-base-3dof-cia402")
+    m = Machine(cfg)
+    codec = m.gateway.codec
+    ids = {codec.frame_id("RPDO1", a.node) for a in m.gateway.axes.values()}
+    m.runner.add(LateEcho(ids, 3.0 / cfg.cycle_hz), 0.0005)
+    m.run(0.5)  # disabled: the same RPDO1 (shutdown, zero torque) to every drive, every cycle
+    m.gateway.enable(0.5)
+    m.run(1.5)
+    assert m.gateway.foreign_master_frames == 0, m.gateway.last_foreign_master
+    assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
+
+
+def test_own_frames_takes_back_each_copy_once_and_forgets_after_the_window():
+    from gateway.protocol.echo import OwnFrames
+
+    def frame(data):
+        return can.Message(arbitration_id=0x201, data=data, is_extended_id=False)
+
+    own = OwnFrames(frozenset({0x201}), window=4)
+    own.remember([frame(b"\x06\x00"), frame(b"\x06\x00")])
+    assert own.is_echo(frame(b"\x06\x00")) and own.is_echo(frame(b"\x06\x00"))
+    assert not own.is_echo(frame(b"\x06\x00"))  # a third copy was never sent: another master's
+    own.remember([frame(b"\x07\x00")] + [frame(bytes([k])) for k in range(4)])
+    assert not own.is_echo(frame(b"\x07\x00"))  # four frames went out after it: forgotten
+    assert own.is_echo(frame(bytes([3])))
+
+
 def test_two_drives_on_one_node_fault_it_as_a_duplicate_and_stop_its_values():
     from emulator.core import EmulatorCore
 

@@ -1,11 +1,16 @@
 """Our own frames, remembered for a while, so that a transport's echo of them (udp_multicast
 loops every frame back to its sender) is not taken for another node's. Sans-I/O.
 
-Frames are known by ID and payload. The frames a master sends carry a counter (SYNC's, the
-COMMAND's alive counter), so within a window shorter than the counters' period each is unique.
+Frames are known by ID and payload. Some repeat exactly (a CiA 402 RPDO has no counter: a drive
+held disabled gets the same controlword and zero torque every cycle), and a transport that is
+late by a cycle echoes two copies after both went out: each copy sent is remembered, and each
+echo takes back the oldest copy of its frame. A copy is forgotten once `window` frames have
+been sent after it.
 """
 
 from __future__ import annotations
+
+from collections import deque
 
 import can
 
@@ -14,22 +19,35 @@ class OwnFrames:
     def __init__(self, ids: frozenset[int], window: int):
         self.ids = ids  # the IDs remembered (others pass untouched)
         self.window = window  # how many frames are remembered, the oldest forgotten first
-        self._sent: dict[tuple[int, bytes], None] = {}  # in the order sent
+        self._sent = 0  # frames remembered so far: the last one's number
+        self._order: deque[tuple[int, tuple[int, bytes]]] = deque()  # (number, frame) in the order sent
+        self._pending: dict[tuple[int, bytes], deque[int]] = {}  # frame -> numbers of its copies not yet echoed
 
     def remember(self, frames: list[can.Message]) -> list[can.Message]:
         """Note the frames going out; returns them."""
-        sent = self._sent
+        order, pending = self._order, self._pending
         for f in frames:
             if f.arbitration_id in self.ids:
-                sent[(f.arbitration_id, bytes(f.data))] = None
-        while len(sent) > self.window:
-            del sent[next(iter(sent))]
+                self._sent += 1
+                key = (f.arbitration_id, bytes(f.data))
+                order.append((self._sent, key))
+                pending.setdefault(key, deque()).append(self._sent)
+        while order and order[0][0] <= self._sent - self.window:
+            number, key = order.popleft()
+            copies = pending.get(key)
+            if copies and copies[0] == number:  # not echoed yet: forgotten
+                copies.popleft()
+                if not copies:
+                    del pending[key]
         return frames
 
     def is_echo(self, frame: can.Message) -> bool:
-        """True (once) for a frame we sent and have not yet seen come back."""
+        """True for a frame we sent and whose every copy has not yet come back (it takes one back)."""
         key = (frame.arbitration_id, bytes(frame.data))
-        if key not in self._sent:
+        copies = self._pending.get(key)
+        if not copies:
             return False
-        del self._sent[key]
+        copies.popleft()
+        if not copies:
+            del self._pending[key]
         return True
