@@ -132,3 +132,34 @@ def test_run_configures_the_drives_before_enabling_and_refuses_one_that_cannot(t
                                  "-d", "0.5"])
     assert r.exit_code == 1 and "0x6502" in r.output and "--no-drive-check" in r.output, r.output
     assert "Traceback" not in r.output
+
+
+def test_run_waits_for_drives_that_are_still_booting_and_names_one_that_never_answers(tmp_path):
+    """Drives powered up with the gateway answer a while after it starts: run waits up to
+    --drive-wait for each, then configures and runs; a drive that never answers is exit 1 naming it."""
+    from gateway.cli import main as cli
+
+    channel = "lashgate-drives-booting"
+    path = machine(tmp_path, channel=channel)
+    emulator = EmulatorCore(load_config(path))
+    bus = can.Bus(interface="virtual", channel=channel)
+    stop = threading.Event()
+    runner = RealTimeRunner(emulator, bus, 0.002)
+    booting = threading.Timer(1.5, lambda: runner.run(stop=stop))  # the drives come up 1.5 s late
+    booting.daemon = True
+    booting.start()
+    try:
+        r = CliRunner().invoke(cli, ["run", "-c", str(path), "--no-emulator", "-d", "0.3", "--drive-wait", "20"])
+    finally:
+        stop.set()
+        booting.cancel()
+        booting.join(5.0)
+        bus.shutdown()
+    assert r.exit_code == 0, r.output
+    assert r.output.count("CST confirmed") == 3, r.output
+    nobody = tmp_path / "nobody"
+    nobody.mkdir()
+    r = CliRunner().invoke(cli, ["run", "-c", str(machine(nobody, channel="lashgate-drives-none")), "--no-emulator",
+                                 "-d", "0.3", "--drive-wait", "2"])
+    assert r.exit_code == 1 and "axis front (node 1)" in r.output and "within 2 s" in r.output, r.output
+    assert "Traceback" not in r.output

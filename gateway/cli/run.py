@@ -52,7 +52,7 @@ class _Progress:
             click.echo("", err=True)
 
 
-def _commission_drives(cfg, with_emulator: bool, quiet: bool) -> None:
+def _commission_drives(cfg, with_emulator: bool, quiet: bool, wait: float) -> None:
     import logging
 
     from gateway.commissioning.checks import CommissioningError
@@ -60,7 +60,7 @@ def _commission_drives(cfg, with_emulator: bool, quiet: bool) -> None:
 
     logging.getLogger("canopen").setLevel(logging.ERROR)
     try:
-        done = preflight(cfg, with_emulator)
+        done = preflight(cfg, with_emulator, wait=wait)
     except CommissioningError as exc:
         fail_runtime(f"{exc} (lashgate drives check tells more; --no-drive-check skips this step)")
     if not quiet:
@@ -103,10 +103,13 @@ def _check_bus_budget(cfg) -> None:
 @click.option("--drive-check/--no-drive-check", default=True, show_default=True,
               help="CiA 402 drives: check and configure each over SDO, then NMT start, before enabling "
                    "(as lashgate drives check and configure do).")
+@click.option("--drive-wait", type=click.FloatRange(min=0.0), default=10.0, show_default=True, metavar="SECONDS",
+              help="With the drive check: how long a drive may take to answer at start (drives powered up "
+                   "with the gateway may still be booting); then exit 1 naming it.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")
 def run(config: str | None, duration: float | None, input_port: int | None, status_socket: str | None,
         metrics_port: int | None, log_max_bytes: int, log_path: Path | None, emulator: bool | None, reset_faults: bool,
-        drive_check: bool, as_json: bool) -> None:
+        drive_check: bool, drive_wait: float, as_json: bool) -> None:
     """Run the gateway in real time: enable every axis, follow the built-in motion cue, and
     print a per-axis summary (tracking error, peak torque, frames, late cycles).
 
@@ -127,7 +130,7 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
         cfg = dataclasses.replace(cfg, metrics=dataclasses.replace(cfg.metrics, port=metrics_port))
     with_emulator = cfg.bus.interface == "virtual" if emulator is None else emulator
     if drive_check:
-        _commission_drives(cfg, with_emulator, quiet=as_json)
+        _commission_drives(cfg, with_emulator, quiet=as_json, wait=drive_wait)
     if cfg.input.port or cfg.input.source == "can":
         from gateway.cli.service import run_service
 

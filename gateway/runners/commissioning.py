@@ -57,6 +57,26 @@ class Commissioner:
                                      f"{self.timeout:g} s (is the drive on the bus with node ID {node.id}?)") from None
 
     # ---------------------------------------------------------------- the jobs
+    def wait_for(self, name: str, wait: float, clock=time.monotonic, sleep=time.sleep) -> float:
+        """Until the drive answers an SDO read of its device type (0x1000): a drive powered up with
+        the gateway may still be booting. Returns how long it took; raises CommissioningError, as
+        a read does, when it has not answered within `wait` s (0: one read)."""
+        start = clock()
+        while True:
+            try:
+                self._variable(name, 0x1000, 0).raw
+                return clock() - start
+            except SdoCommunicationError:
+                if clock() - start + self.timeout > wait:
+                    break
+                sleep(min(0.2, self.timeout))
+            except (KeyError, SdoAbortedError):
+                return clock() - start  # it answers (a refusal is for check to tell in words)
+        node = self.nodes[name]
+        raise CommissioningError(f"axis {name} (node {node.id}): no answer to an SDO read 0x1000.0 within "
+                                 f"{max(wait, self.timeout):g} s (is the drive powered and on the bus with node ID "
+                                 f"{node.id}?)")
+
     def scan(self, listen: float = 0.3) -> dict[int, str | None]:
         """Every node that answers on the bus, with the configured axis it is (None: not configured)."""
         self.network.scanner.reset()
@@ -132,16 +152,21 @@ def commissioning(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0)
             network.disconnect()
 
 
-def preflight(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0) -> list[str]:
-    """Before a session on CiA 402 drives: every drive answers and can do what its axis needs, and
-    gets lashgate's mapping, cycle, CST, heartbeats and stop reactions, then NMT start, as
-    `lashgate drives configure` does. Raises CommissioningError naming the axis and the object
-    at the first drive that cannot; returns a line per drive of what was done."""
+def preflight(cfg: MachineConfig, with_emulator: bool, timeout: float = 1.0, wait: float = 0.0) -> list[str]:
+    """Before a session on CiA 402 drives: every drive answers (within `wait` s: it may still be
+    booting) and can do what its axis needs, and gets lashgate's mapping, cycle, CST, heartbeats
+    and stop reactions, then NMT start, as `lashgate drives configure` does. Raises
+    CommissioningError naming the axis and the object at the first drive that cannot; returns a
+    line per drive of what was done."""
     if not any(ax.drive.profile == "cia402" for ax in cfg.axes.values()):
         return []
     done = []
     with commissioning(cfg, with_emulator, timeout) as c:
-        reports = {name: c.check(name) for name, ax in cfg.axes.items() if ax.drive.profile == "cia402"}
+        names = [name for name, ax in cfg.axes.items() if ax.drive.profile == "cia402"]
+        deadline = time.monotonic() + wait
+        for name in names:
+            c.wait_for(name, max(0.0, deadline - time.monotonic()))
+        reports = {name: c.check(name) for name in names}
         problems = [f"axis {name} (node {r.node}): {p}" for name, r in reports.items() for p in r.problems]
         if problems:
             raise CommissioningError("the drives cannot run this configuration: " + "; ".join(problems))
