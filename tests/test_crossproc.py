@@ -221,9 +221,9 @@ def test_with_kernel_sync_the_broadcast_manager_paces_the_machine_and_dies_with_
     assert all(a["state"] == "enabled" and a["fault"] is None for a in running["axes"].values()), running["axes"]
 
 
-def _lane_loop_holds(cfg_path: Path, latency: float, seconds: float = 5.0) -> dict:
-    """The lane's machine in lock-step on a link of `latency` (+ half of it in jitter), following
-    its cue: each axis' state and fault reason at the end."""
+def _lane_loop_holds(cfg_path: Path, latency: float, seed: int, seconds: float = 10.0) -> dict:
+    """The lane's machine in lock-step on a link of `latency` (+ half of it in jitter, drawn from
+    `seed`), following its cue: each axis' state and fault reason at the end."""
     from emulator.core import EmulatorCore
     from gateway.config import load_config
     from gateway.core import GatewayCore
@@ -232,7 +232,7 @@ def _lane_loop_holds(cfg_path: Path, latency: float, seconds: float = 5.0) -> di
 
     cfg = load_config(cfg_path)
     gateway, emulator = GatewayCore(cfg, MotionCue(cfg)), EmulatorCore(cfg)
-    ls = LockStep(LinkModel(latency=latency, jitter=latency / 2, seed=1))
+    ls = LockStep(LinkModel(latency=latency, jitter=latency / 2, seed=seed))
     ls.add(emulator, emulator.tick_period)
     ls.add(gateway, 1 / cfg.cycle_hz)
     ls.run_until(0.1)
@@ -241,21 +241,22 @@ def _lane_loop_holds(cfg_path: Path, latency: float, seconds: float = 5.0) -> di
     return {name: (a.state.name, a.fault_reason) for name, a in gateway.axes.items()}
 
 
-def test_the_slow_lanes_loop_holds_10_ms_of_loop_delay(tmp_path):
-    """The guest answers SYNCs 3 to 12 ms late on a busy host: the lane's softer loop stays enabled
-    with 10 ms (+5 ms jitter) on the link, where the default machine's loop is lost."""
+def test_the_slow_lanes_loop_holds_15_ms_of_loop_delay(tmp_path):
+    """The guest answers SYNCs 3 to 12 ms late on a busy host: the lane's 5 rad/s loop stays
+    enabled for 10 s with 15 ms (+7.5 ms jitter) on the link, on three jitter draws, where the
+    default machine's 20 rad/s loop is lost."""
     sys.path.insert(0, str(DRIVER.parent))
-    from driver import write_config
+    from driver import DEFAULT_GAINS, SLOW_LOOP, loop_gains, write_config
 
     path = write_config(tmp_path, "socketcan", slow=True)
     text = path.read_text().replace('interface = "socketcan"', 'interface = "virtual"')
     path.write_text(text)
-    held = _lane_loop_holds(path, 0.010)
-    assert all(state == "ENABLED" for state, _ in held.values()), held
-    default = tmp_path / "default.toml"  # the same machine with the default 20 rad/s loop
-    default.write_text(text.replace(f"kp = {56.6 * 100:.1f}", "kp = 22640.0").replace(
-        f"kd = {2 * 0.8 * 10 * 56.6:.1f}", "kd = 1811.0").replace(f"ki = {56.6 * 100 / 0.5:.1f}", "ki = 90560.0"))
-    lost = _lane_loop_holds(default, 0.010)
+    for seed in (1, 2, 3):
+        held = _lane_loop_holds(path, 0.015, seed)
+        assert all(state == "ENABLED" for state, _ in held.values()), (seed, held)
+    default = tmp_path / "default.toml"  # the same machine with the default loop
+    default.write_text(text.replace(loop_gains(*SLOW_LOOP), DEFAULT_GAINS))
+    lost = _lane_loop_holds(default, 0.015, 1)
     assert any(state == "FAULT" for state, _ in lost.values()), lost
 
 

@@ -70,15 +70,25 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         text = text.replace("max_position_error = 0.05", "max_position_error = 0.05\nmax_encoder_disagreement = 1.0")
         # and its answers come 3 to 12 ms after the SYNC when the host is busy: the default 20 rad/s
         # loop (kp = J·ω², kd = 2·0.8·ω·J, ki = kp / 0.25 s on J = 56.6 kg·m²) loses the two-mass
-        # resonance past about 6 ms of loop delay, a 10 rad/s loop (ki = kp / 0.5 s) keeps it past
-        # 10 ms (lock-step with that link delay: test_the_slow_lanes_loop_holds_10_ms_of_loop_delay)
-        j, w = 56.6, 10.0
-        text = text.replace("kp = 22640.0", f"kp = {j * w * w:.1f}").replace(
-            "kd = 1811.0", f"kd = {2 * 0.8 * w * j:.1f}").replace("ki = 90560.0", f"ki = {j * w * w / 0.5:.1f}")
+        # resonance past about 6 ms of loop delay, and a 10 rad/s one is lost at 10 ms on some runs;
+        # the lane's 5 rad/s loop (ki = kp / 1 s) keeps it at 15 ms (+7.5 ms jitter) on every run
+        # tried (lock-step: test_the_slow_lanes_loop_holds_15_ms_of_loop_delay)
+        text = text.replace(DEFAULT_GAINS, loop_gains(*SLOW_LOOP))
     text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n'
     path = work / "machine.toml"
     path.write_text(text)
     return path
+
+
+DEFAULT_GAINS = "kp = 22640.0\nki = 90560.0\nkd = 1811.0"  # the default machine's loops: 20 rad/s, 0.25 s
+SLOW_LOOP = (5.0, 1.0)  # the UML lane's: bandwidth rad/s, integral time s
+
+
+def loop_gains(bandwidth: float, integral_time: float, inertia: float = 56.6) -> str:
+    """The default machine's loop gains, as its file writes them, for a bandwidth ω and an
+    integral time: kp = J·ω², ki = kp / integral time, kd = 2·0.8·ω·J."""
+    kp = inertia * bandwidth ** 2
+    return f"kp = {kp:.1f}\nki = {kp / integral_time:.1f}\nkd = {2 * 0.8 * bandwidth * inertia:.1f}"
 
 
 class Sender(threading.Thread):
@@ -138,6 +148,9 @@ class Session:
             return None
 
     def command(self, cmd: str) -> dict:
+        if self.gateway.poll() is not None:  # say why, not just that its socket is gone
+            _, err = self.gateway.communicate()
+            raise RuntimeError(f"the gateway exited {self.gateway.returncode} before `{cmd}`: {err[-3000:]}")
         reply = request(self.sock, cmd)
         self.note(f"{cmd}: {reply.get('ok')} {reply.get('state', '')} {reply.get('error', '')}")
         return reply
