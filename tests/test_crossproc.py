@@ -178,10 +178,15 @@ def test_loss_of_the_motion_input_parks_the_machine(tmp_path, transport):
     assert d["parking"] is not None and "silent" in d["parking"]["reason"]
     parked = d["parked_after_loss"]
     assert parked is not None
-    for a in parked["axes"].values():
+    from gateway.config import load_config
+    cfg = load_config(tmp_path / "input_loss" / "machine.toml")
+    for name, a in parked["axes"].items():
         # an axis' reference is the one it followed last cycle: a status read in the cycle the
-        # machine became parked shows the ramp's last step before the park position (here 0.6 µrad)
-        assert abs(a["reference"]) < 1e-5 and abs(a["load_position"]) < 0.01
+        # machine became parked shows the ramp's last step before the park position (0.6 µrad at
+        # 500 Hz, 15 µrad at the guest's 200 Hz), never more than one cycle's travel at park speed
+        motion = cfg.axes[name].motion
+        assert abs(a["reference"] - motion.park_position) <= motion.park_speed / cfg.cycle_hz
+        assert abs(a["load_position"]) < 0.01
     assert d["gateway"]["returncode"] == 0
 
 
