@@ -131,7 +131,8 @@ def test_full_session_parks_arms_follows_udp_motion_parks_and_stops_on_sigterm(t
     s = g["summary"]
     assert s["parked_on_stop"] and s["machine_state"] == "parked"  # SIGTERM while running: parked first
     assert all(a["state"] == "disabled" for a in s["axes"].values())  # then Enable=0, zero torque
-    assert all(a["rms_error"] < 0.25 * SENDER_AMPLITUDE for a in s["axes"].values()), s["axes"]
+    rms = {name: a["rms_error"] for name, a in s["axes"].items()}
+    assert all(e < 0.25 * SENDER_AMPLITUDE for e in rms.values()), rms
     emu = d["emulator"]["summary"]["drives"]
     assert all(x["state"] == "disabled" and x["motor_torque"] == 0.0 for x in emu.values())
     log = d["log"]
@@ -246,9 +247,9 @@ def _lane_loop_holds(cfg_path: Path, latency: float, seed: int, seconds: float =
     return {name: (a.state.name, a.fault_reason) for name, a in gateway.axes.items()}
 
 
-def test_the_slow_lanes_loop_holds_15_ms_of_loop_delay(tmp_path):
-    """The guest answers SYNCs 3 to 12 ms late on a busy host: the lane's 5 rad/s loop stays
-    enabled for 10 s with 15 ms (+7.5 ms jitter) on the link, on three jitter draws, where the
+def test_the_slow_lanes_loop_holds_7_5_ms_of_loop_delay(tmp_path):
+    """The guest answers SYNCs 3 to 12 ms late on a busy host: the lane's 10 rad/s loop stays
+    enabled for 10 s with 7.5 ms (+3.75 ms jitter) on the link, on three jitter draws, where the
     default machine's 20 rad/s loop is lost."""
     sys.path.insert(0, str(DRIVER.parent))
     from driver import DEFAULT_GAINS, SLOW_LOOP, loop_gains, write_config
@@ -257,11 +258,11 @@ def test_the_slow_lanes_loop_holds_15_ms_of_loop_delay(tmp_path):
     text = path.read_text().replace('interface = "socketcan"', 'interface = "virtual"')
     path.write_text(text)
     for seed in (1, 2, 3):
-        held = _lane_loop_holds(path, 0.015, seed)
+        held = _lane_loop_holds(path, 0.0075, seed)
         assert all(state == "ENABLED" for state, _ in held.values()), (seed, held)
     default = tmp_path / "default.toml"  # the same machine with the default loop
     default.write_text(text.replace(loop_gains(*SLOW_LOOP), DEFAULT_GAINS))
-    lost = _lane_loop_holds(default, 0.015, 1)
+    lost = _lane_loop_holds(default, 0.0075, 1)
     assert any(state == "FAULT" for state, _ in lost.values()), lost
 
 

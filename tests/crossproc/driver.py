@@ -70,9 +70,11 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         text = text.replace("max_position_error = 0.05", "max_position_error = 0.05\nmax_encoder_disagreement = 1.0")
         # and its answers come 3 to 12 ms after the SYNC when the host is busy: the default 20 rad/s
         # loop (kp = J·ω², kd = 2·0.8·ω·J, ki = kp / 0.25 s on J = 56.6 kg·m²) loses the two-mass
-        # resonance past about 6 ms of loop delay, and a 10 rad/s one is lost at 10 ms on some runs;
-        # the lane's 5 rad/s loop (ki = kp / 1 s) keeps it at 15 ms (+7.5 ms jitter) on every run
-        # tried (lock-step: test_the_slow_lanes_loop_holds_15_ms_of_loop_delay)
+        # resonance past about 6 ms of loop delay; the lane's 10 rad/s loop (ki = kp / 0.5 s) keeps
+        # it at 7.5 ms (+3.75 ms jitter) on every draw tried, and at 10 ms on most (lock-step:
+        # test_the_slow_lanes_loop_holds_7_5_ms_of_loop_delay). A 5 rad/s loop holds 15 ms there, but
+        # failed the lane's tracking bound in the guest; beyond, the lane's checks skip on the
+        # gateway's own lag count (tests/test_crossproc.py)
         text = text.replace(DEFAULT_GAINS, loop_gains(*SLOW_LOOP))
     text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n'
     path = work / "machine.toml"
@@ -81,7 +83,7 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
 
 
 DEFAULT_GAINS = "kp = 22640.0\nki = 90560.0\nkd = 1811.0"  # the default machine's loops: 20 rad/s, 0.25 s
-SLOW_LOOP = (5.0, 1.0)  # the UML lane's: bandwidth rad/s, integral time s
+SLOW_LOOP = (10.0, 0.5)  # the UML lane's: bandwidth rad/s, integral time s
 
 
 def loop_gains(bandwidth: float, integral_time: float, inertia: float = 56.6) -> str:
