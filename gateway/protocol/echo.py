@@ -42,7 +42,7 @@ class OwnFrames:
         return frames
 
     def is_echo(self, frame: can.Message) -> bool:
-        """True for a frame we sent and whose every copy has not yet come back (it takes one back)."""
+        """True for a frame we sent of which a copy has not come back yet (it takes that copy back)."""
         key = (frame.arbitration_id, bytes(frame.data))
         copies = self._pending.get(key)
         if not copies:
