@@ -57,21 +57,21 @@ class Commissioner:
                                      f"{self.timeout:g} s (is the drive on the bus with node ID {node.id}?)") from None
 
     # ---------------------------------------------------------------- the jobs
-    def wait_for(self, name: str, wait: float, clock=time.monotonic, sleep=time.sleep) -> float:
+    def wait_for(self, name: str, wait: float) -> None:
         """Until the drive answers an SDO read of its device type (0x1000): a drive powered up with
-        the gateway may still be booting. Returns how long it took; raises CommissioningError, as
-        a read does, when it has not answered within `wait` s (0: one read)."""
-        start = clock()
+        the gateway may still be booting. Raises CommissioningError, as a read does, when it has
+        not answered within `wait` s (0: one read)."""
+        start = time.monotonic()
         while True:
             try:
                 self._variable(name, 0x1000, 0).raw
-                return clock() - start
-            except SdoCommunicationError:
-                if clock() - start + self.timeout > wait:
-                    break
-                sleep(min(0.2, self.timeout))
+                return
             except (KeyError, SdoAbortedError):
-                return clock() - start  # it answers (a refusal is for check to tell in words)
+                return  # it answers (a refusal is for check to tell in words)
+            except SdoCommunicationError:
+                if time.monotonic() - start + self.timeout > wait:
+                    break
+                time.sleep(min(0.2, self.timeout))
         node = self.nodes[name]
         raise CommissioningError(f"axis {name} (node {node.id}): no answer to an SDO read 0x1000.0 within "
                                  f"{max(wait, self.timeout):g} s (is the drive powered and on the bus with node ID "

@@ -4,7 +4,8 @@ The kernel sends the cycle's SYNC on its own high-resolution timer, so a gateway
 by its host no longer delays the SYNC, and with it every drive's sample. The kernel cycles
 through the SYNC frames the gateway would have sent (the link's sync_messages: native counter 0
 to 255, CANopen 1 to 240); the real-time runner ticks the gateway on each one it sees, in their
-order, and leaves the core's own SYNC out of what it sends. What the gateway then does each cycle (commands, watchdogs) is unchanged.
+order, and leaves the core's own SYNC out of what it sends. What the gateway then does each
+cycle (commands, watchdogs) is unchanged.
 
 - A SYNC that is not one of the next few of the sequence, or that was on the bus (its receive
   timestamp) within half a period of the last, is not the kernel's: it goes to the core, which
