@@ -320,6 +320,11 @@ class TorqueInverseConfig:
                            "torque and shock than it saves (0: never fades)", default=0.0, ge=0.0)
     fade_time: float = q("s", "how long a torque swing holds the compensation in, and the time constant of its "
                          "fading", default=1.0, gt=0.0, le=60.0)
+    max_torque_frequency: float = q("rad/s", "where the predicted torque's characteristic frequency (rms of its "
+                                    "rate over rms of its swing, averaged over fade_time) exceeds this, the "
+                                    "controller fades back to the plain loop (no play, twist or Coulomb "
+                                    "compensation), fully at 1.25 times it: the loop cannot place a crossing in "
+                                    "time for reversals that fast (0: never)", default=0.0, ge=0.0, le=1000.0)
     crossing_time: float = q("s", "the band widens so that a crossing at the present torque rate takes at "
                              "least this long (bounds the motor's acceleration across the gap)", default=0.0,
                              ge=0.0, le=1.0)

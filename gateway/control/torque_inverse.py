@@ -12,7 +12,11 @@ ahead (T̂s + anticipation·dT̂s/dt), shifted by `hysteresis` towards the flank
 (the gear stays on it until the torque is that far past zero). Where the predicted torque's
 swings stay weak (their envelope below `weak_torque`) the compensation fades out toward the plain
 loop: crossing the play for a reversal of a few N·m costs the motor's inertia more torque and
-shock than the floating load does. The band widens to |dT̂s/dt|·crossing_time/2 when the torque
+shock than the floating load does. Where the predicted torque reverses faster than the loop can place
+a crossing (its characteristic frequency above `max_torque_frequency`: broadband turbulence) the
+whole compensation, twist and Coulomb feed-forward included, fades out and the controller is the
+plain PID with the model's feed-forward; it also starts so after every reset, and fades in as the
+motion shows it is slow enough. The band widens to |dT̂s/dt|·crossing_time/2 when the torque
 changes fast, so a crossing never asks for more motor acceleration than that time allows; it
 is frozen while a crossing is under way. The offset zd − yd then passes a ramp limited in speed
 and acceleration, so no reference (a motion input's steps included) asks for an unbounded
@@ -43,6 +47,32 @@ def smooth_step(x: float) -> float:
     return 0.5 * x * (3.0 - x * x)
 
 
+def smooth_rise(u: float) -> float:
+    """0 at u ≤ 0, 1 at u ≥ 1, smooth_step between."""
+    return 0.5 * (smooth_step(2.0 * u - 1.0) + 1.0)
+
+
+class TorqueFrequency:
+    """The characteristic angular frequency of a signal: rms of its rate over rms of its swing about
+    its running mean, each an exponential average over `time` (a sine of ω gives ω; broadband
+    motion its power-weighted frequency). 0 until the signal has swung."""
+
+    def __init__(self, time: float):
+        self.time = time
+        self._mean: float | None = None
+        self._swing = 0.0  # mean square of (x − mean)
+        self._rate = 0.0  # mean square of dx/dt
+
+    def step(self, x: float, rate: float, dt: float) -> float:
+        k = min(1.0, dt / self.time)
+        if self._mean is None:
+            self._mean = x
+        self._mean += k * (x - self._mean)
+        self._swing += k * ((x - self._mean) ** 2 - self._swing)
+        self._rate += k * (rate * rate - self._rate)
+        return math.sqrt(self._rate / self._swing) if self._swing > 1e-12 else 0.0
+
+
 class TorqueInverse(CompensatedPosition):
     def __init__(self, cfg: TorqueInverseConfig, dt: float, has_load_encoder: bool):
         super().__init__(dataclasses.replace(cfg.loop, velocity_ff=0.0, acceleration_ff=0.0))
@@ -61,6 +91,8 @@ class TorqueInverse(CompensatedPosition):
         self._side = 0  # the flank last reached (+1, −1; 0: none yet): hysteresis holds it
         self._envelope: float | None = None  # peak |predicted torque|, decaying over fade_time
         self.authority = 1.0  # share of the play compensated (fades out where the torque's swings are weak)
+        self.frequency = TorqueFrequency(self.cfg.fade_time)
+        self.reach = 0.0  # share of the whole compensation (fades out where the torque reverses too fast)
 
     def _fade(self, ahead: float, dt: float) -> None:
         """The authority from how strong the predicted torque's swings are: its envelope (the peak of
@@ -70,8 +102,20 @@ class TorqueInverse(CompensatedPosition):
         k = min(1.0, dt / c.fade_time)
         env = self._envelope = abs(ahead) if self._envelope is None else max(abs(ahead), self._envelope * (1.0 - k))
         u = (env - 0.5 * c.weak_torque) / (0.5 * c.weak_torque)
-        target = 0.5 * (smooth_step(2.0 * u - 1.0) + 1.0)
-        self.authority += k * (target - self.authority)
+        self.authority += k * (smooth_rise(u) - self.authority)
+
+    def _reach(self, ts: float, rate: float, dt: float) -> float:
+        """Share of the whole compensation from how fast the predicted torque reverses: 1 while its
+        characteristic frequency stays at or below max_torque_frequency, 0 at 1.25 times it, a smooth
+        step between; it follows with fade_time, from 0 after a reset (the plain loop until the motion
+        shows it is slow enough). max_torque_frequency 0: always 1."""
+        c = self.cfg
+        if c.max_torque_frequency <= 0.0:
+            return 1.0
+        w = self.frequency.step(ts, rate, dt)
+        target = 1.0 - smooth_rise((w - c.max_torque_frequency) / (0.25 * c.max_torque_frequency))
+        self.reach += min(1.0, dt / c.fade_time) * (target - self.reach)
+        return self.reach
 
     def predicted_shaft_torque(self, ref: Reference) -> float:
         return load_torque(self.m, self.gravity, ref.position, ref.velocity, ref.acceleration)
@@ -82,6 +126,7 @@ class TorqueInverse(CompensatedPosition):
         rate = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
         self._last_ts = ts
         ahead = ts + c.anticipation * rate
+        reach = self._reach(ts, rate, dt)
         band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
         x = (ahead + self._side * c.hysteresis) / band
         self._band = band if abs(x) < 1.0 else None
@@ -93,7 +138,7 @@ class TorqueInverse(CompensatedPosition):
             self._fade(ahead, dt)
             s *= self.authority
         half = 0.5 * est.play
-        offset = est.centre + half * s + ts * est.compliance
+        offset = est.centre + reach * (half * s + ts * est.compliance)
         ramp = self.offset_ramp
         if not self._primed:
             ramp.reset(offset)
@@ -108,6 +153,7 @@ class TorqueInverse(CompensatedPosition):
             est.update(side, feedback, shaft, tracking, dt)
         else:
             est.update(0, feedback, shaft, 0.0, dt)  # crossing: the motor-side source watches it
+        coulomb = (reach - 1.0) * m.load_coulomb * math.tanh(reference.velocity / m.coulomb_speed)  # faded: none
         feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
-                       + m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed) + ts)
+                       + reach * m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed) + ts + coulomb)
         return motor, feedforward

@@ -1,0 +1,86 @@
+"""The torque inverse's fade on fast reversals: the predicted torque's characteristic frequency,
+and the plain loop it returns to where the torque reverses faster than the loop can cross the
+play (broadband turbulence), while a slow cue keeps its compensation."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from gateway.bench.motions import library, turbulence
+from gateway.config import load_preset
+from gateway.control import AxisFeedback
+from gateway.control.pid import PidPosition
+from gateway.mechanics.gravity import GravityTorque
+from gateway.control.torque_inverse import TorqueFrequency, TorqueInverse
+
+CFG = load_preset("motion-base-3dof")
+TI = CFG.controllers["torque_inverse"]
+DT = 1.0 / CFG.cycle_hz
+
+
+@pytest.mark.parametrize("w", [5.0, 8.0, 25.0])
+def test_the_characteristic_frequency_of_a_sine_is_its_own(w):
+    """(ω well above 1/time: the running mean follows slower sines, which read high.)"""
+    f = TorqueFrequency(1.0)
+    est = 0.0
+    for i in range(int(10.0 / DT)):
+        t = i * DT
+        est = f.step(5.0 + 30.0 * math.sin(w * t), 30.0 * w * math.cos(w * t), DT)
+    assert est == pytest.approx(w, rel=0.05)
+
+
+def _follow(controller, motion, seconds):
+    """Step the controller on a motion with the axis exactly on its reference (motor and load), so
+    its torque is its feed-forward and its loop's answer to its own offset (open loop: what the
+    integral took in stays)."""
+    out = []
+    for i in range(int(seconds / DT)):
+        r = motion(i * DT)
+        fb = AxisFeedback(motor_position=r.position, motor_velocity=r.velocity, load_position=r.position,
+                          last_torque=out[-1] if out else 0.0)
+        out.append(controller.step(r, fb, DT))
+    return out
+
+
+class _PlainLoop(PidPosition):
+    """The PID the faded inverse is: its loop with the model's inertia and viscous feed-forward,
+    and the model's weight (a steady torque, not the play's business)."""
+
+    def __init__(self):
+        m = TI.model
+        super().__init__(dataclasses.replace(TI.loop, velocity_ff=m.motor_viscous + m.load_viscous,
+                                             acceleration_ff=m.motor_inertia + m.load_inertia))
+        self.gravity = GravityTorque(TI.gravity)
+
+    def step(self, reference, feedback, dt):
+        return super().step(reference, feedback, dt) + self.gravity(reference.position)
+
+
+def test_on_broadband_turbulence_the_inverse_fades_to_the_plain_loop():
+    motion = turbulence(1, 1.3)
+    ti = TorqueInverse(TI, DT, has_load_encoder=True)
+    torque = _follow(ti, motion, 10.0)
+    plain = _follow(_PlainLoop(), motion, 10.0)
+    assert ti.reach < 0.02
+    late = slice(int(8.0 / DT), None)
+    extra = [a - b for a, b in zip(torque[late], plain[late])]
+    assert max(extra) - min(extra) < 1.0, (min(extra), max(extra))  # N·m, of a torque of tens: all that
+    # is left is the constant the integral took in while the compensation was fading out
+
+
+def test_a_slow_cue_keeps_its_compensation_and_a_reset_starts_from_the_plain_loop():
+    cue = library()[0]  # the default machine's cue: reversals at 1.3 Hz
+    ti = TorqueInverse(TI, DT, has_load_encoder=True)
+    _follow(ti, cue, 10.0)
+    assert ti.reach > 0.95
+    ti.reset(0.0)
+    assert ti.reach == 0.0
+
+
+def test_without_a_limit_the_compensation_never_fades_on_frequency():
+    ti = TorqueInverse(dataclasses.replace(TI, max_torque_frequency=0.0), DT, has_load_encoder=True)
+    _follow(ti, turbulence(1, 1.3), 4.0)
+    assert ti._reach(0.0, 1e6, DT) == 1.0
