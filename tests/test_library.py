@@ -104,3 +104,13 @@ def test_a_tune_is_repeatable_and_its_fragment_loads_onto_the_machine(tmp_path):
 def test_tune_refuses_what_it_cannot_tune_with_exit_2(args, words):
     r = CliRunner().invoke(main, ["tune", *args])
     assert r.exit_code == 2 and words in r.output and "Traceback" not in r.output, r.output
+
+
+def test_the_noise_yardstick_is_pid_with_every_gain_a_trifle_higher_and_nothing_else():
+    from gateway.bench.library import noise_yardstick
+
+    pid = CFG.controllers["pid"]
+    y = noise_yardstick(pid)
+    assert (y.kp, y.ki, y.kd) == pytest.approx((1.001 * pid.kp, 1.001 * pid.ki, 1.001 * pid.kd), rel=1e-12)
+    assert (y.velocity_ff, y.acceleration_ff, y.integral_limit) == (pid.velocity_ff, pid.acceleration_ff,
+                                                                   pid.integral_limit)

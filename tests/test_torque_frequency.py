@@ -84,3 +84,19 @@ def test_without_a_limit_the_compensation_never_fades_on_frequency():
     ti = TorqueInverse(dataclasses.replace(TI, max_torque_frequency=0.0), DT, has_load_encoder=True)
     _follow(ti, turbulence(1, 1.3), 4.0)
     assert ti._reach(0.0, 1e6, DT) == 1.0
+
+
+def test_the_library_reports_turbulence_above_the_default_limit_and_its_cues_below():
+    from gateway.bench.library import torque_frequency
+
+    limit = TI.max_torque_frequency
+    for seed in (0, 1):
+        motions = library(seed=seed)
+        for m in motions:
+            w = torque_frequency(m, TI, DT)
+            if m.family == "turbulence":
+                assert w > 1.25 * limit, (m.name, w)
+            elif m.family == "slow":
+                assert w < limit, (m.name, w)
+    assert torque_frequency(library()[0], TI, DT) < limit  # the bench cue
+    assert torque_frequency(motions[0], CFG.controllers["pid"], DT) is None

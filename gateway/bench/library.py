@@ -120,6 +120,38 @@ def run_library(cfg: MachineConfig, axis: str, controllers: dict[str, Controller
     return results
 
 
+def torque_frequency(motion: Motion, controller: ControllerConfig, dt: float, start: float = START) -> float | None:
+    """The characteristic frequency (rad/s) of the shaft torque a torque inverse predicts for the
+    motion, as it estimates it (TorqueFrequency over its fade_time, at the loop's period), averaged
+    over the scored part; None for a controller that predicts no torque."""
+    from gateway.control.torque_inverse import TorqueFrequency
+    from gateway.control.torque_observer import load_torque
+    from gateway.mechanics.gravity import GravityTorque
+
+    if getattr(controller, "type", None) != "torque_inverse":
+        return None
+    gravity, freq = GravityTorque(controller.gravity), TorqueFrequency(controller.fade_time)
+    last, seen = None, []
+    for i in range(int(motion.duration / dt)):
+        r = motion(i * dt)
+        ts = load_torque(controller.model, gravity, r.position, r.velocity, r.acceleration)
+        w = freq.step(ts, 0.0 if last is None else (ts - last) / dt, dt)
+        last = ts
+        if i * dt >= start:
+            seen.append(w)
+    return statistics.fmean(seen) if seen else None
+
+
+NOISE_LABEL = "pid_gains_+0.1%"
+
+
+def noise_yardstick(pid: ControllerConfig) -> ControllerConfig:
+    """PID with every gain 0.1 % higher: no better and no worse than PID, so its figures over PID's
+    show how far a figure moves for nothing (an impact in the gap that happens or not), the
+    noise floor against which 'worse than PID' is read."""
+    return dataclasses.replace(pid, kp=pid.kp * 1.001, ki=pid.ki * 1.001, kd=pid.kd * 1.001)
+
+
 def versus_pid(m: dict, pid: dict) -> dict:
     """A controller's figures over PID's on the same case: tracking, seat shock (the denominator at
     least the perception threshold: two shocks nobody feels are not told apart by their ratio)

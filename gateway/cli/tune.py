@@ -40,7 +40,7 @@ def _report_rows(summary: dict) -> list[list[str]]:
 def tune(config: str | None, axis: str | None, controller_name: str | None, budget: int, seed: int,
          workers: int | None, out_path: Path | None, report_path: Path | None, as_json: bool) -> None:
     """Search a compensator's parameters (the torque-scheduled inverse's band, hysteresis,
-    anticipation, crossing time and offset limits; LinuxCNC's ramp; the fuzzy inverse's band) on
+    anticipation, crossing time, offset limits and fades; LinuxCNC's ramp; the fuzzy inverse's band) on
     the emulator in lock-step, over the bench's motion library and plant-mismatch grid, on every
     core. The cost favours the typical case and punishes every case worse than PID (tracking or
     seat shock) and torque beyond PID's + 2 %. The search is seeded and repeatable.

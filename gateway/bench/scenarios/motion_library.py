@@ -4,12 +4,17 @@ washout, tiny motions near a reversal) on the nominal plant, and the plant-misma
 (inertias and stiffness ±30 %, play ×0.5 to ×2, friction ×0.3 and ×3, damping ×0.3 and ×3, the
 compensators' models left nominal) on a multisine and a turbulence. Each case reports tracking
 (rms over the twin's, and over PID's), seat shock (m/s², the load's acceleration beyond the
-twin's at the seat) over PID's and torque over PID's; then the median and the worst case.
+twin's at the seat) over PID's and torque over PID's; then the median and the worst case. PID
+with its gains 0.1 % higher runs beside them: how far its figures move from PID's is the noise
+floor of the comparison (whether an impact in the gap happens at all turns on such trifles). The
+column ω is the characteristic frequency of the shaft torque the torque inverse predicts (rad/s):
+above its max_torque_frequency it is the plain loop.
 """
 
 from __future__ import annotations
 
-from gateway.bench.library import against_pid, cases, goals, run_library, summary
+from gateway.bench.library import (NOISE_LABEL, against_pid, cases, goals, noise_yardstick, run_library, summary,
+                                   torque_frequency)
 from gateway.bench.metrics import PERCEPTION
 from gateway.bench.scenario import ScenarioRefused, scenario
 from gateway.bench.scenarios.ensica import AXIS, balanced_axis, with_sensor
@@ -40,6 +45,7 @@ def _run(progress) -> dict:
     cfg = balanced_axis() if given is None else only_axis(given, axis)
     case_list = cases(cfg.axes[axis].plant.shaft.backlash)
     compared = controllers(cfg)
+    compared[NOISE_LABEL] = noise_yardstick(compared["pid"])
     step = max(1, len(case_list) * len(compared) // 20)
 
     def told(done: int, total: int) -> None:
@@ -55,9 +61,12 @@ def _run(progress) -> dict:
         "runs": [{"controller": label, "plant": "backlash", "case": case, "metrics": m}
                  for case, row in results.items() for label, m in row.items()],
         "cases": {c.name: c.motion.summary + (f"; {c.plant.name}" if c.plant else "") for c in case_list},
+        "torque_frequency": ({c.name: torque_frequency(c.motion, compared["torque_inverse"], 1.0 / cfg.cycle_hz)
+                              for c in case_list} if "torque_inverse" in compared else {}),
         "against_pid": table,
         "summary": summary(table),
-        "goals": {label: goals(table, label) for label in next(iter(table.values())) if label != "pid"},
+        "goals": {label: goals(table, label) for label in next(iter(table.values()))
+                  if label not in ("pid", NOISE_LABEL)},
         "perception_threshold": PERCEPTION,
     }
 
@@ -100,16 +109,24 @@ def _text(result: dict) -> str:
 
     table = result["against_pid"]
     labels = list(next(iter(table.values())))
-    head = ["case"] + [f"{label}: rms/twin shock/PID torque/PID" for label in labels]
-    rows = [[case] + [f"{r['rms_error_ratio']:6.2f} {r['shock_over_pid']:5.2f} {r['torque_over_pid']:5.3f}"
-                      for r in row.values()] for case, row in table.items()]
+    freq = result.get("torque_frequency", {})
+    head = ["case", "ω of T̂s"] + [f"{label}: rms/twin shock/PID torque/PID" for label in labels]
+    rows = [[case, f"{freq[case]:5.1f}" if freq.get(case) is not None else ""]
+            + [f"{r['rms_error_ratio']:6.2f} {r['shock_over_pid']:5.2f} {r['torque_over_pid']:5.3f}"
+               for r in row.values()] for case, row in table.items()]
     for stat in ("median", "worst"):
-        rows.append([stat] + [" ".join(f"{result['summary'][label][f][stat]:{w}}" for f, w in
+        rows.append([stat, ""] + [" ".join(f"{result['summary'][label][f][stat]:{w}}" for f, w in
                                        (("rms_error_ratio", "6.2f"), ("shock_over_pid", "5.2f"),
                                         ("torque_over_pid", "5.3f"))) for label in labels])
     lines = [render(head, rows), ""]
     for label, g in result["goals"].items():
         lines.append(f"{label}: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in g.items()))
+    noise = result["summary"].get(NOISE_LABEL)
+    if noise:
+        lines.append(f"noise floor ({NOISE_LABEL}, PID with every gain 0.1 % higher, over PID): worst tracking "
+                     f"{noise['rms_over_pid']['worst']:.3f}, shock {noise['shock_over_pid']['worst']:.3f} "
+                     f"({noise['shock_over_pid']['worst_case']}), torque {noise['torque_over_pid']['worst']:.3f}: "
+                     "a figure within it of 1 is not told apart from PID's")
     return "\n".join(lines)
 
 
