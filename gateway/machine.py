@@ -26,6 +26,7 @@ from gateway.control import Reference
 from gateway.control.ramp import RampFollower
 from gateway.core import GatewayCore
 from gateway.motion.setpoint_input import SetpointInput
+from gateway.motion.smoothing import ReferenceSmoother
 
 
 class MachineState(str, Enum):
@@ -48,6 +49,7 @@ class Supervisor:
         self.input = setpoints
         self.motion = {n: a.motion for n, a in gateway_cfg.axes.items()}
         self.ramps = {n: RampFollower() for n in gateway_cfg.axes}
+        self.smoothers = {n: ReferenceSmoother(a.motion.reference_bandwidth) for n, a in gateway_cfg.axes.items()}
         self.state = MachineState.STARTING
         self.reason = "starting: waiting for every axis' feedback"
         self.stopped_from: tuple[MachineState, str] | None = None  # (state, reason) the stop found
@@ -60,7 +62,7 @@ class Supervisor:
 
     # ------------------------------------------------------------ ReferenceSource
     def reference(self, axis: str, t: float) -> Reference:
-        r = self.ramps[axis]
+        r = self.smoothers[axis]
         return Reference(r.position, r.velocity, r.acceleration)
 
     # ------------------------------------------------------------------ commands
@@ -119,7 +121,9 @@ class Supervisor:
         if self.state == MachineState.STARTING:
             if all(a.last_feedback_t is not None for a in axes.values()) and not faulted:
                 for n, a in axes.items():  # start the ramps where the cabin is
-                    self.ramps[n].reset(a.load_position if a.load_position is not None else a.motor_position)
+                    here = a.load_position if a.load_position is not None else a.motor_position
+                    self.ramps[n].reset(here)
+                    self.smoothers[n].reset(here)
                 gw.enable(t)
                 self._to(MachineState.PARKING, "parking from where the cabin stands", t)
             return
@@ -138,8 +142,11 @@ class Supervisor:
             elif self.state == MachineState.FAULT:  # quick stop: brake to standstill and hold
                 stop_at = ramp.position + ramp.velocity * abs(ramp.velocity) / (2.0 * m.max_acceleration)
                 ramp.step(stop_at if not ramp.at_rest else ramp.position, m.max_velocity, m.max_acceleration, dt)
+        for n, ramp in self.ramps.items():
+            self.smoothers[n].step(ramp.position, ramp.velocity, ramp.acceleration, dt)
         if self.state == MachineState.PARKING and all(
-                r.at_rest and r.position == self.motion[n].park_position for n, r in self.ramps.items()):
+                r.at_rest and r.position == self.motion[n].park_position and self.smoothers[n].at_rest
+                for n, r in self.ramps.items()):
             self._to(MachineState.PARKED, "parked", t)
 
     def _to(self, state: MachineState, reason: str, t: float) -> None:

@@ -321,7 +321,8 @@ class TorqueInverseConfig:
     fade_time: float = q("s", "how long a torque swing holds the compensation in, and the time constant of its "
                          "fading", default=1.0, gt=0.0, le=60.0)
     max_torque_frequency: float = q("rad/s", "where the predicted torque's characteristic frequency (rms of its "
-                                    "rate over rms of its swing, averaged over fade_time) exceeds this, the "
+                                    "rate over rms of its swing, averaged over fade_time, below a low-pass at "
+                                    "2.5 times this) exceeds this, the "
                                     "controller fades back to the plain loop (no play, twist or Coulomb "
                                     "compensation), fully at 1.25 times it: the loop cannot place a crossing in "
                                     "time for reversals that fast (0: never)", default=0.0, ge=0.0, le=1000.0)
@@ -411,6 +412,12 @@ class MotionConfig:
                                 default=3.0, gt=0.0)
     park_position: float = q("rad", "where the axis parks", default=0.0)
     park_speed: float = q("rad/s", "how fast it goes there", default=0.05, gt=0.0)
+    reference_bandwidth: float = q("rad/s", "after the limited ramp that follows the motion software's stream, "
+                                   "the reference passes a critically damped second-order low-pass of this "
+                                   "natural frequency: its acceleration (and every feed-forward of it) is smooth "
+                                   "instead of switching between ±max_acceleration every cycle on a stream of "
+                                   "steps; it lags 2/ω at constant speed (20 ms at 100 rad/s) and stays within "
+                                   "the limits. 0: the ramp's output as it is", default=100.0, ge=0.0, le=2000.0)
 
 
 @dataclass(frozen=True, kw_only=True)

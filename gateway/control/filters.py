@@ -1,8 +1,18 @@
-"""Discrete linear filters from continuous transfer functions, by Tustin (bilinear) at a fixed step."""
+"""Discrete linear filters from continuous transfer functions, by Tustin (bilinear) at a fixed step;
+and the exact step of a critically damped second-order system."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def critically_damped(x: float, v: float, w: float, dt: float) -> tuple[float, float]:
+    """(x, x') after dt of x'' = −ω²·x − 2ω·x', exactly: (x₀ + (x₀' + ωx₀)t)·e^(−ωt)."""
+    decay = math.exp(-w * dt)
+    c = v + w * x
+    return (x + c * dt) * decay, (v - w * c * dt) * decay
 
 
 def tustin(num, den, dt: float) -> tuple[np.ndarray, np.ndarray]:
