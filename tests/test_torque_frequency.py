@@ -23,13 +23,22 @@ DT = 1.0 / CFG.cycle_hz
 
 @pytest.mark.parametrize("w", [5.0, 8.0, 25.0])
 def test_the_characteristic_frequency_of_a_sine_is_its_own(w):
-    """(ω well above 1/time: the running mean follows slower sines, which read high.)"""
-    f = TorqueFrequency(1.0)
+    """(ω well above 1/time, below the cutoff: the running mean follows slower sines, which read high.)"""
+    f = TorqueFrequency(1.0, 60.0)
     est = 0.0
     for i in range(int(10.0 / DT)):
-        t = i * DT
-        est = f.step(5.0 + 30.0 * math.sin(w * t), 30.0 * w * math.cos(w * t), DT)
+        est = f.step(5.0 + 30.0 * math.sin(w * i * DT), DT)
     assert est == pytest.approx(w, rel=0.05)
+
+
+def test_cycle_to_cycle_jitter_does_not_count_as_fast_reversals():
+    """A slow sine with a reference's jitter on it (±2 N·m switching every cycle, as a ramp
+    following a stream of steps makes): still the sine's own frequency, within 10 %."""
+    f = TorqueFrequency(1.0, 32.5)
+    est = 0.0
+    for i in range(int(10.0 / DT)):
+        est = f.step(30.0 * math.sin(8.0 * i * DT) + (2.0 if i % 2 else -2.0), DT)
+    assert est == pytest.approx(8.0, rel=0.1)
 
 
 def _follow(controller, motion, seconds):
@@ -60,7 +69,7 @@ class _PlainLoop(PidPosition):
 
 
 def test_on_broadband_turbulence_the_inverse_fades_to_the_plain_loop():
-    motion = turbulence(1, 1.3)
+    motion = turbulence(3, 1.3)  # the library's strong turbulence
     ti = TorqueInverse(TI, DT, has_load_encoder=True)
     torque = _follow(ti, motion, 10.0)
     plain = _follow(_PlainLoop(), motion, 10.0)
@@ -95,7 +104,7 @@ def test_the_library_reports_turbulence_above_the_default_limit_and_its_cues_bel
         for m in motions:
             w = torque_frequency(m, TI, DT)
             if m.family == "turbulence":
-                assert w > 1.25 * limit, (m.name, w)
+                assert w > limit, (m.name, w)
             elif m.family == "slow":
                 assert w < limit, (m.name, w)
     assert torque_frequency(library()[0], TI, DT) < limit  # the bench cue

@@ -32,6 +32,7 @@ import math
 from gateway.config.schema import TorqueInverseConfig
 from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition
+from gateway.control.filters import critically_damped
 from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
@@ -47,6 +48,9 @@ def smooth_step(x: float) -> float:
     return 0.5 * x * (3.0 - x * x)
 
 
+FREQUENCY_CUTOFF = 2.5  # the frequency estimate's low-pass, in units of max_torque_frequency
+
+
 def smooth_rise(u: float) -> float:
     """0 at u ≤ 0, 1 at u ≥ 1, smooth_step between."""
     return 0.5 * (smooth_step(2.0 * u - 1.0) + 1.0)
@@ -54,22 +58,29 @@ def smooth_rise(u: float) -> float:
 
 class TorqueFrequency:
     """The characteristic angular frequency of a signal: rms of its rate over rms of its swing about
-    its running mean, each an exponential average over `time` (a sine of ω gives ω; broadband
-    motion its power-weighted frequency). 0 until the signal has swung."""
+    its running mean, each an exponential average over `time` (a sine of ω gives ω where ω is well
+    above 1/time and below `cutoff`). The signal first passes a critically damped second-order
+    low-pass at `cutoff` whose own state gives the rate: what a reference's cycle-to-cycle jitter
+    (a stream of steps, quantisation) adds lies far above it and is not counted. 0 until the
+    signal has swung."""
 
-    def __init__(self, time: float):
-        self.time = time
-        self._mean: float | None = None
-        self._swing = 0.0  # mean square of (x − mean)
-        self._rate = 0.0  # mean square of dx/dt
+    def __init__(self, time: float, cutoff: float):
+        self.time, self.cutoff = time, cutoff
+        self._y: float | None = None
+        self._dy = 0.0
+        self._mean = 0.0
+        self._swing = 0.0  # mean square of (y − mean)
+        self._rate = 0.0  # mean square of dy/dt
 
-    def step(self, x: float, rate: float, dt: float) -> float:
+    def step(self, x: float, dt: float) -> float:
+        if self._y is None:
+            self._y = self._mean = x
+        e, self._dy = critically_damped(self._y - x, self._dy, self.cutoff, dt)  # the low-pass, input held
+        self._y = x + e
         k = min(1.0, dt / self.time)
-        if self._mean is None:
-            self._mean = x
-        self._mean += k * (x - self._mean)
-        self._swing += k * ((x - self._mean) ** 2 - self._swing)
-        self._rate += k * (rate * rate - self._rate)
+        self._mean += k * (self._y - self._mean)
+        self._swing += k * ((self._y - self._mean) ** 2 - self._swing)
+        self._rate += k * (self._dy * self._dy - self._rate)
         return math.sqrt(self._rate / self._swing) if self._swing > 1e-12 else 0.0
 
 
@@ -91,7 +102,7 @@ class TorqueInverse(CompensatedPosition):
         self._side = 0  # the flank last reached (+1, −1; 0: none yet): hysteresis holds it
         self._envelope: float | None = None  # peak |predicted torque|, decaying over fade_time
         self.authority = 1.0  # share of the play compensated (fades out where the torque's swings are weak)
-        self.frequency = TorqueFrequency(self.cfg.fade_time)
+        self.frequency = TorqueFrequency(self.cfg.fade_time, FREQUENCY_CUTOFF * self.cfg.max_torque_frequency)
         self.reach = 0.0  # share of the whole compensation (fades out where the torque reverses too fast)
 
     def _fade(self, ahead: float, dt: float) -> None:
@@ -112,7 +123,7 @@ class TorqueInverse(CompensatedPosition):
         c = self.cfg
         if c.max_torque_frequency <= 0.0:
             return 1.0
-        w = self.frequency.step(ts, rate, dt)
+        w = self.frequency.step(ts, dt)
         target = 1.0 - smooth_rise((w - c.max_torque_frequency) / (0.25 * c.max_torque_frequency))
         self.reach += min(1.0, dt / c.fade_time) * (target - self.reach)
         return self.reach
