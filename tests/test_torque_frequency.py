@@ -90,9 +90,14 @@ def test_a_slow_cue_keeps_its_compensation_and_a_reset_starts_from_the_plain_loo
 
 
 def test_without_a_limit_the_compensation_never_fades_on_frequency():
+    motion = turbulence(3, 1.3)
     ti = TorqueInverse(dataclasses.replace(TI, max_torque_frequency=0.0), DT, has_load_encoder=True)
-    _follow(ti, turbulence(1, 1.3), 4.0)
-    assert ti._reach(0.0, 1e6, DT) == 1.0
+    torque = _follow(ti, motion, 10.0)
+    plain = _follow(_PlainLoop(), motion, 10.0)
+    assert ti.reach == 1.0
+    late = slice(int(8.0 / DT), None)
+    extra = [a - b for a, b in zip(torque[late], plain[late])]
+    assert max(extra) - min(extra) > 5.0  # N·m: the play's crossings and the Coulomb terms are there
 
 
 def test_the_library_reports_turbulence_above_the_default_limit_and_its_cues_below():

@@ -115,13 +115,14 @@ class TorqueInverse(CompensatedPosition):
         u = (env - 0.5 * c.weak_torque) / (0.5 * c.weak_torque)
         self.authority += k * (smooth_rise(u) - self.authority)
 
-    def _reach(self, ts: float, rate: float, dt: float) -> float:
+    def _reach(self, ts: float, dt: float) -> float:
         """Share of the whole compensation from how fast the predicted torque reverses: 1 while its
         characteristic frequency stays at or below max_torque_frequency, 0 at 1.25 times it, a smooth
         step between; it follows with fade_time, from 0 after a reset (the plain loop until the motion
         shows it is slow enough). max_torque_frequency 0: always 1."""
         c = self.cfg
         if c.max_torque_frequency <= 0.0:
+            self.reach = 1.0
             return 1.0
         w = self.frequency.step(ts, dt)
         target = 1.0 - smooth_rise((w - c.max_torque_frequency) / (0.25 * c.max_torque_frequency))
@@ -137,7 +138,7 @@ class TorqueInverse(CompensatedPosition):
         rate = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
         self._last_ts = ts
         ahead = ts + c.anticipation * rate
-        reach = self._reach(ts, rate, dt)
+        reach = self._reach(ts, dt)
         band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
         x = (ahead + self._side * c.hysteresis) / band
         self._band = band if abs(x) < 1.0 else None
