@@ -164,6 +164,7 @@ class Supervisor:
                        "motor_position": a.motor_position, "load_position": a.load_position,
                        "torque": a.torque, "error": a.error,
                        "backlash_estimate": est.play if est is not None else None,
+                       "compensation": getattr(a.controller, "compensation", None),
                        "feedback": a.stats.feedback, "commands": a.stats.commands,
                        "missed_cycles": a.stats.missed_cycles, "alive_gaps": a.stats.feedback_alive_gaps,
                        "stale_feedback": a.stats.stale_feedback, "feedback_lag_max": a.feedback_lag_max}

@@ -56,6 +56,7 @@ def test_the_metrics_endpoint_tells_the_running_machine(tmp_path):
         assert abs(value(m, "lashgate_axis_tracking_error_radians", axis=axis)) < 0.01
         assert value(m, "lashgate_axis_feedback", axis=axis) > 100
     assert "lashgate_axis_torque_newton_metres" in m and "lashgate_axis_faults" in m
+    assert 0.0 <= value(m, "lashgate_axis_compensation_ratio", axis="front") <= 1.0
     assert value(m, "lashgate_frames", direction="received") > 1000
     cycles, observations = value(m, "lashgate_cycles"), value(m, LATENESS_HISTOGRAM)
     assert cycles > 100 and abs(observations - cycles) <= 1  # the histogram holds one observation a cycle

@@ -84,6 +84,7 @@ def test_the_torque_inverse_keeps_its_compensation_on_a_streamed_cue_and_the_mac
     m, _, send = _streamed(CFG.axes["front"].motion.reference_bandwidth, seconds=8.0)
     assert m.gateway.axes["front"].controller.reach > 0.9
     sup = m.supervised.supervisor
+    assert sup.status(m.runner.t)["axes"]["front"]["compensation"] > 0.5  # what status and metrics report
     sup.park(m.runner.t)
     m.run(m.runner.t + 8.0, send)
     assert sup.state == MachineState.PARKED, sup.reason

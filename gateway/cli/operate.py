@@ -32,13 +32,17 @@ def _mrad(v) -> str:
     return "-" if v is None else f"{v * 1e3:.3f}"
 
 
+def _percent(v) -> str:
+    return "-" if v is None else f"{v * 100:.0f}"
+
+
 def _print_status(doc: dict) -> None:
     click.echo(f"machine {doc['state']}: {doc['reason']}  (t = {doc['time']:.1f} s)")
     rows = [[n, a["state"], _mrad(a["reference"]), _mrad(a["load_position"]), _mrad(a["motor_position"]),
-             f"{a['torque']:.1f}", _mrad(a["backlash_estimate"]), str(a["missed_cycles"]), str(a["alive_gaps"]),
-             a["fault"] or ""] for n, a in doc["axes"].items()]
+             f"{a['torque']:.1f}", _mrad(a["backlash_estimate"]), _percent(a.get("compensation")),
+             str(a["missed_cycles"]), str(a["alive_gaps"]), a["fault"] or ""] for n, a in doc["axes"].items()]
     click.echo(table(["axis", "state", "reference mrad", "load mrad", "motor mrad", "torque N·m", "play est. mrad",
-                      "missed", "alive gaps", "fault"], rows))
+                      "compensated %", "missed", "alive gaps", "fault"], rows))
     i, tm, b = doc["input"], doc["timing"], doc["bus"]
     age = "never" if i["age"] is None else f"{i['age'] * 1e3:.0f} ms ago"
     where = f"udp {doc['udp']['address']}" if doc["udp"]["address"] else "the bus"

@@ -129,6 +129,12 @@ class TorqueInverse(CompensatedPosition):
         self.reach += min(1.0, dt / c.fade_time) * (target - self.reach)
         return self.reach
 
+    @property
+    def compensation(self) -> float:
+        """The share of the play compensated now (0: the plain loop, 1: all of it): the fast-reversal
+        fade times the weak-torque one."""
+        return self.reach * (self.authority if self.cfg.weak_torque > 0.0 else 1.0)
+
     def predicted_shaft_torque(self, ref: Reference) -> float:
         return load_torque(self.m, self.gravity, ref.position, ref.velocity, ref.acceleration)
 

@@ -10,6 +10,7 @@ by reason as the snapshots see them appear.
     lashgate_axis_tracking_error_radians{axis}    reference − position (load, else motor)
     lashgate_axis_torque_newton_metres{axis}      the torque commanded
     lashgate_axis_backlash_estimate_radians{axis} the compensator's play estimate (where it has one)
+    lashgate_axis_compensation_ratio{axis}        the share of the play compensated now (where it fades)
     lashgate_axis_faults_total{axis,reason}       faults, by their reason's kind
     lashgate_axis_feedback_total{axis}            feedback frames taken
     lashgate_axis_missed_cycles_total{axis}       cycles without fresh feedback
@@ -78,6 +79,8 @@ class MetricsBook:
         torque = GaugeMetricFamily("lashgate_axis_torque_newton_metres", "torque commanded", labels=["axis"])
         estimate = GaugeMetricFamily("lashgate_axis_backlash_estimate_radians", "the compensator's play estimate",
                                      labels=["axis"])
+        share = GaugeMetricFamily("lashgate_axis_compensation_ratio", "the share of the play compensated now",
+                                  labels=["axis"])
         feedback = CounterMetricFamily("lashgate_axis_feedback", "feedback frames taken", labels=["axis"])
         missed = CounterMetricFamily("lashgate_axis_missed_cycles", "cycles without fresh feedback", labels=["axis"])
         for name, a in st["axes"].items():
@@ -87,9 +90,11 @@ class MetricsBook:
             torque.add_metric([name], a["torque"])
             if a["backlash_estimate"] is not None:
                 estimate.add_metric([name], a["backlash_estimate"])
+            if a.get("compensation") is not None:
+                share.add_metric([name], a["compensation"])
             feedback.add_metric([name], a["feedback"])
             missed.add_metric([name], a["missed_cycles"])
-        yield from (axis_state, error, torque, estimate, feedback, missed)
+        yield from (axis_state, error, torque, estimate, share, feedback, missed)
         faults = CounterMetricFamily("lashgate_axis_faults", "faults by reason", labels=["axis", "reason"])
         for (axis, reason), n in sorted(snap["faults"].items()):
             faults.add_metric([axis, reason], n)
