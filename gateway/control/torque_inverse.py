@@ -72,6 +72,11 @@ class TorqueFrequency:
         self._swing = 0.0  # mean square of (y − mean)
         self._rate = 0.0  # mean square of dy/dt
 
+    @classmethod
+    def of(cls, cfg: TorqueInverseConfig) -> "TorqueFrequency":
+        """The estimate a torque inverse of this configuration runs."""
+        return cls(cfg.fade_time, FREQUENCY_CUTOFF * cfg.max_torque_frequency)
+
     def step(self, x: float, dt: float) -> float:
         if self._y is None:
             self._y = self._mean = x
@@ -102,7 +107,7 @@ class TorqueInverse(CompensatedPosition):
         self._side = 0  # the flank last reached (+1, −1; 0: none yet): hysteresis holds it
         self._envelope: float | None = None  # peak |predicted torque|, decaying over fade_time
         self.authority = 1.0  # share of the play compensated (fades out where the torque's swings are weak)
-        self.frequency = TorqueFrequency(self.cfg.fade_time, FREQUENCY_CUTOFF * self.cfg.max_torque_frequency)
+        self.frequency = TorqueFrequency.of(self.cfg)
         self.reach = 0.0  # share of the whole compensation (fades out where the torque reverses too fast)
 
     def _fade(self, ahead: float, dt: float) -> None:
