@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import tomllib
 
@@ -11,9 +12,12 @@ from click.testing import CliRunner
 from emulator.core import EmulatorCore
 from emulator.faults import FaultInjector, parse_fault
 from gateway.axis import AxisState
-from gateway.bench.variants import with_shaft
+from gateway.bench.scenarios.identify import plant_off
+from gateway.bench.variants import map_axes, with_shaft
 from gateway.cli import main
 from gateway.config import load_preset
+from gateway.identify.estimate import IdentificationError
+from gateway.identify.excitation import ExcitationSettings
 from gateway.identify.routine import Identification, IdentifyRefused, IdentifySettings
 from gateway.protocol import TorqueCommand
 from gateway.runners.lockstep import LockStep
@@ -22,9 +26,14 @@ CFG = load_preset("motion-base-3dof")
 NOMINAL = CFG.axes["front"].plant.shaft.backlash
 
 
-def identified(cfg, faults=()):
-    idn = Identification(cfg, "front")
-    em = EmulatorCore(idn.cfg)
+def identified(cfg, faults=(), truth=None, settings=IdentifySettings()):
+    """The routine on `cfg` (what the gateway believes) against an emulator of `truth` (default: cfg)."""
+    idn = Identification(cfg, "front", settings)
+    em_cfg = idn.cfg
+    if truth is not None:
+        a = em_cfg.axes["front"]
+        em_cfg = dataclasses.replace(em_cfg, axes={"front": dataclasses.replace(a, plant=truth.axes["front"].plant)})
+    em = EmulatorCore(em_cfg)
     period = 1.0 / cfg.cycle_hz
     runner = LockStep()
     runner.add(idn, period)
@@ -45,6 +54,61 @@ def test_the_load_encoder_play_comes_within_2_percent_of_a_known_play(factor):
     assert max(abs(c.torque) for c in commands) <= limit + 0.06
     assert not commands[-1].enable and commands[-1].torque == 0.0  # disabled at the end
     assert em.drives[1].motor_torque == 0.0
+
+
+def _plant(cfg, **changes):
+    return map_axes(cfg, lambda a: dataclasses.replace(a, plant=dataclasses.replace(a.plant, **changes)))
+
+
+def _no_load_encoder(cfg):
+    return map_axes(cfg, lambda a: dataclasses.replace(a, encoder=dataclasses.replace(a.encoder, load_counts_per_rev=0)))
+
+
+P = CFG.axes["front"].plant
+UNLIKE_THE_MODEL = {  # the emulator's plant; the gateway believes the preset's
+    "half the play, stiffness -20 %, inertias +20 %": lambda: plant_off(with_shaft(CFG, backlash=NOMINAL / 2), 0.8, 1.2),
+    "twice the play, load friction x3": lambda: _plant(with_shaft(CFG, backlash=2 * NOMINAL), load_coulomb=3 * P.load_coulomb),
+    "the play, motor friction x2, load friction x0.3": lambda: _plant(CFG, motor_coulomb=2 * P.motor_coulomb,
+                                                                     load_coulomb=0.3 * P.load_coulomb),
+}
+
+
+@pytest.mark.parametrize("case", list(UNLIKE_THE_MODEL))
+def test_the_motor_side_play_comes_within_5_percent_on_plants_unlike_the_model(case):
+    """No load encoder: the motor's travel from rest on one flank to where the loop's torque rises on
+    the other is the play, whatever the motor's inertia and friction (neither enters)."""
+    truth = UNLIKE_THE_MODEL[case]()
+    idn, _, _ = identified(_no_load_encoder(CFG), truth=truth)
+    assert idn.done and idn.aborted is None
+    result = idn.result()
+    assert "load_encoder" not in result
+    motor = result["motor_side"]
+    assert motor["crossings"] >= 5
+    assert motor["play"] == pytest.approx(truth.axes["front"].plant.shaft.backlash, rel=0.05)
+
+
+def test_the_load_encoder_play_holds_where_the_motor_model_is_off():
+    """The twist while pushing comes from the torque the motor side measured, not from the motor's
+    model: a motor with twice the configured friction does not move the load-encoder play."""
+    truth = _plant(CFG, motor_coulomb=2 * P.motor_coulomb)
+    idn, _, _ = identified(CFG, truth=truth)
+    assert idn.result()["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
+
+
+def test_strokes_that_never_reach_the_other_flank_are_refused_with_the_reason():
+    """Strokes of ±2 mrad cannot cross a 4.4 mrad play: no play is made up, the error says what to change."""
+    short = IdentifySettings(ExcitationSettings(amplitude=0.002))
+    idn, _, _ = identified(_no_load_encoder(CFG), settings=short)
+    assert idn.done and idn.aborted is None
+    with pytest.raises(IdentificationError, match="larger --amplitude"):
+        idn.result()
+
+
+def test_an_excitation_that_cannot_start_and_stop_within_its_stroke_is_a_usage_error():
+    with pytest.raises(ValueError, match="cannot start and stop"):
+        ExcitationSettings(amplitude=0.001, speed=0.02)
+    r = CliRunner().invoke(main, ["identify", "--axis", "front", "--amplitude", "0.001", "--speed", "0.02"])
+    assert r.exit_code == 2 and "cannot start and stop" in r.output
 
 
 def test_a_fault_during_the_routine_aborts_it_at_zero_torque():

@@ -21,10 +21,12 @@ from gateway.cli.common import (
 @click.option("--axis", "axis_name", required=True, metavar="NAME", help="The axis to identify.")
 @click.option("--max-torque", type=click.FloatRange(min=0.0, min_open=True), default=None,
               help="Torque limit during the routine, N·m (default: a quarter of the axis' max_torque).")
-@click.option("--amplitude", type=click.FloatRange(min=0.0, min_open=True, max=0.1), default=0.01, show_default=True,
-              help="Stroke each side of where the axis stands, rad.")
-@click.option("--speed", type=click.FloatRange(min=0.001, max=0.2), default=0.02, show_default=True,
-              help="Stroke speed, rad/s (slow: the load must nearly stop at each reversal).")
+@click.option("--amplitude", type=click.FloatRange(min=0.0, min_open=True, max=0.1), default=0.006, show_default=True,
+              help="Stroke each side of where the axis stands, rad (more than the play: each stroke must "
+                   "cross the gap and push the load some way).")
+@click.option("--speed", type=click.FloatRange(min=0.0005, max=0.2), default=0.0025, show_default=True,
+              help="Stroke speed, rad/s (slow: the motor-side play is the travel to where the torque rises, "
+                   "which lags by some ms).")
 @click.option("--reversals", type=click.IntRange(min=2, max=100), default=6, show_default=True)
 @click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the config fragment here (default: print it).")
@@ -38,11 +40,17 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     fault aborts at zero torque, and the axis is disabled at the end. From the recording:
 
     \b
-    - the play from the load encoder: motor − load on the up strokes against the down strokes
-      (within 1 % of the truth on the emulator for 0.5x, 1x and 2x the nominal play);
-    - the play from the motor side only: the motor's travel across each reversal (experimental:
-      18 % to 74 % of the truth on the emulator, the flank held by a few N·m of friction);
+    - the play from the motor side: each stroke leaves a flank from rest and crosses the gap at
+      constant speed; the motor's travel to where the loop's torque steps up (it meets the
+      other flank and pushes the load) is the play (within 4 % of the truth on the emulator
+      for 0.5x to 2x the nominal play, stiffness and inertias ±20 % and ×0.5/×2, frictions
+      ×0.3 to ×3);
+    - the play from the load encoder, where there is one: motor − load pushing up against
+      pushing down, less the twists (within 2 % on the same plays and ±20 % models);
     - rough stiffness and inertias from the sine (see the fragment's comments for their errors).
+
+    The load must stay where it is while the motor crosses the gap: identify where its weight
+    is balanced (its friction holds it), not where it rests on one flank.
 
     With the config's bus on `virtual` it runs against the built-in emulator in simulated time;
     otherwise on the bus in real time, against the drives. Ctrl-C stops at zero torque.
@@ -56,8 +64,11 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     from gateway.runners.realtime import CoreFailure
 
     cfg = resolve_config(config)
-    settings = IdentifySettings(dataclasses.replace(ExcitationSettings(), amplitude=amplitude, speed=speed,
-                                                    reversals=reversals), max_torque=max_torque)
+    try:
+        settings = IdentifySettings(dataclasses.replace(ExcitationSettings(), amplitude=amplitude, speed=speed,
+                                                        reversals=reversals), max_torque=max_torque)
+    except ValueError as exc:
+        fail_usage(str(exc))
     if output is not None and not output.parent.is_dir():
         fail_usage(f"--output: no directory {output.parent}")
     try:

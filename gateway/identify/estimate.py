@@ -5,13 +5,14 @@ a load encoder), the commanded torque and the phase. The drive's torque is the c
 its delay and lag; the shaft torque is that less the motor's inertia and friction torques
 (the configured motor model): Ts = T − Jm·ω̇m − cm·ωm − Fm·sgn ωm.
 
-- From the load encoder: motor − load = gap position + twist = a + Ts/ks + s·p/2 on a flank, with
-  s = sgn Ts. A least-squares fit over the in-contact samples (|Ts| beyond a threshold) gives
-  the play p and the stiffness ks.
-- From the motor side only: at each slow reversal Ts goes from one flank to the other while the
-  load stands nearly still; the motor's travel over that crossing, less the change of twist
-  (ΔTs/ks, with ks from the load fit where there is one, else the configured one), is the play.
-  The median over the reversals is taken.
+- From the motor side only: each stroke leaves one flank from rest, the load standing still, and
+  crosses the gap at constant speed; where the loop's torque steps up by the load's friction it
+  has met the other flank. The motor's travel in between, less the twists (over the configured
+  ks: they are small beside the play), is the play; the median over the strokes is taken.
+- From the load encoder: motor − load while the strokes push the load up, against while they
+  push it down, less the twist of the load's friction (measured on the motor side) on each
+  flank. Over the sine, on a flank (|Ts| beyond a threshold), a line through the twist against
+  Ts gives a rough stiffness.
 - Inertia: over the sine, in contact, T = J·θ̈ + c·θ̇ + F·sgn θ̇ + k·θ + b (θ the motor angle,
   the load's in contact; k and b take the spring and weight): J is the total inertia.
 """
@@ -21,6 +22,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.ndimage import median_filter
+
+from gateway.identify.excitation import DWELL, STROKE, STROKE_PHASES
 
 
 class IdentificationError(RuntimeError):
@@ -70,26 +74,31 @@ def shaft_torque(rec: dict, plant, drive) -> tuple[np.ndarray, np.ndarray]:
     return torque, ts
 
 
-def _strokes(rec: dict, min_speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """Masks of the steady strokes of the reversals, moving up and moving down."""
+def _pushing(rec: dict, min_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the strokes' samples where the motor pushes the load along, up and down (both move
+    the same way: the gear bears on a flank, not crossing the gap)."""
+    t = rec["t"]
     w, _ = motion(rec)
-    rev = rec["phase"] == "reversals"
-    return rev & (w > min_speed), rev & (w < -min_speed)
+    wl = np.gradient(smooth(rec["load"], t), t)
+    strokes = np.isin(rec["phase"], STROKE_PHASES)
+    return (strokes & (w > min_speed) & (wl > min_speed)), (strokes & (w < -min_speed) & (wl < -min_speed))
 
 
-def play_from_load(rec: dict, ts: np.ndarray, min_speed: float, stiffness: float) -> dict:
-    """Moving up the gear bears on one flank, moving down on the other (the load's friction holds
-    it there): the play is the difference of motor − load between the two, less the twist's."""
+def play_from_load(rec: dict, ts: np.ndarray, min_speed: float, stiffness: float,
+                   push_torque: float | None = None) -> dict:
+    """Pushing the load up the gear bears on one flank, pushing it down on the other: the play is the
+    difference of motor − load between the two, less the twists. The shaft torque while pushing is
+    `push_torque` where the motor side measured it (the load's friction, the step of the loop's
+    torque on meeting the flank: no motor model in it), else the motor-side estimate `ts`."""
     if rec["load"] is None:
         return {}
     d = smooth(rec["motor"] - rec["load"], rec["t"])
-    up, down = _strokes(rec, min_speed)
+    up, down = _pushing(rec, min_speed)
     if up.sum() < 20 or down.sum() < 20:
         raise IdentificationError("too few steady stroke samples for the load-encoder play")
-    twist = (np.median(ts[up]) - np.median(ts[down])) / stiffness
-    return {"play": float(abs(np.median(d[up]) - np.median(d[down]) - twist)),
-            "flank_torque": float(0.5 * (np.median(ts[up]) - np.median(ts[down]))),
-            "samples": int(up.sum() + down.sum())}
+    flank = push_torque if push_torque is not None else 0.5 * float(np.median(ts[up]) - np.median(ts[down]))
+    return {"play": float(abs(np.median(d[up]) - np.median(d[down])) - 2.0 * flank / stiffness),
+            "flank_torque": flank, "samples": int(up.sum() + down.sum())}
 
 
 def stiffness_from_load(rec: dict, ts: np.ndarray, play: float, threshold: float) -> dict:
@@ -106,35 +115,79 @@ def stiffness_from_load(rec: dict, ts: np.ndarray, play: float, threshold: float
     return {"stiffness": float(1.0 / coef[1]) if coef[1] > 0 else None, "samples": int(sel.sum())}
 
 
-def play_from_motor(rec: dict, ts: np.ndarray, min_speed: float, stiffness: float, dwell: float = 0.05) -> dict:
-    """The motor's travel across each crossing of the slow reversals, from the last sample on one
-    flank to the first on the other. A flank is half the strokes' shaft torque, held `dwell` s."""
-    up, down = _strokes(rec, min_speed)
-    if up.sum() < 20 or down.sum() < 20:
-        raise IdentificationError("too few steady stroke samples for the motor-side play")
-    threshold = 0.25 * (np.median(ts[up]) - np.median(ts[down]))
-    if threshold <= 0.0:
-        raise IdentificationError("the strokes' shaft torque does not follow the motion: no flank to measure from")
-    rev = np.flatnonzero(rec["phase"] == "reversals")
-    t, motor = rec["t"], rec["motor"]
-    plays, side, last_i, since, candidate = [], 0, None, None, 0
-    for i in rev:
-        s = 1 if ts[i] > threshold else -1 if ts[i] < -threshold else 0
-        if s != candidate:
-            candidate, since = s, i
-        if not s or t[i] - t[since] < dwell:
-            if side and s == side:
-                last_i = i
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end) of each run of True."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def _step(y: np.ndarray) -> int:
+    """Where a two-level fit of y puts its step (least squares over every split)."""
+    n = len(y)
+    c, c2 = np.cumsum(y), np.cumsum(y * y)
+    k = np.arange(MIN_LEVEL_SAMPLES, n - MIN_LEVEL_SAMPLES + 1)
+    left, right = c[k - 1], c[-1] - c[k - 1]
+    sse = c2[-1] - left * left / k - right * right / (n - k)
+    return int(k[np.argmin(sse)])
+
+
+MIN_LEVEL_SAMPLES = 5
+START_TRANSIENT = 0.15  # s after a stroke sets off: the loop's integral swings from holding to driving
+GAP_WINDOW = 0.06  # s before the step: the torque of the motor running alone
+FLANK_DELAY = 0.1  # s after the step: the torque pushing the load, once the impact has rung out
+ONSET = 0.15  # of the step: the first rise of the torque is where the flank was met
+HELD = 0.8  # of the samples after a step must stay above its middle: a flank pushed along, not noise
+
+
+def play_from_motor(rec: dict, stiffness: float) -> dict:
+    """The motor's travel from rest on one flank to contact on the other, stroke by stroke.
+
+    Each stroke sets off from a dwell with the load at rest on the flank it was pushed along.
+    Crossing the gap at constant speed the loop drives the motor alone; meeting the other flank
+    it must push the load too, and the torque steps up by the load's friction. The onset of that
+    step (the last sample before it rises `ONSET` of the way) is where the flank was met; the
+    motor's travel from its rest before the stroke to there is the play, plus the twist the
+    flank held at rest (taken as half of the previous stroke's step over ks: the dwell lets part of
+    it go) and the twist at the onset (`ONSET` of the step over ks). The median over the strokes is
+    taken. Neither the motor's inertia nor its friction enter: only torque levels within one
+    stroke and the motor's own positions."""
+    t, x, torque, phase = rec["t"], rec["motor"], rec["torque"], rec["phase"]
+    dt = float(np.median(np.diff(t)))
+    skip, before, after = (int(round(s / dt)) for s in (START_TRANSIENT, GAP_WINDOW, FLANK_DELAY))
+    dwell = phase == DWELL
+    plays, steps, previous = [], [], None
+    for a, b in _runs(phase == STROKE):
+        rest = a > 0 and dwell[a - 1]
+        x0 = float(np.median(x[max(0, a - before):a]))
+        direction = 1.0 if x[b - 1] > x0 else -1.0
+        # the stroke's torque in its own direction, spikes of the loop's quantisation filtered out
+        y = median_filter(direction * torque[a + skip:b], size=9, mode="nearest")
+        if len(y) < 2 * MIN_LEVEL_SAMPLES + after:
+            raise IdentificationError("the strokes are too short to measure the motor-side play: a larger "
+                                      "--amplitude is needed")
+        k = _step(y[:len(y) - after // 2])
+        gap = float(np.median(y[max(0, k - before):max(1, k - before // 6)]))
+        flank = float(np.median(y[k + after:])) if k + after < len(y) else math.nan
+        step = flank - gap
+        held = float(np.mean(y[k + after:] > gap + 0.5 * step)) if step > 0.0 else 0.0
+        if not held >= HELD:
+            previous = None  # no flank met, or the load never stood still: this stroke tells nothing
             continue
-        if side and s != side and last_i is not None:
-            travel = motor[since] - motor[last_i] - (ts[since] - ts[last_i]) / stiffness
-            plays.append(abs(travel))
-        side, last_i = s, i
+        start = max(0, k - before)
+        rise = start + int(np.argmax(y[start:] > gap + 0.5 * step))
+        below = np.flatnonzero(y[start:rise] < gap + ONSET * step)
+        onset = a + skip + (start + int(below[-1]) + 1 if len(below) else rise)
+        if rest and previous is not None:
+            travel = direction * (x[onset] - x0)
+            plays.append(travel - (0.5 * previous + ONSET * step) / stiffness)
+            steps.append(step)
+        previous = step
     if len(plays) < 2:
-        raise IdentificationError(f"only {len(plays)} gap crossings in the reversals: more reversals or a "
-                                  "larger amplitude are needed")
+        raise IdentificationError(f"only {len(plays)} strokes met the other flank from rest: more reversals, a "
+                                  "larger --amplitude, or a start where the load's weight does not hold it on "
+                                  "one flank are needed")
     return {"play": float(np.median(plays)), "crossings": len(plays), "spread": float(np.ptp(plays)),
-            "flank_threshold": float(threshold)}
+            "load_friction_torque": float(np.median(steps))}
 
 
 def inertia(rec: dict, torque: np.ndarray, ts: np.ndarray, threshold: float) -> dict:
@@ -170,12 +223,17 @@ def estimate(rec: dict, axis_cfg, threshold: float, min_speed: float) -> dict:
     plant, drive = axis_cfg.plant, axis_cfg.drive
     torque, ts = shaft_torque(rec, plant, drive)
     out = {"threshold": threshold}
-    w_min = 0.5 * min_speed
-    load = play_from_load(rec, ts, w_min, plant.shaft.stiffness)
+    ks = plant.shaft.stiffness  # the twists are small beside the play: the configured stiffness does
+    try:
+        motor = play_from_motor(rec, ks)
+    except IdentificationError as exc:
+        if rec["load"] is None:
+            raise
+        motor = {"error": str(exc)}
+    out["motor_side"] = motor
+    load = play_from_load(rec, ts, 0.5 * min_speed, ks, motor.get("load_friction_torque"))
     if load:
         load.update(stiffness_from_load(rec, ts, load["play"], threshold))
         out["load_encoder"] = load
-    ks = load.get("stiffness") or plant.shaft.stiffness
-    out["motor_side"] = play_from_motor(rec, ts, w_min, ks)
     out["inertia"] = inertia(rec, torque, ts, threshold)
     return out
