@@ -90,15 +90,15 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
                 fail_runtime(str(exc))
             except CoreFailure as exc:
                 fail_core(exc)
+    limit = idn.axis.cfg.limits.max_torque
+    at_limit = (f" (the torque stood at the {limit:g} N·m limit: is --max-torque too small for the axis' weight?)"
+                if any(abs(r[4]) >= 0.99 * limit for r in idn.rows) else "")
     if idn.aborted:
-        fail_runtime(f"identification aborted: {idn.aborted} (the axis is at zero torque)")
+        fail_runtime(f"identification aborted: {idn.aborted}{at_limit}; the axis is at zero torque")
     try:
         result = idn.result()
     except IdentificationError as exc:
-        limit = idn.axis.cfg.limits.max_torque
-        held = any(abs(r[4]) >= 0.99 * limit for r in idn.rows)
-        fail_runtime(f"identification failed: {exc}" + (f" (the torque stood at the {limit:g} N·m limit: "
-                                                         "is --max-torque too small?)" if held else ""))
+        fail_runtime(f"identification failed: {exc}{at_limit}")
     text = fragment(axis_name, result, "emulated" if emulated else f"{cfg.bus.interface}:{cfg.bus.channel}",
                     time.strftime("%Y-%m-%d %H:%M"), cfg)
     if output is not None:
