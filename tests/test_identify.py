@@ -95,6 +95,28 @@ def test_the_load_encoder_play_holds_where_the_motor_model_is_off():
     assert idn.result()["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
 
 
+def test_the_inertias_and_stiffness_come_within_5_percent_of_a_plant_unlike_the_model():
+    """Every term of the sine's torque balance through the same low-pass (so filtering biases none)
+    and the positions taken one cycle old: the model the fragment then sets is the plant's."""
+    truth = plant_off(CFG, 0.8, 1.2)
+    idn, _, _ = identified(CFG, truth=truth)
+    result, plant = idn.result(), truth.axes["front"].plant
+    assert result["inertia"]["motor_inertia"] == pytest.approx(plant.motor_inertia, rel=0.05)
+    assert result["inertia"]["load_inertia"] == pytest.approx(plant.load_inertia, rel=0.05)
+    assert result["load_encoder"]["stiffness"] == pytest.approx(plant.shaft.stiffness, rel=0.05)
+
+
+def test_without_a_load_encoder_the_fragment_sets_the_play_and_no_model():
+    from gateway.identify.fragment import fragment
+
+    cfg = _no_load_encoder(CFG)
+    idn, _, _ = identified(cfg)
+    frag = tomllib.loads(fragment("front", idn.result(), "test", "now", cfg))
+    tables = frag["controllers"]
+    assert tables["torque_inverse"]["play"] == pytest.approx(NOMINAL, rel=0.05)
+    assert all("model" not in t for t in tables.values())
+
+
 def test_strokes_that_never_reach_the_other_flank_are_refused_with_the_reason():
     """Strokes of ±2 mrad cannot cross a 4.4 mrad play: no play is made up, the error says what to change."""
     short = IdentifySettings(ExcitationSettings(amplitude=0.002))
@@ -152,6 +174,9 @@ def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(t
     cfg = load_config(path)
     assert cfg.axes["front"].controller.play == pytest.approx(2 * NOMINAL, rel=1e-3)
     assert cfg.controllers["linuxcnc"].play == pytest.approx(2 * NOMINAL, rel=1e-3)
+    model, before = cfg.controllers["torque_inverse"].model, CFG.controllers["torque_inverse"].model
+    assert (model.motor_inertia, model.load_inertia, model.stiffness) == (40.0, 15.0, 4e4)  # the measured model
+    assert model.motor_coulomb == before.motor_coulomb and model.load_viscous == before.load_viscous  # frictions kept
     assert cfg.axes["front"].plant.shaft.backlash == pytest.approx(NOMINAL)  # the emulator's plant untouched
     r = CliRunner().invoke(main, ["identify", "--axis", "front", "--max-torque", "5"])
     assert r.exit_code == 1 and "max-torque too small" in r.output

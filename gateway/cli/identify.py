@@ -16,7 +16,7 @@ from gateway.cli.common import (
 )
 
 
-@click.command(short_help="Measure an axis' play (and rough stiffness and inertia) with guarded slow reversals.")
+@click.command(short_help="Measure an axis' play, inertias and stiffness with guarded slow strokes.")
 @config_option
 @click.option("--axis", "axis_name", required=True, metavar="NAME", help="The axis to identify.")
 @click.option("--max-torque", type=click.FloatRange(min=0.0, min_open=True), default=None,
@@ -42,12 +42,15 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     \b
     - the play from the motor side: each stroke leaves a flank from rest and crosses the gap at
       constant speed; the motor's travel to where the loop's torque steps up (it meets the
-      other flank and pushes the load) is the play (within 4 % of the truth on the emulator
-      for 0.5x to 2x the nominal play, stiffness and inertias ±20 % and ×0.5/×2, frictions
-      ×0.3 to ×3);
-    - the play from the load encoder, where there is one: motor − load pushing up against
-      pushing down, less the twists (within 2 % on the same plays and ±20 % models);
-    - rough stiffness and inertias from the sine (see the fragment's comments for their errors).
+      other flank and pushes the load) is the play;
+    - with a load encoder: the play from motor − load pushing up against pushing down, both
+      inertias from the sine's torque balance and the stiffness from its flanks;
+    - on the emulator, over 33 plants unlike the model (benchmarks/identify_grid.py), the
+      plays within 3.9 % (motor side) and 7.9 % (load encoder), the stiffness within 7.6 %,
+      the inertias within 4.1 % (motor) and 10.4 % (load).
+
+    The fragment sets the play of every compensator and, with a load encoder, the inertias and
+    stiffness of their models (frictions stay as configured).
 
     The load must stay where it is while the motor crosses the gap: identify where its weight
     is balanced (its friction holds it), not where it rests on one flank.

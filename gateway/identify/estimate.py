@@ -11,10 +11,11 @@ its delay and lag; the shaft torque is that less the motor's inertia and frictio
   ks: they are small beside the play), is the play; the median over the strokes is taken.
 - From the load encoder: motor − load while the strokes push the load up, against while they
   push it down, less the twist of the load's friction (measured on the motor side) on each
-  flank. Over the sine, on a flank (|Ts| beyond a threshold), a line through the twist against
-  Ts gives a rough stiffness.
-- Inertia: over the sine, in contact, T = J·θ̈ + c·θ̇ + F·sgn θ̇ + k·θ + b (θ the motor angle,
-  the load's in contact; k and b take the spring and weight): J is the total inertia.
+  flank. Over the sine, on a flank, a line through the twist against the load-side shaft torque
+  (from the inertia fit) gives the stiffness.
+- Inertias: over the sine, the torque balance of the whole axis (with a load encoder both
+  inertias; without, in contact, the total), every term through the same zero-phase low-pass
+  so the filter leaves the balance exact, the positions taken as one cycle old.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import math
 
 import numpy as np
 from scipy.ndimage import median_filter
+from scipy.signal import butter, filtfilt
 
 from gateway.identify.excitation import DWELL, STROKE, STROKE_PHASES
 
@@ -101,20 +103,6 @@ def play_from_load(rec: dict, ts: np.ndarray, min_speed: float, stiffness: float
             "flank_torque": flank, "samples": int(up.sum() + down.sum())}
 
 
-def stiffness_from_load(rec: dict, ts: np.ndarray, play: float, threshold: float) -> dict:
-    """Over the sine, on a flank (|Ts| beyond the threshold): motor − load ∓ play/2 = a + Ts/ks."""
-    if rec["load"] is None:
-        return {}
-    d = smooth(rec["motor"] - rec["load"], rec["t"])
-    sel = (rec["phase"] == "sine") & (np.abs(ts) > threshold)
-    if sel.sum() < 20:
-        return {"stiffness": None, "note": "the sine did not load the gear beyond the threshold"}
-    y = d[sel] - np.sign(ts[sel]) * play / 2.0
-    X = np.column_stack([np.ones(sel.sum()), ts[sel]])
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-    return {"stiffness": float(1.0 / coef[1]) if coef[1] > 0 else None, "samples": int(sel.sum())}
-
-
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """[start, end) of each run of True."""
     edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
@@ -190,50 +178,108 @@ def play_from_motor(rec: dict, stiffness: float) -> dict:
             "load_friction_torque": float(np.median(steps))}
 
 
-def inertia(rec: dict, torque: np.ndarray, ts: np.ndarray, threshold: float) -> dict:
-    """Over the sine. With a load encoder: T = Jm·θ̈m + Jl·θ̈l + c·ω + F·sgn ω + k·θ + b gives
-    both inertias (the gap does not matter: each mass is accelerated by what acts on it). Without:
-    the samples in contact (|Ts| beyond the threshold), T = J·θ̈ + ..., J the total inertia."""
-    sel = rec["phase"] == "sine"
-    if sel.sum() < 50:
-        raise IdentificationError("too few samples in the sine for the inertia fit")
+FIT_CUTOFF = 20.0  # Hz: the zero-phase low-pass every term of the sine's fit goes through alike
+FIT_EDGE = 0.1  # s at each end of the sine left out of the fit (the filter's own start and end)
+STIFFNESS_RELATIVE = 0.15  # of the sine's largest shaft torque: the flank samples the stiffness fit takes
+
+
+def _sine_fit_terms(rec: dict, drive) -> tuple[slice, dict]:
+    """The sine's samples (less FIT_EDGE at each end) and every term of the balance over them, each
+    through the same zero-phase low-pass, so that filtering leaves the linear balance exact: the
+    applied torque (the command through the drive's delay and lag, taken one cycle earlier: the
+    positions a cycle holds were sampled at the SYNC before it) and the positions' speeds and
+    accelerations by plain differences."""
     t = rec["t"]
-    w, acc = motion(rec)
-    cols = [acc]
+    idx = np.flatnonzero(rec["phase"] == "sine")
+    dt = float(np.median(np.diff(t)))
+    edge = int(round(FIT_EDGE / dt))
+    if len(idx) < 2 * edge + 50:
+        raise IdentificationError("too few samples in the sine for the inertia fit")
+    b, a = butter(2, min(0.9, 2.0 * FIT_CUTOFF * dt))
+    low = lambda x: filtfilt(b, a, x)  # noqa: E731
+    torque = np.interp(t - dt, t, applied_torque(t, rec["torque"], drive.delay, drive.lag))
+    terms = {"torque": low(torque)}
+    for side in ("motor", "load"):
+        x = rec[side]
+        if x is None:
+            continue
+        w = np.gradient(x, t)
+        terms[f"{side}_acceleration"] = low(np.gradient(w, t))
+        speed = low(w)
+        terms[f"{side}_speed"] = speed
+        terms[f"{side}_sign"] = low(np.tanh(speed / FRICTION_SPEED))
+        terms[f"{side}_position"] = low(x)
     if rec["load"] is not None:
-        wl = np.gradient(smooth(rec["load"], t), t)
-        cols.append(np.gradient(smooth(wl, t), t))
+        terms["twist"] = low(rec["motor"] - rec["load"])
+    window = slice(int(idx[0]) + edge, int(idx[-1]) + 1 - edge)
+    return window, {k: v[window] for k, v in terms.items()}
+
+
+def dynamics(rec: dict, drive, ts: np.ndarray, threshold: float) -> tuple[dict, tuple | None]:
+    """Over the sine. With a load encoder the balance of the whole axis,
+    T = Jm·θ̈m + Jl·θ̈l + cm·ωm + cl·ωl + Fm·sgn ωm + Fl·sgn ωl + k·θl + b,
+    gives both inertias (the gap does not matter: each mass is accelerated by what acts on it),
+    and its load side (Jl·θ̈l + cl·ωl + Fl·sgn ωl + k·θl + b) the shaft torque. Without: the
+    samples in contact (|Ts| of the motor-side estimate beyond the threshold),
+    T = J·θ̈m + c·ωm + F·sgn ωm + k·θm + b, J the total inertia. Returns the figures and, with a
+    load encoder, (shaft torque, twist) over the sine for the stiffness."""
+    window, f = _sine_fit_terms(rec, drive)
+    ones = np.ones_like(f["torque"])
+    if rec["load"] is not None:
+        names = ["motor_acceleration", "load_acceleration", "motor_speed", "load_speed", "motor_sign", "load_sign",
+                 "load_position"]
+        sel = np.ones(len(ones), dtype=bool)
     else:
-        sel = sel & (np.abs(ts) > threshold)
+        names = ["motor_acceleration", "motor_speed", "motor_sign", "motor_position"]
+        sel = np.abs(ts[window]) > threshold
         if sel.sum() < 50:
             raise IdentificationError("too few samples in contact in the sine for the inertia fit")
-    X = np.column_stack([c[sel] for c in cols] + [w[sel], np.tanh(w[sel] / FRICTION_SPEED), rec["motor"][sel],
-                                                   np.ones(sel.sum())])
-    coef, *_ = np.linalg.lstsq(X, torque[sel], rcond=None)
-    fit = X @ coef
-    out = {"fit_rms": float(np.sqrt(np.mean((torque[sel] - fit) ** 2)))}
-    if rec["load"] is not None:
-        out.update(motor_inertia=float(coef[0]), load_inertia=float(coef[1]), total_inertia=float(coef[0] + coef[1]))
-    else:
+    X = np.column_stack([f[n][sel] for n in names] + [ones[sel]])
+    coef, *_ = np.linalg.lstsq(X, f["torque"][sel], rcond=None)
+    out = {"fit_rms": float(np.sqrt(np.mean((f["torque"][sel] - X @ coef) ** 2)))}
+    if rec["load"] is None:
         out["total_inertia"] = float(coef[0])
-    return out
+        return out, None
+    out.update(motor_inertia=float(coef[0]), load_inertia=float(coef[1]), total_inertia=float(coef[0] + coef[1]))
+    load_side = [1, 3, 5, 6, 7]  # Jl·θ̈l + cl·ωl + Fl·sgn ωl + k·θl + b
+    return out, (X[:, load_side] @ coef[load_side], f["twist"])
+
+
+def stiffness_from_load(flank: tuple, play: float, threshold: float) -> dict:
+    """Over the sine, on a flank (the load-side shaft torque beyond the threshold and a share of
+    its largest): motor − load ∓ play/2 = a + Ts/ks."""
+    ts, twist = flank
+    sel = np.abs(ts) > max(threshold, STIFFNESS_RELATIVE * float(np.max(np.abs(ts))))
+    if sel.sum() < 20:
+        return {"stiffness": None, "note": "the sine did not load the gear beyond the threshold"}
+    y = twist[sel] - np.sign(ts[sel]) * play / 2.0
+    X = np.column_stack([np.ones(sel.sum()), ts[sel]])
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    return {"stiffness": float(1.0 / coef[1]) if coef[1] > 0 else None, "samples": int(sel.sum())}
 
 
 def estimate(rec: dict, axis_cfg, threshold: float, min_speed: float) -> dict:
+    """Every figure of one recording. The twists the plays are corrected by take the configured
+    stiffness first; with a load encoder the stiffness the sine gives then replaces it, once."""
     plant, drive = axis_cfg.plant, axis_cfg.drive
-    torque, ts = shaft_torque(rec, plant, drive)
-    out = {"threshold": threshold}
-    ks = plant.shaft.stiffness  # the twists are small beside the play: the configured stiffness does
-    try:
-        motor = play_from_motor(rec, ks)
-    except IdentificationError as exc:
-        if rec["load"] is None:
-            raise
-        motor = {"error": str(exc)}
-    out["motor_side"] = motor
-    load = play_from_load(rec, ts, 0.5 * min_speed, ks, motor.get("load_friction_torque"))
+    _, ts = shaft_torque(rec, plant, drive)
+    fit, flank = dynamics(rec, drive, ts, threshold)
+    ks, load = plant.shaft.stiffness, {}
+    for _ in range(2 if flank is not None else 1):
+        try:
+            motor = play_from_motor(rec, ks)
+        except IdentificationError as exc:
+            if rec["load"] is None:
+                raise
+            motor = {"error": str(exc)}
+        load = play_from_load(rec, ts, 0.5 * min_speed, ks, motor.get("load_friction_torque"))
+        if flank is None:
+            break
+        load.update(stiffness_from_load(flank, load["play"], threshold))
+        if not load.get("stiffness"):
+            break
+        ks = load["stiffness"]
+    out = {"threshold": threshold, "motor_side": motor, "inertia": fit}
     if load:
-        load.update(stiffness_from_load(rec, ts, load["play"], threshold))
         out["load_encoder"] = load
-    out["inertia"] = inertia(rec, torque, ts, threshold)
     return out
