@@ -46,8 +46,8 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     - with a load encoder: the play from motor − load pushing up against pushing down, both
       inertias from the sine's torque balance and the stiffness from its flanks;
     - on the emulator, over 33 plants unlike the model (benchmarks/identify_grid.py), the
-      plays within 3.9 % (motor side) and 7.9 % (load encoder), the stiffness within 7.6 %,
-      the inertias within 4.1 % (motor) and 10.4 % (load).
+      plays within 3.9 % (motor side) and 7.8 % (load encoder), the stiffness within 8.3 %,
+      the inertias within 0.8 % (motor) and 6.5 % (load).
 
     The fragment sets the play of every compensator and, with a load encoder, the inertias and
     stiffness of their models (frictions stay as configured).

@@ -217,20 +217,22 @@ def _sine_fit_terms(rec: dict, drive) -> tuple[slice, dict]:
 
 def dynamics(rec: dict, drive, ts: np.ndarray, threshold: float) -> tuple[dict, tuple | None]:
     """Over the sine. With a load encoder the balance of the whole axis,
-    T = Jm·θ̈m + Jl·θ̈l + cm·ωm + cl·ωl + Fm·sgn ωm + Fl·sgn ωl + k·θl + b,
+    T = Jm·θ̈m + Jl·θ̈l + cm·ωm + cl·ωl + Fm·sgn ωm + Fl·sgn ωl + b,
     gives both inertias (the gap does not matter: each mass is accelerated by what acts on it),
-    and its load side (Jl·θ̈l + cl·ωl + Fl·sgn ωl + k·θl + b) the shaft torque. Without: the
-    samples in contact (|Ts| of the motor-side estimate beyond the threshold),
-    T = J·θ̈m + c·ωm + F·sgn ωm + k·θm + b, J the total inertia. Returns the figures and, with a
+    and its load side (Jl·θ̈l + cl·ωl + Fl·sgn ωl + b) the shaft torque. Without: the samples
+    in contact (|Ts| of the motor-side estimate beyond the threshold), T = J·θ̈m + c·ωm +
+    F·sgn ωm + b, J the total inertia (rough: the shaft is not rigid). No term in the position:
+    on a sine it is the acceleration's twin (θ̈ = −ω²·θ) and would trade with the inertia; the
+    weight's and the springs' stiffness about the start is small beside J·ω² (441 N·m/rad
+    against 36,000 on the default machine at 4 Hz). Returns the figures and, with a
     load encoder, (shaft torque, twist) over the sine for the stiffness."""
     window, f = _sine_fit_terms(rec, drive)
     ones = np.ones_like(f["torque"])
     if rec["load"] is not None:
-        names = ["motor_acceleration", "load_acceleration", "motor_speed", "load_speed", "motor_sign", "load_sign",
-                 "load_position"]
+        names = ["motor_acceleration", "load_acceleration", "motor_speed", "load_speed", "motor_sign", "load_sign"]
         sel = np.ones(len(ones), dtype=bool)
     else:
-        names = ["motor_acceleration", "motor_speed", "motor_sign", "motor_position"]
+        names = ["motor_acceleration", "motor_speed", "motor_sign"]
         sel = np.abs(ts[window]) > threshold
         if sel.sum() < 50:
             raise IdentificationError("too few samples in contact in the sine for the inertia fit")
@@ -241,7 +243,7 @@ def dynamics(rec: dict, drive, ts: np.ndarray, threshold: float) -> tuple[dict, 
         out["total_inertia"] = float(coef[0])
         return out, None
     out.update(motor_inertia=float(coef[0]), load_inertia=float(coef[1]), total_inertia=float(coef[0] + coef[1]))
-    load_side = [1, 3, 5, 6, 7]  # Jl·θ̈l + cl·ωl + Fl·sgn ωl + k·θl + b
+    load_side = [1, 3, 5, 6]  # Jl·θ̈l + cl·ωl + Fl·sgn ωl + b
     return out, (X[:, load_side] @ coef[load_side], f["twist"])
 
 
