@@ -60,11 +60,9 @@ def cases():
     }
 
 
-def one(job: tuple[float, str]) -> dict:
-    factor, name = job
-    base = load_preset("motion-base-3dof")
-    nominal = base.axes[AXIS].plant.shaft.backlash
-    truth = cases()[name](with_shaft(base, backlash=nominal * factor)).axes[AXIS].plant
+def identified(base, truth) -> dict:
+    """`lashgate identify` of AXIS on the machine `base` (what the gateway believes) against an
+    emulator whose plant is `truth` (a PlantConfig); the estimate's figures."""
     idn = Identification(base, AXIS)
     a = idn.cfg.axes[AXIS]
     em = EmulatorCore(dataclasses.replace(idn.cfg, axes={AXIS: dataclasses.replace(a, plant=truth)}))
@@ -73,9 +71,17 @@ def one(job: tuple[float, str]) -> dict:
     runner.add(idn, period)
     runner.add(em, period, phase=period / 2)
     runner.run_until(idn.settings.excitation.duration + 2.0)
+    return idn.result()
+
+
+def one(job: tuple[float, str]) -> dict:
+    factor, name = job
+    base = load_preset("motion-base-3dof")
+    nominal = base.axes[AXIS].plant.shaft.backlash
+    truth = cases()[name](with_shaft(base, backlash=nominal * factor)).axes[AXIS].plant
     row = {"play_factor": factor, "plant": name, "true_play": truth.shaft.backlash}
     try:
-        r = idn.result()
+        r = identified(base, truth)
     except IdentificationError as exc:
         return {**row, "error": str(exc)}
     true = truth.shaft.backlash
