@@ -3,6 +3,8 @@ gateway, and what is refused. On a real BCM (vcan in the UML guest) in tests/tes
 
 from __future__ import annotations
 
+import time
+
 import can
 import pytest
 from click.testing import CliRunner
@@ -13,7 +15,7 @@ from gateway.core import GatewayCore
 from gateway.motion import MotionCue
 from gateway.runners.bus import BusOpenError
 from gateway.runners.kernel_sync import KernelSync
-from gateway.runners.realtime import RealTimeRunner
+from gateway.runners.realtime import CoreFailure, RealTimeRunner
 
 PERIOD = 0.002
 
@@ -74,6 +76,57 @@ def test_a_bus_without_a_broadcast_manager_is_refused_before_any_cycle(bus):
     with pytest.raises(BusOpenError, match="no broadcast manager"):
         runner.run(0.05)
     assert runner.stats.ticks == 0 and runner.stats.frames_sent == 0
+
+
+class _TestKernel(KernelSync):
+    """The kernel's part played by a thread of this test on the virtual bus (python-can's own periodic
+    send): start() hands nothing to a broadcast manager."""
+
+    def start(self) -> None:
+        pass
+
+
+def _kernel_session(bus, stall: float, silence_after: float | None = None):
+    """The gateway ticked by SYNCs a periodic sender puts on the bus every PERIOD (loss_timeout 0.1 s).
+    The job's work holds the loop up for `stall` s once, at 0.1 s; the sender stops at
+    `silence_after` s (None: never). Returns (stats, the exception that ended the run or None)."""
+    cfg = load_preset("motion-base-3dof")
+    gw = GatewayCore(cfg, MotionCue(cfg))
+    frames = gw.sync_sequence()
+    sender = can.Bus(interface="virtual", channel="kernel-sync-test")
+    task = sender.send_periodic(frames, PERIOD)
+    runner = RealTimeRunner(gw, bus, PERIOD, kernel_sync=_TestKernel(bus, frames, PERIOD, loss_timeout=0.1))
+    held = []
+
+    def job(now):
+        if now > 0.1 and not held:
+            held.append(now)
+            time.sleep(stall)
+        if silence_after is not None and now > silence_after:
+            task.stop()
+
+    try:
+        runner.run(0.6, on_tick=job)
+        return runner.stats, None
+    except CoreFailure as exc:
+        return runner.stats, exc
+    finally:
+        task.stop()
+        sender.shutdown()
+
+
+def test_a_loop_held_up_longer_than_the_loss_timeout_takes_the_syncs_that_came_meanwhile(bus):
+    """Held up 0.25 s by its host while the kernel kept sending: the SYNCs wait in the socket, and the
+    runner takes them before it judges the kernel silent (the UML guest stalls its processes so)."""
+    stats, failure = _kernel_session(bus, stall=0.25)
+    assert failure is None, failure
+    assert stats.ticks > 100  # the cycles before, the piled-up ones and those after
+
+
+def test_a_kernel_that_stops_sending_still_stops_the_runner_at_zero_torque(bus):
+    stats, failure = _kernel_session(bus, stall=0.0, silence_after=0.2)
+    assert failure is not None and "no SYNC from the kernel" in str(failure)
+    assert stats.ticks > 10
 
 
 @pytest.mark.parametrize("preset, bus, message", [

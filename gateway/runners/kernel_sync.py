@@ -12,7 +12,8 @@ cycle (commands, watchdogs) is unchanged.
   takes it for another master's and faults every axis.
 - No SYNC for `loss_timeout` (the machine's shortest feedback timeout, at least LOSS_PERIODS
   periods) stops the runner with the failsafe (zero torque, Enable=0): without SYNC no drive
-  samples, and no cycle runs.
+  samples, and no cycle runs. Before it judges so, the runner takes what waits in its socket: a
+  loop its host held up finds the kernel's SYNCs of meanwhile there, and that is not a silence.
 - The task ends with the bus (python-can stops it at shutdown) or with the process (the kernel
   drops a closed socket's tasks), so no SYNC outlives the gateway.
 """

@@ -262,9 +262,13 @@ class RealTimeRunner:
             now = self.now()
             if self._done(now, until, stop):
                 break
-            lost = self.kernel_sync.lost(now, waiting_since)
-            if lost is not None:
-                raise KernelSyncLost(lost)
+            if self.kernel_sync.lost(now, waiting_since) is not None:
+                # the loop itself may have been held up (the host): the SYNCs that came meanwhile
+                # wait in the socket and are taken first, so our own delay is not the kernel's silence
+                self._drain()
+                lost = self.kernel_sync.lost(self.now(), waiting_since)
+                if lost is not None:
+                    raise KernelSyncLost(lost)
             self._receive(self.period if until is None else max(0.0, min(self.period, until - now)))
 
     def _tick_on(self, now: float, stamp: float) -> None:
