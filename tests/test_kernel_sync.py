@@ -3,6 +3,7 @@ gateway, and what is refused. On a real BCM (vcan in the UML guest) in tests/tes
 
 from __future__ import annotations
 
+import threading
 import time
 
 import can
@@ -78,24 +79,60 @@ def test_a_bus_without_a_broadcast_manager_is_refused_before_any_cycle(bus):
     assert runner.stats.ticks == 0 and runner.stats.frames_sent == 0
 
 
+LOSS = 0.4  # s
+
+
 class _TestKernel(KernelSync):
-    """The kernel's part played by a thread of this test on the virtual bus (python-can's own periodic
-    send): start() hands nothing to a broadcast manager."""
+    """The kernel's part played by a thread of this test on the virtual bus: start() hands nothing to
+    a broadcast manager."""
 
     def start(self) -> None:
         pass
 
 
+class _Broadcaster(threading.Thread):
+    """The broadcast manager's timer: one SYNC of the sequence per period on its grid, and a timer
+    that fires late skips the periods it missed, never sends them in a burst (python-can's own
+    periodic thread catches up in bursts, which the gateway rightly takes for another master)."""
+
+    def __init__(self, frames, period: float):
+        super().__init__(daemon=True)
+        self.frames, self.period = frames, period
+        self.bus = can.Bus(interface="virtual", channel="kernel-sync-test")
+        self.halt = threading.Event()
+
+    def run(self) -> None:
+        t0, k, n = time.monotonic(), 0, 0
+        while not self.halt.is_set():
+            k += 1
+            due = t0 + k * self.period
+            delay = due - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            else:
+                k = int((time.monotonic() - t0) / self.period)  # missed expiries are skipped
+            if self.halt.is_set():
+                break
+            self.bus.send(self.frames[n % len(self.frames)])
+            n += 1
+
+    def stop(self) -> None:
+        self.halt.set()
+        self.join()
+        self.bus.shutdown()
+
+
 def _kernel_session(bus, stall: float, silence_after: float | None = None):
-    """The gateway ticked by SYNCs a periodic sender puts on the bus every PERIOD (loss_timeout 0.1 s).
-    The job's work holds the loop up for `stall` s once, at 0.1 s; the sender stops at
+    """The gateway ticked by SYNCs a broadcaster puts on the bus every PERIOD (loss_timeout 0.4 s:
+    the broadcaster is a thread of this process, and a busy host can hold it up too).
+    The job's work holds the loop up for `stall` s once, at 0.1 s; the broadcaster stops at
     `silence_after` s (None: never). Returns (stats, the exception that ended the run or None)."""
     cfg = load_preset("motion-base-3dof")
     gw = GatewayCore(cfg, MotionCue(cfg))
     frames = gw.sync_sequence()
-    sender = can.Bus(interface="virtual", channel="kernel-sync-test")
-    task = sender.send_periodic(frames, PERIOD)
-    runner = RealTimeRunner(gw, bus, PERIOD, kernel_sync=_TestKernel(bus, frames, PERIOD, loss_timeout=0.1))
+    kernel = _Broadcaster(frames, PERIOD)
+    kernel.start()
+    runner = RealTimeRunner(gw, bus, PERIOD, kernel_sync=_TestKernel(bus, frames, PERIOD, loss_timeout=LOSS))
     held = []
 
     def job(now):
@@ -103,22 +140,22 @@ def _kernel_session(bus, stall: float, silence_after: float | None = None):
             held.append(now)
             time.sleep(stall)
         if silence_after is not None and now > silence_after:
-            task.stop()
+            kernel.halt.set()
 
     try:
-        runner.run(0.6, on_tick=job)
+        runner.run(1.5, on_tick=job)
         return runner.stats, None
     except CoreFailure as exc:
         return runner.stats, exc
     finally:
-        task.stop()
-        sender.shutdown()
+        kernel.stop()
 
 
 def test_a_loop_held_up_longer_than_the_loss_timeout_takes_the_syncs_that_came_meanwhile(bus):
-    """Held up 0.25 s by its host while the kernel kept sending: the SYNCs wait in the socket, and the
-    runner takes them before it judges the kernel silent (the UML guest stalls its processes so)."""
-    stats, failure = _kernel_session(bus, stall=0.25)
+    """Held up twice the loss timeout by its host while the kernel kept sending: the SYNCs wait in the
+    socket, and the runner takes them before it judges the kernel silent (the UML guest stalls its
+    processes so)."""
+    stats, failure = _kernel_session(bus, stall=2 * LOSS)
     assert failure is None, failure
     assert stats.ticks > 100  # the cycles before, the piled-up ones and those after
 
