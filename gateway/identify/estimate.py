@@ -208,7 +208,6 @@ def _sine_fit_terms(rec: dict, drive) -> tuple[slice, dict]:
         speed = low(w)
         terms[f"{side}_speed"] = speed
         terms[f"{side}_sign"] = low(np.tanh(speed / FRICTION_SPEED))
-        terms[f"{side}_position"] = low(x)
     if rec["load"] is not None:
         terms["twist"] = low(rec["motor"] - rec["load"])
     window = slice(int(idx[0]) + edge, int(idx[-1]) + 1 - edge)
