@@ -48,12 +48,12 @@ def smooth_step(x: float) -> float:
     return 0.5 * x * (3.0 - x * x)
 
 
-FREQUENCY_CUTOFF = 2.5  # the frequency estimate's low-pass, in units of max_torque_frequency
-
-
 def smooth_rise(u: float) -> float:
     """0 at u ≤ 0, 1 at u ≥ 1, smooth_step between."""
     return 0.5 * (smooth_step(2.0 * u - 1.0) + 1.0)
+
+
+FREQUENCY_CUTOFF = 2.5  # the frequency estimate's low-pass, in units of max_torque_frequency
 
 
 class TorqueFrequency:

@@ -66,14 +66,14 @@ def motion(rec: dict) -> tuple[np.ndarray, np.ndarray]:
     return w, np.gradient(smooth(w, t), t)
 
 
-def shaft_torque(rec: dict, plant, drive) -> tuple[np.ndarray, np.ndarray]:
-    """(applied motor torque, shaft torque estimate) per sample, both smoothed alike."""
+def shaft_torque(rec: dict, plant, drive) -> np.ndarray:
+    """The motor-side shaft torque estimate per sample: the applied torque less the motor model's
+    inertia and friction torques, all smoothed alike."""
     t = rec["t"]
     torque = smooth(applied_torque(t, rec["torque"], drive.delay, drive.lag), t)
     w, acc = motion(rec)
     # Coulomb friction through a smooth sign: at a reversal the speed's sign is noise
-    ts = torque - plant.motor_inertia * acc - plant.motor_viscous * w - plant.motor_coulomb * np.tanh(w / FRICTION_SPEED)
-    return torque, ts
+    return torque - plant.motor_inertia * acc - plant.motor_viscous * w - plant.motor_coulomb * np.tanh(w / FRICTION_SPEED)
 
 
 def _pushing(rec: dict, min_speed: float) -> tuple[np.ndarray, np.ndarray]:
@@ -127,23 +127,21 @@ ONSET = 0.15  # of the step: the first rise of the torque is where the flank was
 HELD = 0.8  # of the samples after a step must stay above its middle: a flank pushed along, not noise
 
 
-def play_from_motor(rec: dict, stiffness: float) -> dict:
-    """The motor's travel from rest on one flank to contact on the other, stroke by stroke.
+def motor_crossings(rec: dict) -> list[tuple[float, float, float]]:
+    """The strokes that crossed the gap from rest, each as (the motor's travel from its rest to the
+    onset of the step, the previous stroke's step, this stroke's step), the steps in N·m.
 
     Each stroke sets off from a dwell with the load at rest on the flank it was pushed along.
     Crossing the gap at constant speed the loop drives the motor alone; meeting the other flank
     it must push the load too, and the torque steps up by the load's friction. The onset of that
-    step (the last sample before it rises `ONSET` of the way) is where the flank was met; the
-    motor's travel from its rest before the stroke to there is the play, plus the twist the
-    flank held at rest (taken as half of the previous stroke's step over ks: the dwell lets part of
-    it go) and the twist at the onset (`ONSET` of the step over ks). The median over the strokes is
-    taken. Neither the motor's inertia nor its friction enter: only torque levels within one
-    stroke and the motor's own positions."""
+    step (the last sample before it rises `ONSET` of the way) is where the flank was met. Neither
+    the motor's inertia nor its friction enter: only torque levels within one stroke and the
+    motor's own positions."""
     t, x, torque, phase = rec["t"], rec["motor"], rec["torque"], rec["phase"]
     dt = float(np.median(np.diff(t)))
     skip, before, after = (int(round(s / dt)) for s in (START_TRANSIENT, GAP_WINDOW, FLANK_DELAY))
     dwell = phase == DWELL
-    plays, steps, previous = [], [], None
+    crossings, previous = [], None
     for a, b in _runs(phase == STROKE):
         rest = a > 0 and dwell[a - 1]
         x0 = float(np.median(x[max(0, a - before):a]))
@@ -166,16 +164,22 @@ def play_from_motor(rec: dict, stiffness: float) -> dict:
         below = np.flatnonzero(y[start:rise] < gap + ONSET * step)
         onset = a + skip + (start + int(below[-1]) + 1 if len(below) else rise)
         if rest and previous is not None:
-            travel = direction * (x[onset] - x0)
-            plays.append(travel - (0.5 * previous + ONSET * step) / stiffness)
-            steps.append(step)
+            crossings.append((direction * float(x[onset] - x0), previous, step))
         previous = step
-    if len(plays) < 2:
-        raise IdentificationError(f"only {len(plays)} strokes met the other flank from rest: more reversals, a "
-                                  "larger --amplitude, or a start where the load's weight does not hold it on "
+    if len(crossings) < 2:
+        raise IdentificationError(f"only {len(crossings)} strokes met the other flank from rest: more reversals, "
+                                  "a larger --amplitude, or a start where the load's weight does not hold it on "
                                   "one flank are needed")
+    return crossings
+
+
+def play_from_motor(crossings: list[tuple[float, float, float]], stiffness: float) -> dict:
+    """The play from the motor side: each crossing's travel less two twists over ks, the one the
+    flank held at rest (half of the previous stroke's step: the dwell lets part of it go) and the
+    one at the onset (`ONSET` of the step); the median over the crossings."""
+    plays = [travel - (0.5 * previous + ONSET * step) / stiffness for travel, previous, step in crossings]
     return {"play": float(np.median(plays)), "crossings": len(plays), "spread": float(np.ptp(plays)),
-            "load_friction_torque": float(np.median(steps))}
+            "load_friction_torque": float(np.median([step for _, _, step in crossings]))}
 
 
 FIT_CUTOFF = 20.0  # Hz: the zero-phase low-pass every term of the sine's fit goes through alike
@@ -263,16 +267,17 @@ def estimate(rec: dict, axis_cfg, threshold: float, min_speed: float) -> dict:
     """Every figure of one recording. The twists the plays are corrected by take the configured
     stiffness first; with a load encoder the stiffness the sine gives then replaces it, once."""
     plant, drive = axis_cfg.plant, axis_cfg.drive
-    _, ts = shaft_torque(rec, plant, drive)
+    ts = shaft_torque(rec, plant, drive)
     fit, flank = dynamics(rec, drive, ts, threshold)
+    try:
+        crossings, failed = motor_crossings(rec), None
+    except IdentificationError as exc:
+        if rec["load"] is None:
+            raise
+        crossings, failed = None, {"error": str(exc)}
     ks, load = plant.shaft.stiffness, {}
-    for _ in range(2 if flank is not None else 1):
-        try:
-            motor = play_from_motor(rec, ks)
-        except IdentificationError as exc:
-            if rec["load"] is None:
-                raise
-            motor = {"error": str(exc)}
+    for _ in range(2):
+        motor = play_from_motor(crossings, ks) if crossings is not None else failed
         load = play_from_load(rec, ts, 0.5 * min_speed, ks, motor.get("load_friction_torque"))
         if flank is None:
             break

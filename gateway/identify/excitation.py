@@ -111,7 +111,6 @@ class _Sine:
 
 class Excitation:
     def __init__(self, s: ExcitationSettings):
-        self.s = s
         self.segments = segments(s)
         self.centre: float | None = None
         self.t0 = 0.0
