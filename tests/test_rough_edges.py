@@ -91,3 +91,29 @@ def test_quiet_and_verbose_set_the_log_level():
     assert logging.getLogger().level == logging.ERROR
     CliRunner().invoke(main, ["-vv", "config", "check", "motion-base-3dof"])
     assert logging.getLogger().level == logging.DEBUG
+
+
+def _commands(group, prefix=()):
+    for name, cmd in group.commands.items():
+        yield prefix + (name,), cmd
+        if hasattr(cmd, "commands"):
+            yield from _commands(cmd, prefix + (name,))
+
+
+def test_a_file_a_command_writes_is_named_with_output_everywhere():
+    writers = []
+    for path, cmd in _commands(main):
+        names = {o for p in cmd.params for o in getattr(p, "opts", [])}
+        assert "--out" not in names, path
+        if "--output" in names:
+            writers.append(path)
+    assert {("tune",), ("identify",), ("plot",)} <= set(writers)
+
+
+@pytest.mark.parametrize("command", [["tune", "--budget", "1"], ["identify", "--axis", "front"], ["tune", "--report"]])
+def test_a_missing_output_directory_is_refused_before_the_work(tmp_path, command):
+    target = str(tmp_path / "nowhere" / "x.toml")
+    args = command + [target] if command[-1] == "--report" else command + ["--output", target]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 2 and "no directory" in r.output, r.output
+    assert "lashgate tune:" not in r.output and "identifying" not in r.output

@@ -109,6 +109,14 @@ def check_log_path(ctx, param, value: Path | None) -> Path | None:
     return value
 
 
+def check_output_dir(ctx, param, value: Path | None) -> Path | None:
+    """Click callback of a file a command writes: its directory must exist, checked before the
+    work (a long search or identification is not lost to a mistyped path at its end)."""
+    if value is not None and not value.parent.is_dir():
+        raise click.BadParameter(f"no directory {value.parent}")
+    return value
+
+
 def frames_for(bus, duration: float, stop: threading.Event):
     """The frames a bus delivers until `duration` s have passed (0: no limit) or `stop` is set;
     None for a quiet 50 ms, so the caller can refresh."""

@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 
 from gateway.cli.common import (
-    EXIT_OK, config_option, fail_core, fail_runtime, fail_usage, resolve_config, seconds_bar, stop_on_signals,
+    EXIT_OK, check_output_dir, config_option, fail_core, fail_runtime, fail_usage, resolve_config, seconds_bar, stop_on_signals,
 )
 
 
@@ -29,7 +29,7 @@ from gateway.cli.common import (
                    "which lags by some ms).")
 @click.option("--reversals", type=click.IntRange(min=2, max=100), default=6, show_default=True)
 @click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write the config fragment here (default: print it).")
+              callback=check_output_dir, help="Write the config fragment here (default: print it).")
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
 def identify(config: str | None, axis_name: str, max_torque: float | None, amplitude: float, speed: float,
              reversals: int, output: Path | None, as_json: bool) -> None:
@@ -72,8 +72,6 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
                                                         reversals=reversals), max_torque=max_torque)
     except ValueError as exc:
         fail_usage(str(exc))
-    if output is not None and not output.parent.is_dir():
-        fail_usage(f"--output: no directory {output.parent}")
     try:
         idn = Identification(cfg, axis_name, settings)
     except IdentifyRefused as exc:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, table
+from gateway.cli.common import EXIT_OK, check_output_dir, config_option, fail_runtime, fail_usage, resolve_config, table
 
 
 def _report_rows(summary: dict) -> list[list[str]]:
@@ -31,11 +31,11 @@ def _report_rows(summary: dict) -> list[list[str]]:
               help="The search's seed; the held-out cases are the library drawn with seed + 1.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Processes to run on (default: every core). The result does not depend on it.")
-@click.option("--out", "out_path", type=click.Path(dir_okay=False, writable=True, path_type=Path), default=None,
-              help="Write the config fragment here (default: print it). Append it to the machine file, or "
+@click.option("--output", "-o", "out_path", type=click.Path(dir_okay=False, writable=True, path_type=Path), default=None,
+              callback=check_output_dir, help="Write the config fragment here (default: print it). Append it to the machine file, or "
                    "put it in a file with base = the machine.")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
-              default=None, help="Write the full report (JSON: every case, every candidate) here.")
+              default=None, callback=check_output_dir, help="Write the full report (JSON: every case, every candidate) here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON instead of a table.")
 def tune(config: str | None, axis: str | None, controller_name: str | None, budget: int, seed: int,
          workers: int | None, out_path: Path | None, report_path: Path | None, as_json: bool) -> None:
@@ -76,7 +76,8 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
         try:
             out_path.write_text(result["fragment"])
         except OSError as exc:
-            fail_runtime(f"cannot write {out_path}: {exc}")
+            click.echo(result["fragment"], nl=False)  # the search's result is not lost with the file
+            fail_runtime(f"cannot write {out_path}: {exc} (the fragment is printed above)")
         click.echo(f"fragment written to {out_path}", err=True)
     if report_path is not None:
         try:
