@@ -39,7 +39,7 @@ def test_default_machine_is_three_spring_balanced_axes_with_quarter_degree_play(
         assert ax.drive.gear_ratio == 204.0 and ax.load.gravity.balance == 1.0
 
 
-def test_tue_preset_holds_seed_001_parameters_exactly():
+def test_tue_preset_holds_the_tue_reports_parameters_exactly():
     ax = load_preset("tue-dct-2006").axes["motor"]
     p = ax.plant
     assert (p.motor_inertia, p.load_inertia, p.motor_viscous, p.load_viscous) == (0.4, 5.6, 0.1, 1.0)
@@ -57,6 +57,14 @@ def test_tue_preset_holds_seed_001_parameters_exactly():
      "axis.front.controller.type", "one of 'pid', 'pi_speed'"),
     (lambda s: s.replace('controller = "torque_inverse"', 'controller = "nope"'),
      "axis.front.controller", "no [controllers.nope]"),
+    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {base = "nope", play = 0.001}'),
+     "axis.front.controller.base", "no [controllers.nope]"),
+    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {base = 3}'),
+     "axis.front.controller.base", "expected the name of a [controllers.NAME]"),
+    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {base = "torque_inverse", bandd = 1.0}'),
+     "axis.front.controller.bandd", "unknown key"),
+    (lambda s: s.replace("[axis.front]\nnode = 1", "[axis.front]\nnode = 1\n[axis.front.model]\nmotor_inertia = 40.0\n"
+                         "load_inertia = 15.0\nstiffness = -1.0"), "axis.front.model.stiffness", "> 0"),
     (lambda s: s.replace("node = 2", "node = 1"), "axis.rear_left.node", "already used"),
     (lambda s: s.replace("node = 3", "node = 9"), "axis.rear_right.node", "from 1 to 6 on the native profile"),
     (lambda s: s.replace("max_torque = 1200.0", "max_torque = 2000.0"), "axis.front.limits.max_torque", "peak_torque"),
@@ -113,3 +121,11 @@ def test_busload_shows_the_frames_of_a_cycle_and_the_rate_that_fits(tmp_path):
     over = runner.invoke(main, ["busload", "--config", str(write(tmp_path, PRESET.replace(
         "cycle_hz = 500.0", "cycle_hz = 1000.0")))])
     assert over.exit_code == 2 and "OVER the limit" in over.output
+
+
+def test_an_axis_model_the_gateway_believes_can_be_written(tmp_path):
+    path = write(tmp_path, PRESET.replace("[axis.front]\nnode = 1", "[axis.front]\nnode = 1\n[axis.front.model]\n"
+                                          "motor_inertia = 40.0\nload_inertia = 15.0\nstiffness = 4.2e4\nbacklash = 5e-3"))
+    cfg = load_config(path)
+    assert (cfg.axes["front"].model.stiffness, cfg.axes["front"].model.backlash) == (4.2e4, 5e-3)
+    assert cfg.axes["rear_left"].model.stiffness == cfg.axes["rear_left"].plant.shaft.stiffness

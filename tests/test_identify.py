@@ -112,9 +112,11 @@ def test_without_a_load_encoder_the_fragment_sets_the_play_and_no_model():
     cfg = _no_load_encoder(CFG)
     idn, _, _ = identified(cfg)
     frag = tomllib.loads(fragment("front", idn.result(), "test", "now", cfg))
-    tables = frag["controllers"]
-    assert tables["torque_inverse"]["play"] == pytest.approx(NOMINAL, rel=0.05)
-    assert all("model" not in t for t in tables.values())
+    own = frag["axis"]["front"]["controller"]
+    assert own["base"] == "torque_inverse" and own["play"] == pytest.approx(NOMINAL, rel=0.05)
+    assert "model" not in own and "controllers" not in frag
+    believed = frag["axis"]["front"]["model"]  # the cross-check's: the measured play, the configured mechanics
+    assert believed["backlash"] == own["play"] and believed["motor_inertia"] == cfg.axes["front"].model.motor_inertia
 
 
 def test_strokes_that_never_reach_the_other_flank_are_refused_with_the_reason():
@@ -156,14 +158,15 @@ def test_identify_writes_a_fragment_that_reads_as_toml(tmp_path):
     frag = tomllib.loads(out.read_text())
     measured = doc["load_encoder"]["play"]
     assert doc["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
-    assert set(frag["controllers"]) == {"fuzzy_inverse", "torque_inverse", "torque_inverse_cue", "linuxcnc"}
-    assert all(t["play"] == pytest.approx(measured, rel=1e-3) for t in frag["controllers"].values())
-    assert "plant" not in frag.get("axis", {}).get("front", {})  # the gateway's belief, not the emulator's plant
+    assert set(frag) == {"axis"} and set(frag["axis"]) == {"front"}  # the measured axis' own, nothing shared
+    assert frag["axis"]["front"]["controller"]["play"] == pytest.approx(measured, rel=1e-3)
+    assert "plant" not in frag["axis"]["front"]  # the gateway's belief, not the emulator's plant
 
 
 def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(tmp_path):
-    """The fragment sets what the controllers assume: a machine file made of the preset and the
-    fragment of a plant with twice the play has compensators told twice the play."""
+    """The fragment sets what the axis' controller assumes: a machine file made of the preset and
+    the fragment of a front gearbox with twice the play has a front compensator told twice the play,
+    tuned as before, and rear axes that keep theirs."""
     from gateway.config import load_config
     from gateway.identify.fragment import fragment
 
@@ -172,11 +175,15 @@ def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(t
     path = tmp_path / "m.toml"
     path.write_text('base = "motion-base-3dof"\n' + fragment("front", result, "test", "now", CFG))
     cfg = load_config(path)
-    assert cfg.axes["front"].controller.play == pytest.approx(2 * NOMINAL, rel=1e-3)
-    assert cfg.controllers["linuxcnc"].play == pytest.approx(2 * NOMINAL, rel=1e-3)
-    model, before = cfg.controllers["torque_inverse"].model, CFG.controllers["torque_inverse"].model
+    front, shared = cfg.axes["front"].controller, CFG.controllers["torque_inverse"]
+    assert front.play == pytest.approx(2 * NOMINAL, rel=1e-3)
+    assert (front.band, front.crossing_time, front.loop) == (shared.band, shared.crossing_time, shared.loop)
+    assert cfg.axes["rear_left"].controller == shared and cfg.controllers["torque_inverse"] == shared
+    model = front.model
     assert (model.motor_inertia, model.load_inertia, model.stiffness) == (40.0, 15.0, 4e4)  # the measured model
-    assert model.motor_coulomb == before.motor_coulomb and model.load_viscous == before.load_viscous  # frictions kept
+    assert model.motor_coulomb == shared.model.motor_coulomb and model.load_viscous == shared.model.load_viscous
+    assert cfg.axes["front"].model.backlash == pytest.approx(2 * NOMINAL, rel=1e-3)  # the cross-check's belief
+    assert cfg.axes["rear_left"].model.backlash == pytest.approx(NOMINAL)
     assert cfg.axes["front"].plant.shaft.backlash == pytest.approx(NOMINAL)  # the emulator's plant untouched
     r = CliRunner().invoke(main, ["identify", "--axis", "front", "--max-torque", "5"])
     assert r.exit_code == 1 and "max-torque too small" in r.output

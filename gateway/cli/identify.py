@@ -49,8 +49,10 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
       plays within 3.9 % (motor side) and 7.8 % (load encoder), the stiffness within 8.3 %,
       the inertias within 0.8 % (motor) and 6.5 % (load).
 
-    The fragment sets the play of every compensator and, with a load encoder, the inertias and
-    stiffness of their models (frictions stay as configured).
+    The fragment is the axis' own (each gearbox has its own play): [axis.NAME.controller] is the
+    controller the axis ran (base = "NAME") with the measured play and, with a load encoder, the
+    measured inertias and stiffness as its model (frictions stay as configured); [axis.NAME.model],
+    what the encoder cross-check believes, takes them too. The other axes keep theirs.
 
     The load must stay where it is while the motor crosses the gap: identify where its weight
     is balanced (its friction holds it), not where it rests on one flank.

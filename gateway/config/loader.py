@@ -83,7 +83,7 @@ class _Builder:
         args = get_args(hint)
         if origin in (Union, types.UnionType):
             options = [a for a in args if a is not type(None)]
-            if all(dataclasses.is_dataclass(a) for a in options):
+            if len(options) > 1 and all(dataclasses.is_dataclass(a) for a in options):
                 return self.tagged(options, value, key)
             return self.value(options[0], value, key, meta)  # Optional[X]: absence is the None
         if origin is Literal:
@@ -285,12 +285,8 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
         if not isinstance(table, dict):
             b.fail(f"axis.{name}", f"expected a table, got {_describe(table)}")
         table = _deep_merge(defaults, table)
-        if isinstance(table.get("controller"), str):
-            ref = table["controller"]
-            if ref not in library:
-                known = ", ".join(sorted(library)) or "none"
-                b.fail(f"axis.{name}.controller", f"no [controllers.{ref}] table (named controllers: {known})")
-            table["controller"] = library[ref]
+        if "controller" in table:
+            table["controller"] = _axis_controller(table["controller"], library, f"axis.{name}.controller", b)
         ax = b.build(AxisConfig, table, f"axis.{name}")
         if ax.model is None:  # the gateway believes the plant unless told otherwise
             ax = dataclasses.replace(ax, model=AxisModelConfig.of_plant(ax.plant))
@@ -299,6 +295,24 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
     cfg = dataclasses.replace(cfg, axes=merged)
     _check_machine(cfg, b)
     return cfg
+
+
+def _axis_controller(value: Any, library: dict, key: str, b: _Builder) -> Any:
+    """An axis' controller: the name of a [controllers.NAME], an inline table, or an inline table
+    with `base = "NAME"`, that controller with this table's keys laid over it (an axis whose own
+    gearbox was measured keeps the shared tuning and carries its own play and model)."""
+    ref, overrides = (value, {}) if isinstance(value, str) else (None, value)
+    if isinstance(value, dict) and "base" in value:
+        ref, overrides = value["base"], {k: v for k, v in value.items() if k != "base"}
+        key += ".base"
+        if not isinstance(ref, str):
+            b.fail(key, f"expected the name of a [controllers.NAME] table, got {_describe(ref)}")
+    if ref is None:
+        return value
+    if ref not in library:
+        known = ", ".join(sorted(library)) or "none"
+        b.fail(key, f"no [controllers.{ref}] table (named controllers: {known})")
+    return _deep_merge(library[ref], overrides) if overrides else library[ref]
 
 
 def load_config(path: str | Path) -> MachineConfig:

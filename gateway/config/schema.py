@@ -503,7 +503,9 @@ class AxisConfig:
     drive: DriveConfig = field(metadata={"doc": "the drive and its torque loop"})
     encoder: EncoderConfig = section(EncoderConfig, "encoders")
     load: LoadConfig = section(LoadConfig, "load torques (used by the emulator)")
-    controller: ControllerConfig = field(metadata={"doc": "the control law"})
+    controller: ControllerConfig = field(metadata={
+        "doc": "the control law: a table, the name of a [controllers.NAME], or a table with base = \"NAME\" "
+               "(that controller with this table's keys laid over it)"})
     limits: LimitsConfig = field(metadata={"doc": "torque limits"})
     watchdog: WatchdogConfig = section(WatchdogConfig, "gateway-side watchdogs")
     cue: CueConfig = section(CueConfig, "the built-in motion cue")

@@ -1,12 +1,14 @@
-"""The identification's figures as a config fragment (TOML text) to merge into a machine config.
+"""The identification's figures as a config fragment (TOML text) to lay over a machine config.
 
-What the gateway believes, not what the emulator simulates: the measured play goes to every
-compensator of the machine that has one (each [controllers.NAME] with a `play`, and the axis'
-own controller when it is written inline), so appending the fragment changes the controllers.
-With a load encoder the measured inertias and stiffness go to those compensators' `model` too
-(their frictions stay as configured: the sine's friction terms are not trusted). Without one,
-only the play (from the motor side) is set; the total inertia is a comment. On the emulator
-these come within a few per cent of the truth (benchmarks/identify_grid.py).
+What the gateway believes of the axis measured, not what the emulator simulates. Each gearbox has
+its own play, so the fragment is the axis' own: its controller becomes the [controllers.NAME] it
+ran with the measured play laid over it ([axis.AXIS.controller] with base = "NAME"), so the other
+axes keep theirs, and the axis' model (what its encoder cross-check believes) takes the measured
+play. With a load encoder the measured inertias and stiffness go to the controller's `model` and
+the axis' model too (the controller's frictions stay as configured: the sine's friction terms are
+not trusted). Without one, only the play (from the motor side) is set; the total inertia is a
+comment. On the emulator these come within a few per cent of the truth
+(benchmarks/identify_grid.py).
 """
 
 from __future__ import annotations
@@ -15,15 +17,6 @@ import math
 
 from gateway.config import MachineConfig
 from gateway.config.tables import controller_table
-
-
-def compensators_with_play(cfg: MachineConfig, axis: str) -> dict[str, object]:
-    """The TOML tables whose `play` the fragment sets, with their controllers' configs."""
-    tables = {f"controllers.{name}": c for name, c in cfg.controllers.items() if hasattr(c, "play")}
-    own = controller_table(cfg, axis)
-    if hasattr(cfg.axes[axis].controller, "play") and own not in tables:
-        tables[own] = cfg.axes[axis].controller
-    return tables
 
 
 def _model(result: dict) -> dict[str, float] | None:
@@ -35,23 +28,35 @@ def _model(result: dict) -> dict[str, float] | None:
     return {"motor_inertia": j["motor_inertia"], "load_inertia": j["load_inertia"], "stiffness": load["stiffness"]}
 
 
-def fragment(axis: str, result: dict, source: str, when: str, cfg: MachineConfig | None = None) -> str:
+def fragment(axis: str, result: dict, source: str, when: str, cfg: MachineConfig) -> str:
     load, motor, j = result.get("load_encoder"), result["motor_side"], result["inertia"]
     play = load["play"] if load else motor["play"]
     via = "the load encoder" if load else f"the motor side, over {motor['crossings']} crossings"
-    tables = compensators_with_play(cfg, axis) if cfg is not None else {}
     model = _model(result)
     lines = [f"# lashgate identify: axis {axis}, {source}, {when}",
              f"# play {play:.4e} rad ({math.degrees(play):.3f}°) from {via}"
-             + ("; inertias and stiffness from the sine" if model else "")]
-    units = {"motor_inertia": "kg·m²", "load_inertia": "kg·m²", "stiffness": "N·m/rad"}
-    for table, controller in tables.items():
-        lines += [f"[{table}]", f"play = {play:.4e}  # rad"]
+             + ("; inertias and stiffness from the sine" if model else ""),
+             f"# this axis' own: lay it over the machine (a file with base = the machine file, then this), or",
+             f"# append it to a machine file that writes no [axis.{axis}.controller] or [axis.{axis}.model] of its own"]
+    units = {"motor_inertia": "kg·m²", "load_inertia": "kg·m²", "stiffness": "N·m/rad", "backlash": "rad"}
+    controller, table = cfg.axes[axis].controller, controller_table(cfg, axis)
+    if hasattr(controller, "play"):
+        lines.append(f"[axis.{axis}.controller]")
+        if table.startswith("controllers."):
+            lines.append(f'base = "{table.removeprefix("controllers.")}"  # the controller the axis ran, with its own play')
+        lines.append(f"play = {play:.4e}  # rad")
         if model and hasattr(controller, "model"):
-            lines.append(f"[{table}.model]")
+            lines.append(f"[axis.{axis}.controller.model]")
             lines += [f"{k} = {v:.5g}  # {units[k]}" for k, v in model.items()]
-    if not tables:
-        lines.append("# no compensator of this machine has a play to set")
+        others = [n for n, c in cfg.controllers.items() if hasattr(c, "play") and f"controllers.{n}" != table]
+        if others:
+            lines.append(f"# another compensator on this axis ({', '.join(others)}): base = its name, the same play")
+    else:
+        lines.append(f"# the axis' controller ({controller.type}) has no play to set")
+    believed = dict(motor_inertia=cfg.axes[axis].model.motor_inertia, load_inertia=cfg.axes[axis].model.load_inertia,
+                    stiffness=cfg.axes[axis].model.stiffness) | (model or {}) | {"backlash": play}
+    lines.append(f"[axis.{axis}.model]  # what the gateway's encoder cross-check believes")
+    lines += [f"{k} = {v:.5g}  # {units[k]}" for k, v in believed.items()]
     if load:
         lines.append(f"# motor-side play {motor['play']:.4e} rad over {motor['crossings']} crossings" if "play" in motor
                      else f"# motor-side play: not measured ({motor['error']})")
