@@ -9,6 +9,9 @@ import urllib.request
 
 from prometheus_client.parser import text_string_to_metric_families
 
+from click.testing import CliRunner
+
+from gateway.cli import main
 from gateway.monitoring.metrics import reason_kind
 from tests.test_input_security import Sender, control, service, wait_for
 
@@ -44,11 +47,15 @@ def test_the_metrics_endpoint_tells_the_running_machine(tmp_path):
         import time
         time.sleep(0.3)
         m = scrape(metrics)
+        timing = control(sock, "status")["timing"]  # the built-in emulator: simulated time, nothing to time
+        human = CliRunner().invoke(main, ["status", "--status-socket", str(sock)]).output
     finally:
         pc.stop()
         intruder.stop()
         out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
+    assert timing["simulated"] and timing["latency_p99_s"] is None and timing["after_sync_work_p99_s"] is None
+    assert "frame in to out not measured" in human and "p99 0 µs" not in human
     assert value(m, "lashgate_machine_state", state="running") == 1.0
     assert value(m, "lashgate_machine_state", state="parked") == 0.0
     for axis in ("front", "rear_left", "rear_right"):

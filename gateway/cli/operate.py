@@ -49,10 +49,14 @@ def _print_status(doc: dict) -> None:
     dropped = ", ".join(f"{n} {why.replace('_', ' ')}" for why, n in sorted(i["dropped"].items())) or "none"
     click.echo(f"setpoints on {where}: {i['accepted']} taken, dropped: {dropped}, "
                f"{i['clipped']} clipped; last {age} ({'live' if i['fresh'] else 'not live'})")
-    click.echo(f"timing: {tm['cycles']} cycles, {tm['late_cycles']} late, lateness p99 {tm['lateness_p99_s'] * 1e6:.0f} µs, "
-               f"frame in to out p50 {tm['latency_p50_s'] * 1e6:.0f} µs p99 {tm['latency_p99_s'] * 1e6:.0f} µs"
-               + (f", the job's work after each SYNC p99 {tm['after_sync_work_p99_s'] * 1e6:.0f} µs"
-                  if "after_sync_work_p99_s" in tm else ""))
+    timing = f"timing: {tm['cycles']} cycles, {tm['late_cycles']} late, lateness p99 {tm['lateness_p99_s'] * 1e6:.0f} µs, "
+    if tm.get("simulated") or tm["latency_p99_s"] is None:
+        timing += "frame in to out not measured (the built-in emulator, in simulated time)"
+    else:
+        timing += (f"frame in to out p50 {tm['latency_p50_s'] * 1e6:.0f} µs p99 {tm['latency_p99_s'] * 1e6:.0f} µs"
+                   + (f", the job's work after each SYNC p99 {tm['after_sync_work_p99_s'] * 1e6:.0f} µs"
+                      if tm.get("after_sync_work_p99_s") is not None else ""))
+    click.echo(timing)
     if doc.get("realtime"):
         click.echo("real-time: " + "; ".join(f"{k} {v}" for k, v in doc["realtime"].items()))
     click.echo(f"bus: {b['frames_sent']} sent, {b['frames_received']} received, {b['send_errors']} send errors, "

@@ -24,6 +24,7 @@ from gateway.runners.metrics_server import MetricsServer
 from gateway.runners.realtime import RealTimeRunner
 from gateway.runners.sd_notify import Notifier
 from gateway.runners.lifecycle import Result, run_lifecycle
+from gateway.runners.paced import PacedRunner
 from gateway.runners.session import open_log
 from gateway.runners.udp_input import UdpListener, load_key
 
@@ -75,10 +76,13 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
         def status(t: float) -> dict:
             doc = sup.status(t)
             st = runner.stats
-            lat50, lat99 = st.latency_percentiles(50, 99)
+            # in simulated time (the built-in emulator) nothing crosses a bus: no latency, and no
+            # work after a SYNC, is measured, and the status says so rather than 0 µs
+            measured = not isinstance(runner, PacedRunner)
+            lat50, lat99 = st.latency_percentiles(50, 99) if measured else (None, None)
             late50, late99 = st.lateness_percentiles(50, 99)
-            job50, job99 = st.job_work.percentiles(50, 99)
-            doc["timing"] = {"cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
+            job50, job99 = st.job_work.percentiles(50, 99) if measured else (None, None)
+            doc["timing"] = {"simulated": not measured, "cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
                              "lateness_p50_s": late50, "lateness_p99_s": late99,
                              "latency_p50_s": lat50, "latency_p99_s": lat99,
                              "after_sync_work_p50_s": job50, "after_sync_work_p99_s": job99}
