@@ -70,8 +70,23 @@ def test_a_core_failure_in_paced_lockstep_cuts_every_drive():
     gw, runner, clock = make()
     gw.axes["rear_left"].controller = Exploding(gw.axes["rear_left"].controller, after=50)
     gw.enable(0.0)
-    with pytest.raises(CoreFailure, match="a bug in a controller"):
+    with pytest.raises(CoreFailure, match="in the GatewayCore core: 'a bug in a controller'"):
         runner.run(1.0)
     assert all(d.state == DriveState.DISABLED for d in runner.emulator.drives.values())
     with pytest.raises(CoreFailure):  # it stays failed
         runner.run(2.0)
+
+
+def test_a_failure_of_the_emulator_is_named_as_the_emulator_s_and_still_cuts_every_drive():
+    gw, runner, clock = make()
+    drive = runner.emulator.drives[CFG.axes["front"].node]
+
+    def broken(t):
+        raise ValueError("a bug in the emulated drive")
+
+    gw.enable(0.0)
+    runner.run(0.5)
+    drive.feedback = broken
+    with pytest.raises(CoreFailure, match="in the EmulatorCore core: a bug in the emulated drive"):
+        runner.run(1.0)
+    assert all(d.state == DriveState.DISABLED for d in runner.emulator.drives.values())

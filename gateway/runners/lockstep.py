@@ -17,7 +17,7 @@ from typing import Callable
 
 import can
 
-from gateway.runners.node import Core
+from gateway.runners.node import Core, blame
 
 
 @dataclass(frozen=True)
@@ -84,15 +84,18 @@ class LockStep:
             t, _, idx, frame = heapq.heappop(q)
             self.t = t
             node = self._nodes[idx]
+            if frame is None and on_tick is not None:
+                on_tick(idx, t)
+            try:
+                out = node.core.on_tick(t) if frame is None else node.core.on_frame(frame, t)
+            except Exception as exc:
+                blame(exc, node.core)
+                raise
             if frame is None:
-                if on_tick is not None:
-                    on_tick(idx, t)
-                out = node.core.on_tick(t)
                 node.ticks += 1
                 self._push(node.phase + node.ticks * node.period, idx, None)
             else:
                 self.frames_delivered += 1
-                out = node.core.on_frame(frame, t)
             if out:
                 self.send(idx, out, t)
         self.t = t_end

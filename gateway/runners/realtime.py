@@ -33,7 +33,7 @@ import can
 
 from gateway.runners.histogram import DurationHistogram
 from gateway.runners.kernel_sync import KernelSync, KernelSyncLost
-from gateway.runners.node import Core
+from gateway.runners.node import Core, blamed
 
 
 FAILSAFE_CYCLES = 5  # cycles the failsafe frames are sent after a core raised
@@ -50,7 +50,7 @@ def cut_drives(core, exc: Exception, deliver: Callable[[list[can.Message], int],
                now: Callable[[], float]) -> str:
     """After `core` raised `exc`: log it, hand its failsafe frames (zero torque, Enable=0 for every
     drive) to deliver(frames, cycle) for FAILSAFE_CYCLES cycles, and return the reason."""
-    reason = f"{type(exc).__name__} in the {type(core).__name__} core: {exc}"
+    reason = f"{type(exc).__name__} in the {blamed(exc, core)} core: {exc}"
     log.error("core failure, every drive cut to zero torque with Enable=0: %s", reason, exc_info=exc)
     failsafe = getattr(core, "failsafe", None)
     if failsafe is None:
