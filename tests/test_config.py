@@ -65,6 +65,8 @@ def test_tue_preset_holds_the_tue_reports_parameters_exactly():
      "axis.front.controller.bandd", "unknown key"),
     (lambda s: s.replace("[axis.front]\nnode = 1", "[axis.front]\nnode = 1\n[axis.front.model]\nmotor_inertia = 40.0\n"
                          "load_inertia = 15.0\nstiffness = -1.0"), "axis.front.model.stiffness", "> 0"),
+    (lambda s: s.replace("load_inertia = 15.0", "load_inertia = 1e-4", 1), "physics_hz",
+     "cannot follow the end stops' damping of axis front"),
     (lambda s: s.replace("node = 2", "node = 1"), "axis.rear_left.node", "already used"),
     (lambda s: s.replace("node = 3", "node = 9"), "axis.rear_right.node", "from 1 to 6 on the native profile"),
     (lambda s: s.replace("max_torque = 1200.0", "max_torque = 2000.0"), "axis.front.limits.max_torque", "peak_torque"),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from emulator.actuator import TorqueActuator
@@ -240,3 +241,22 @@ def test_an_end_stop_throws_the_load_back_at_its_impact_speed_with_the_contact_s
     assert p.omega_l == pytest.approx(-1.0, rel=1e-2)  # elastic: back at the same speed
     assert peak == pytest.approx(1.0 * math.sqrt(1e6 * 5.6), rel=1e-2)  # v·√(k·J)
     assert p.theta_l < 0.1
+
+
+@pytest.mark.parametrize("rate_step, faithful", [(0.5, True), (2.5, False)])
+def test_the_step_bound_the_config_enforces_is_where_the_physics_stays_faithful(rate_step, faithful):
+    """An elastic end-stop impact at the bound (stop rate · step = MAX_RATE_STEP) throws the load
+    back within 2 % of its speed; well beyond the stability limit of 2 the step diverges. That
+    bound is what `config check` refuses beyond (gateway.mechanics.modes)."""
+    from gateway.mechanics.modes import MAX_RATE_STEP, fastest_mode
+
+    p = braked_plant(holding=0.0, stops=(-0.1, 0.1), play=10.0)
+    what, rate, _ = fastest_mode(p.cfg)
+    assert what == "the end stops' stiffness"
+    h = rate_step / rate
+    p.theta_l, p.omega_l = 0.05, 1.0
+    with np.errstate(all="ignore"):
+        for _ in range(int(0.2 / h)):
+            p.step(h, 0.0)
+    back = math.isfinite(p.omega_l) and p.omega_l == pytest.approx(-1.0, rel=0.02)
+    assert back == faithful and (rate_step <= MAX_RATE_STEP) == faithful

@@ -253,6 +253,14 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         _check_controller(c, f"controllers.{name}", b)
     if cfg.physics_hz < cfg.cycle_hz:
         b.fail("physics_hz", f"expected at least cycle_hz ({cfg.cycle_hz:g} Hz), got {cfg.physics_hz!r}")
+    from gateway.mechanics.modes import MAX_RATE_STEP, fastest_mode
+
+    for name, ax in cfg.axes.items():
+        what, rate, keys = fastest_mode(ax.plant)
+        if rate / cfg.physics_hz > MAX_RATE_STEP:
+            b.fail("physics_hz", f"the emulator's step of 1/{cfg.physics_hz:g} s cannot follow {what} of axis {name} "
+                   f"({rate:.4g} /s, axis.{name}.plant's {keys}): expected at least {rate / MAX_RATE_STEP:.4g} Hz "
+                   f"(or that part of the plant softer, or its mass heavier), got {cfg.physics_hz!r}")
 
 
 def _check_controller(c, key: str, b: _Builder) -> None:
