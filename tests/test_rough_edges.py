@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tomllib
 
 import pytest
@@ -110,10 +111,20 @@ def test_a_file_a_command_writes_is_named_with_output_everywhere():
     assert {("tune",), ("identify",), ("plot",)} <= set(writers)
 
 
-@pytest.mark.parametrize("command", [["tune", "--budget", "1"], ["identify", "--axis", "front"], ["tune", "--report"]])
+@pytest.mark.parametrize("command", [["tune", "--budget", "1", "--output"], ["identify", "--axis", "front", "--output"],
+                                     ["tune", "--report"], ["bench", "tue-models", "--plot"],
+                                     ["analyze", "limit-cycles", "--plot"], ["run", "-d", "1", "--log"], ["record"]])
 def test_a_missing_output_directory_is_refused_before_the_work(tmp_path, command):
-    target = str(tmp_path / "nowhere" / "x.toml")
-    args = command + [target] if command[-1] == "--report" else command + ["--output", target]
-    r = CliRunner().invoke(main, args)
+    target = str(tmp_path / "nowhere" / ("x.blf" if command[-1] in ("--log", "record") else "x.png"))
+    r = CliRunner().invoke(main, command + [target])
     assert r.exit_code == 2 and "no directory" in r.output, r.output
-    assert "lashgate tune:" not in r.output and "identifying" not in r.output
+    assert r.output.startswith("Usage:")  # refused as the options are read, before any work
+
+
+def test_a_picture_that_cannot_be_written_is_a_one_line_error(tmp_path):
+    unwritable = tmp_path / "ro"
+    unwritable.mkdir()
+    unwritable.chmod(0o500)
+    target = unwritable / "x.png" if os.geteuid() else "/proc/x.png"  # root writes anywhere but /proc
+    r = CliRunner().invoke(main, ["analyze", "limit-cycles", "--plot", str(target)])
+    assert r.exit_code == 1 and "cannot write" in r.output and "Traceback" not in r.output, r.output

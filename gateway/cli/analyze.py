@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_usage, resolve_config, table
+from gateway.cli.common import EXIT_OK, check_output_dir, config_option, fail_usage, resolve_config, table, write_picture
 
 
 @click.group(short_help="Linear analysis of the configured loops (limit cycles).")
@@ -27,7 +27,7 @@ def analyze() -> None:
 @click.option("--duration", type=click.FloatRange(min=0.5, max=600.0), default=6.0, show_default=True,
               help="--verify: simulated seconds (the cycle is measured over the last 1 s).")
 @click.option("--json", "as_json", is_flag=True, help='Print {"intersections": [...]} as JSON.')
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True),
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True), callback=check_output_dir,
               help="Draw H(jω) and −1/N(A) to this PNG (needs the 'plot' extra: matplotlib).")
 def limit_cycles(config: str | None, controller_name: str | None, axis_name: str | None, nonlinearity: str,
                  verify: bool, duration: float, as_json: bool, plot_path: str | None) -> None:
@@ -95,6 +95,6 @@ def limit_cycles(config: str | None, controller_name: str | None, axis_name: str
     if plot_path:
         from gateway.analysis.plot import plot_loci
 
-        plot_loci(loop, doc, omega_max, plot_path)
+        write_picture(lambda path: plot_loci(loop, doc, omega_max, path), plot_path)
         click.echo(f"plot written to {plot_path}", err=True)
     sys.exit(EXIT_OK)

@@ -6,7 +6,9 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_OK, EXIT_USAGE, config_option, fail_runtime, fail_usage, resolve_config, table
+from gateway.cli.common import (
+    EXIT_OK, EXIT_USAGE, check_output_dir, config_option, fail_runtime, fail_usage, resolve_config, table, write_picture,
+)
 
 
 def _complete_scenario(ctx, param, incomplete: str):
@@ -21,7 +23,7 @@ def _complete_scenario(ctx, param, incomplete: str):
 @config_option
 @click.option("--list", "list_only", is_flag=True, help="List the scenarios and exit.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full result as JSON.")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True),
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True), callback=check_output_dir,
               help="Draw the scenario's figures to this PNG (needs the 'plot' extra: matplotlib).")
 @click.option("--profile", type=click.Choice(["native", "cia402", "odrive"]), default=None,
               help="Run every machine of the scenario on this drive profile (default: each preset's own; "
@@ -92,6 +94,6 @@ def bench(scenario_name: str | None, config: str | None, list_only: bool, as_jso
     if plot_path:
         if sc.plot is None:
             fail_runtime(f"scenario {sc.name} has no plot")
-        sc.plot(result, plot_path)
+        write_picture(lambda path: sc.plot(result, path), plot_path)
         click.echo(f"plot written to {plot_path}", err=True)
     sys.exit(EXIT_OK)

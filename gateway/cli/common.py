@@ -99,6 +99,7 @@ def check_log_path(ctx, param, value: Path | None) -> Path | None:
     """Click callback: a log file python-can can write, judged by its extension (also e.g. .asc.gz)."""
     if value is None:
         return None
+    check_output_dir(ctx, param, value)
     from can.io.logger import MESSAGE_WRITERS
 
     suffixes = value.suffixes[-2:] if value.suffix == ".gz" else value.suffixes[-1:]
@@ -109,12 +110,20 @@ def check_log_path(ctx, param, value: Path | None) -> Path | None:
     return value
 
 
-def check_output_dir(ctx, param, value: Path | None) -> Path | None:
+def check_output_dir(ctx, param, value):
     """Click callback of a file a command writes: its directory must exist, checked before the
-    work (a long search or identification is not lost to a mistyped path at its end)."""
-    if value is not None and not value.parent.is_dir():
-        raise click.BadParameter(f"no directory {value.parent}")
+    work (a long search, run or identification is not lost to a mistyped path at its end)."""
+    if value is not None and not Path(value).parent.is_dir():
+        raise click.BadParameter(f"no directory {Path(value).parent}")
     return value
+
+
+def write_picture(draw, path) -> None:
+    """draw(path) writes a picture; a file that cannot be written is a one-line runtime failure."""
+    try:
+        draw(str(path))
+    except OSError as exc:
+        fail_runtime(f"cannot write {path}: {exc.strerror or exc}")
 
 
 def frames_for(bus, duration: float, stop: threading.Event):

@@ -8,13 +8,15 @@ from pathlib import Path
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, recording, resolve_config, table
+from gateway.cli.common import (
+    EXIT_OK, check_output_dir, config_option, fail_runtime, fail_usage, recording, resolve_config, table, write_picture,
+)
 
 
 @click.command(short_help="Plot a recorded session: positions, motor − load, torques, gap crossings.")
 @click.argument("file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @config_option
-@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None,
+@click.option("--output", "-o", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=check_output_dir,
               help="PNG to write (default: FILE with .png, refused if it exists: name it with -o to replace it).")
 @click.option("--json", "as_json", is_flag=True, help="Print the per-axis summary as JSON.")
 def plot(file: Path, config: str | None, output: Path | None, as_json: bool) -> None:
@@ -33,8 +35,6 @@ def plot(file: Path, config: str | None, output: Path | None, as_json: bool) -> 
     out = output or file.with_suffix(".png")
     if output is None and out.exists():
         fail_usage(f"{out} exists: name the picture with -o (the same name replaces it)")
-    if not out.parent.is_dir():
-        fail_usage(f"--output: no directory {out.parent}")
     trace = SessionTrace(cfg)
     for frame in recording(file):
         trace.add(frame)
@@ -43,7 +43,7 @@ def plot(file: Path, config: str | None, output: Path | None, as_json: bool) -> 
         fail_runtime(f"{file}: no frame of the configured axes ({trace.frames} frames read; is it the right --config?)")
     from gateway.monitoring.session_plot import plot_session
 
-    plot_session(trace, str(out), f"{file.name}: {cfg.name}, {summary['duration_s']:.1f} s")
+    write_picture(lambda path: plot_session(trace, path, f"{file.name}: {cfg.name}, {summary['duration_s']:.1f} s"), out)
     summary["plot"] = str(out)
     if as_json:
         click.echo(json.dumps(summary, indent=2))
