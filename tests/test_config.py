@@ -47,22 +47,21 @@ def test_tue_preset_holds_the_tue_reports_parameters_exactly():
     assert (ax.drive.delay, ax.drive.lag) == (0.004, 0.006)
 
 
+def controller_is(value: str):
+    """An edit of the preset: the axes' controller written as `value`."""
+    return lambda s: s.replace('controller = "torque_inverse"', f"controller = {value}")
+
+
 @pytest.mark.parametrize("edit, key, expected", [
     (lambda s: s.replace("stiffness = 40000.0", "stiffness = -3.0"), "axis.front.plant.shaft.stiffness", "> 0"),
     (lambda s: s.replace("stiffness = 40000.0", 'stiffness = "stiff"'), "axis.front.plant.shaft.stiffness", "a number in N·m/rad"),
     (lambda s: s.replace('model = "physical"', 'model = "rubber"'), "axis.front.plant.shaft.model", "one of 'dead_zone'"),
-    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {type = "pid", kp = 1.0, kpp = 1.0}'),
-     "axis.front.controller.kpp", "unknown key"),
-    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {type = "lqr"}'),
-     "axis.front.controller.type", "one of 'pid', 'pi_speed'"),
-    (lambda s: s.replace('controller = "torque_inverse"', 'controller = "nope"'),
-     "axis.front.controller", "no [controllers.nope]"),
-    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {base = "nope", play = 0.001}'),
-     "axis.front.controller.base", "no [controllers.nope]"),
-    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {base = 3}'),
-     "axis.front.controller.base", "expected the name of a [controllers.NAME]"),
-    (lambda s: s.replace('controller = "torque_inverse"', 'controller = {base = "torque_inverse", bandd = 1.0}'),
-     "axis.front.controller.bandd", "unknown key"),
+    (controller_is('{type = "pid", kp = 1.0, kpp = 1.0}'), "axis.front.controller.kpp", "unknown key"),
+    (controller_is('{type = "lqr"}'), "axis.front.controller.type", "one of 'pid', 'pi_speed'"),
+    (controller_is('"nope"'), "axis.front.controller", "no [controllers.nope]"),
+    (controller_is('{base = "nope", play = 0.001}'), "axis.front.controller.base", "no [controllers.nope]"),
+    (controller_is('{base = 3}'), "axis.front.controller.base", "expected the name of a [controllers.NAME]"),
+    (controller_is('{base = "torque_inverse", bandd = 1.0}'), "axis.front.controller.bandd", "unknown key"),
     (lambda s: s.replace("[axis.front]\nnode = 1", "[axis.front]\nnode = 1\n[axis.front.model]\nmotor_inertia = 40.0\n"
                          "load_inertia = 15.0\nstiffness = -1.0"), "axis.front.model.stiffness", "> 0"),
     (lambda s: s.replace("load_inertia = 15.0", "load_inertia = 1e-4", 1), "physics_hz",
