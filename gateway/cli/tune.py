@@ -32,8 +32,9 @@ def _report_rows(summary: dict) -> list[list[str]]:
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Processes to run on (default: every core). The result does not depend on it.")
 @click.option("--output", "-o", "out_path", type=click.Path(dir_okay=False, writable=True, path_type=Path), default=None,
-              callback=check_output_dir, help="Write the config fragment here (default: print it). Append it to the machine file, or "
-                   "put it in a file with base = the machine.")
+              callback=check_output_dir, help="Write the config fragment here (default: print it). Use it as a file of its own with "
+                   "base = \"MACHINE.toml\" on top (TOML refuses a table the machine file already has, "
+                   "so appending works only where it has none).")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
               default=None, callback=check_output_dir, help="Write the full report (JSON: every case, every candidate) here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON instead of a table.")

@@ -116,7 +116,9 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
     table = against_pid(results)
     note = [f"lashgate tune: {table_name} on axis {axis} of {source or cfg.name}, seed {seed}, {budget} candidates",
             f"training cost {default_cost:.3f} (present parameters) -> {best_cost:.3f} over {len(train)} cases;",
-            f"held-out: {len(held)} cases, see the report"]
+            f"held-out: {len(held)} cases, see the report",
+            f"lay it over the machine (a file with base = the machine file, then this), or append it to a",
+            f"machine file that writes no [{table_name}] table of its own"]
     text = fragment(table_name, changes(controller, best), space, note)
     return {
         "axis": axis, "controller": table_name, "type": controller.type, "seed": seed, "budget": budget,
