@@ -184,6 +184,10 @@ def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(t
     assert model.motor_coulomb == shared.model.motor_coulomb and model.load_viscous == shared.model.load_viscous
     assert cfg.axes["front"].model.backlash == pytest.approx(2 * NOMINAL, rel=1e-3)  # the cross-check's belief
     assert cfg.axes["rear_left"].model.backlash == pytest.approx(NOMINAL)
+    checked = json.loads(CliRunner().invoke(main, ["config", "check", "--json", str(path)]).stdout)["axes"]
+    assert checked["front"]["controller_table"] == "axis.front.controller"
+    assert checked["front"]["compensator_play_rad"] == pytest.approx(2 * NOMINAL, rel=1e-3)
+    assert checked["rear_left"]["controller_table"] == "controllers.torque_inverse"
     assert cfg.axes["front"].plant.shaft.backlash == pytest.approx(NOMINAL)  # the emulator's plant untouched
     r = CliRunner().invoke(main, ["identify", "--axis", "front", "--max-torque", "5"])
     assert r.exit_code == 1 and "max-torque too small" in r.output
