@@ -42,6 +42,32 @@ def test_another_seed_draws_other_motions_of_every_family_and_the_same_seed_the_
     assert all(np.array_equal(x.position, y.position) for x, y in zip(a, library(PLAY, 1)))
 
 
+def _pace(m) -> float:
+    """How fast a motion is: rms acceleration over rms speed, rad/s."""
+    return float(np.sqrt(np.mean(m.acceleration ** 2) / np.mean(m.velocity ** 2)))
+
+
+def test_the_canonical_library_spans_what_other_seeds_draw():
+    """A tuning is judged on other seeds' motions: the canonical library it is tuned on reaches,
+    in every family, the pace (and for turbulence the strength) of 90 % of those draws. (A tuning
+    with the fast motions of a family left out gave up the fade that protects them, and lost
+    to PID on held-out fast tones and strong turbulence; the slow end has a family of its own.)"""
+    drawn: dict[str, list] = {}
+    for seed in range(1, 41):
+        for m in library(PLAY, seed):
+            drawn.setdefault(m.family, []).append(m)
+    canonical: dict[str, list] = {}
+    for m in library(PLAY, 0):
+        canonical.setdefault(m.family, []).append(m)
+    assert set(canonical) == set(drawn)
+    for family, motions in drawn.items():
+        paces = [_pace(m) for m in motions]
+        mine = [_pace(m) for m in canonical[family]]
+        assert max(mine) >= np.percentile(paces, 90), family
+    strength = [float(np.sqrt(np.mean(m.acceleration ** 2))) for m in drawn["turbulence"]]
+    assert max(float(np.sqrt(np.mean(m.acceleration ** 2))) for m in canonical["turbulence"]) >= np.percentile(strength, 90)
+
+
 def test_the_mismatch_grid_changes_the_plant_and_never_the_controllers_model():
     case = next(c for c in cases(PLAY) if c.plant is not None and c.plant.name == "stiffness -30%")
     machine = case.machine(CFG)

@@ -181,22 +181,28 @@ def tiny(amplitude: float, hz: float, *, tilt: float = 0.05, tilt_hz: float = 0.
 def library(play: float = 4.3633e-3, seed: int = 0) -> list[Motion]:
     """The bench's motion library. Seed 0 is the canonical library (the bench's and a tuning's);
     any other seed draws other motions of every family (tones, tilt frequencies, turbulence
-    phases, onset times and sizes, tiny amplitudes): cases a tuning did not see."""
+    phases, onset times and sizes, tiny amplitudes): cases a tuning did not see. The canonical
+    library spans what the draws span (the fast tones and fast tiny motions among them), so that
+    a tuning is not judged on held-out motions faster than any it was tuned on."""
     if seed == 0:
         return [
             multisine("bench-cue", [(0.12, 0.35, 0.0), (0.03, 1.3, 0.7)],
                       summary="the default machine's front-axis cue: 120 mrad at 0.35 Hz + 30 mrad at 1.3 Hz"),
             multisine("two-tone", [(0.06, 0.5, 0.0), (0.012, 2.1, 1.0)]),
+            multisine("tones-fast", [(0.03, 1.0, 0.0), (0.008, 3.6, 0.0)]),
             slow(0.05, 0.15),
             slow(0.1, 0.12),
             slow(0.2, 0.10),
             turbulence(1, 0.5),
             turbulence(2, 1.0),
             turbulence(3, 2.0),
+            turbulence(10, 2.0),
             washout([(2.0, 0.10), (6.0, -0.08), (9.0, 0.05)]),
             washout([(2.0, -0.15), (7.0, 0.12)], rise=0.8, omega=1.0, name="washout-slow"),
+            washout([(2.0, 0.08), (5.5, -0.1), (8.5, 0.06)], rise=0.3, omega=2.0, name="washout-fast"),
             tiny(2.0 * play, 1.0),
             tiny(0.5 * play, 3.0),
+            tiny(1.5 * play, 3.6, tilt=0.03, tilt_hz=0.12),
         ]
     rng = random.Random(seed)
     u = rng.uniform
