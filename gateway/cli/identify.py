@@ -12,7 +12,8 @@ from pathlib import Path
 import click
 
 from gateway.cli.common import (
-    EXIT_OK, check_output_dir, config_option, fail_core, fail_runtime, fail_usage, resolve_config, seconds_bar, stop_on_signals,
+    EXIT_OK, check_output_dir, config_option, fail_core, fail_runtime, fail_usage, resolve_config, seconds_bar,
+    stop_on_signals,
 )
 
 

@@ -31,12 +31,14 @@ def _report_rows(summary: dict) -> list[list[str]]:
               help="The search's seed; the held-out cases are the library drawn with seed + 1.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Processes to run on (default: every core). The result does not depend on it.")
-@click.option("--output", "-o", "out_path", type=click.Path(dir_okay=False, writable=True, path_type=Path), default=None,
-              callback=check_output_dir, help="Write the config fragment here (default: print it). Use it as a file of its own with "
+@click.option("--output", "-o", "out_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
+              default=None, callback=check_output_dir,
+              help="Write the config fragment here (default: print it). Use it as a file of its own with "
                    "base = \"MACHINE.toml\" on top (TOML refuses a table the machine file already has, "
                    "so appending works only where it has none).")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
-              default=None, callback=check_output_dir, help="Write the full report (JSON: every case, every candidate) here.")
+              default=None, callback=check_output_dir,
+              help="Write the full report (JSON: every case, every candidate) here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON instead of a table.")
 def tune(config: str | None, axis: str | None, controller_name: str | None, budget: int, seed: int,
          workers: int | None, out_path: Path | None, report_path: Path | None, as_json: bool) -> None:
