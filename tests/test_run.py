@@ -123,8 +123,10 @@ def test_log_files_python_can_cannot_write_are_refused_clearly(tmp_path):
     unknown = lashgate("run", "--duration", "0.2", "--log", str(tmp_path / "x.xyz"))
     assert unknown.returncode == 2 and "python-can writes no .xyz logs" in unknown.stderr
     nowhere = lashgate("run", "--duration", "0.2", "--log", str(tmp_path / "no" / "such" / "dir.log"))
-    assert nowhere.returncode == 1 and "cannot write the log" in nowhere.stderr
-    assert "Traceback" not in unknown.stderr + nowhere.stderr
+    assert nowhere.returncode == 2 and "no directory" in nowhere.stderr  # refused before the run
+    unwritable = lashgate("run", "--duration", "0.2", "--log", "/proc/lashgate-test.log")  # even root cannot
+    assert unwritable.returncode == 1 and "cannot write the log" in unwritable.stderr
+    assert "Traceback" not in unknown.stderr + nowhere.stderr + unwritable.stderr
 
 
 def test_run_refuses_a_configuration_over_the_bus_budget_and_says_what_fits(tmp_path):
