@@ -55,7 +55,7 @@ def test_the_metrics_endpoint_tells_the_running_machine(tmp_path):
         out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert timing["simulated"] and timing["latency_p99_s"] is None and timing["after_sync_work_p99_s"] is None
-    assert "frame in to out not measured" in human and "p99 0 µs" not in human
+    assert "frame in to out not measured" in human and "frame in to out p50" not in human
     assert value(m, "lashgate_machine_state", state="running") == 1.0
     assert value(m, "lashgate_machine_state", state="parked") == 0.0
     for axis in ("front", "rear_left", "rear_right"):
