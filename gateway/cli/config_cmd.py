@@ -10,13 +10,7 @@ import click
 
 from gateway.cli.common import EXIT_OK, EXIT_USAGE, resolve_config, table
 from gateway.fieldbus.bus_load import bus_load
-from gateway.config.tables import controller_table
-
-
-def _controller_cell(a: dict) -> str:
-    """The controller an axis runs: the [controllers.NAME] it names, or its own table."""
-    table = a["controller_table"]
-    return table.removeprefix("controllers.") if table.startswith("controllers.") else f"own {a['controller']}"
+from gateway.config.tables import controller_table, shared_controller
 
 
 @click.group(short_help="Check machine configurations.")
@@ -100,6 +94,7 @@ def check(file: str | None, config_file: str | None, as_json: bool) -> None:
             "locked_resonance_hz": math.sqrt(p.shaft.stiffness / jeq) / (2 * math.pi),
             "controller": ax.controller.type,
             "controller_table": controller_table(cfg, name),
+            "shared_controller": shared_controller(cfg, name),
             "compensator_play_rad": getattr(ax.controller, "play", None),
             "load_encoder": ax.encoder.load_counts_per_rev > 0,
             "max_torque": ax.limits.max_torque,
@@ -115,7 +110,7 @@ def check(file: str | None, config_file: str | None, as_json: bool) -> None:
     else:
         click.echo(f"{file}: ok: {cfg.name}: {cfg.description}")
         rows = [[n, str(a["node"]), a["shaft_model"], f"{a['play_deg']:.3f}°", f"{a['locked_resonance_hz']:.1f} Hz",
-                 _controller_cell(a), "" if a["compensator_play_rad"] is None
+                 a["shared_controller"] or f"own {a['controller']}", "" if a["compensator_play_rad"] is None
                  else f"{math.degrees(a['compensator_play_rad']):.3f}°", "yes" if a["load_encoder"] else "no",
                  f"{a['max_torque']:g}"] for n, a in axes.items()]
         click.echo(table(["axis", "node", "shaft", "plant play", "resonance", "controller", "its play", "load encoder",

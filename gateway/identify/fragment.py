@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from gateway.config import MachineConfig
-from gateway.config.tables import controller_table
+from gateway.config.tables import layering_advice, shared_controller
 
 
 def _model(result: dict) -> dict[str, float] | None:
@@ -35,26 +35,26 @@ def fragment(axis: str, result: dict, source: str, when: str, cfg: MachineConfig
     model = _model(result)
     lines = [f"# lashgate identify: axis {axis}, {source}, {when}",
              f"# play {play:.4e} rad ({math.degrees(play):.3f}°) from {via}"
-             + ("; inertias and stiffness from the sine" if model else ""),
-             f"# this axis' own: lay it over the machine (a file with base = the machine file, then this), or",
-             f"# append it to a machine file that writes no [axis.{axis}.controller] or [axis.{axis}.model] of its own"]
+             + ("; inertias and stiffness from the sine" if model else ""), "# this axis' own:"]
+    lines += [f"# {line}" for line in layering_advice(f"axis.{axis}.controller", f"axis.{axis}.model")]
     units = {"motor_inertia": "kg·m²", "load_inertia": "kg·m²", "stiffness": "N·m/rad", "backlash": "rad"}
-    controller, table = cfg.axes[axis].controller, controller_table(cfg, axis)
+    controller, shared = cfg.axes[axis].controller, shared_controller(cfg, axis)
     if hasattr(controller, "play"):
         lines.append(f"[axis.{axis}.controller]")
-        if table.startswith("controllers."):
-            lines.append(f'base = "{table.removeprefix("controllers.")}"  # the controller the axis ran, with its own play')
+        if shared is not None:
+            lines.append(f'base = "{shared}"  # the controller the axis ran, with its own play')
         lines.append(f"play = {play:.4e}  # rad")
         if model and hasattr(controller, "model"):
             lines.append(f"[axis.{axis}.controller.model]")
             lines += [f"{k} = {v:.5g}  # {units[k]}" for k, v in model.items()]
-        others = [n for n, c in cfg.controllers.items() if hasattr(c, "play") and f"controllers.{n}" != table]
+        others = [n for n, c in cfg.controllers.items() if hasattr(c, "play") and n != shared]
         if others:
             lines.append(f"# another compensator on this axis ({', '.join(others)}): base = its name, the same play")
     else:
         lines.append(f"# the axis' controller ({controller.type}) has no play to set")
-    believed = dict(motor_inertia=cfg.axes[axis].model.motor_inertia, load_inertia=cfg.axes[axis].model.load_inertia,
-                    stiffness=cfg.axes[axis].model.stiffness) | (model or {}) | {"backlash": play}
+    configured = cfg.axes[axis].model
+    believed = {k: getattr(configured, k) for k in ("motor_inertia", "load_inertia", "stiffness")}
+    believed |= (model or {}) | {"backlash": play}
     lines.append(f"[axis.{axis}.model]  # what the gateway's encoder cross-check believes")
     lines += [f"{k} = {v:.5g}  # {units[k]}" for k, v in believed.items()]
     if load:

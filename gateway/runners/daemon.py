@@ -24,8 +24,7 @@ from gateway.runners.metrics_server import MetricsServer
 from gateway.runners.realtime import RealTimeRunner
 from gateway.runners.sd_notify import Notifier
 from gateway.runners.lifecycle import Result, run_lifecycle
-from gateway.runners.paced import PacedRunner
-from gateway.runners.session import open_log
+from gateway.runners.session import open_log, paced
 from gateway.runners.udp_input import UdpListener, load_key
 
 PARK_TIMEOUT_MAX = 30.0  # s: the longest a stop waits for the cabin to park
@@ -78,7 +77,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             st = runner.stats
             # in simulated time (the built-in emulator) nothing crosses a bus: no latency, and no
             # work after a SYNC, is measured, and the status says so rather than 0 µs
-            measured = not isinstance(runner, PacedRunner)
+            measured = not paced(cfg, with_emulator)
             lat50, lat99 = st.latency_percentiles(50, 99) if measured else (None, None)
             late50, late99 = st.lateness_percentiles(50, 99)
             job50, job99 = st.job_work.percentiles(50, 99) if measured else (None, None)

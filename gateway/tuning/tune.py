@@ -21,7 +21,7 @@ from gateway.bench.motions import MotionSource
 from gateway.bench.simulate import simulate, zero_play
 from gateway.bench.variants import only_axis, with_controller
 from gateway.config import MachineConfig
-from gateway.config.tables import controller_table
+from gateway.config.tables import controller_table, layering_advice
 from gateway.tuning.objective import cost
 from gateway.tuning.search import Search
 from gateway.tuning.space import TuneError, changes, space_of, values_of, with_values
@@ -116,9 +116,7 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
     table = against_pid(results)
     note = [f"lashgate tune: {table_name} on axis {axis} of {source or cfg.name}, seed {seed}, {budget} candidates",
             f"training cost {default_cost:.3f} (present parameters) -> {best_cost:.3f} over {len(train)} cases;",
-            f"held-out: {len(held)} cases, see the report",
-            f"lay it over the machine (a file with base = the machine file, then this), or append it to a",
-            f"machine file that writes no [{table_name}] table of its own"]
+            f"held-out: {len(held)} cases, see the report", *layering_advice(table_name)]
     text = fragment(table_name, changes(controller, best), space, note)
     return {
         "axis": axis, "controller": table_name, "type": controller.type, "seed": seed, "budget": budget,
