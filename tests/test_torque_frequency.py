@@ -14,7 +14,8 @@ from gateway.config import load_preset
 from gateway.control import AxisFeedback
 from gateway.control.pid import PidPosition
 from gateway.mechanics.gravity import GravityTorque
-from gateway.control.torque_inverse import TorqueFrequency, TorqueInverse
+from gateway.control.torque_inverse import TorqueInverse
+from gateway.control.torque_reversals import TorqueFrequency
 
 CFG = load_preset("motion-base-3dof")
 TI = CFG.controllers["torque_inverse"]
@@ -114,3 +115,19 @@ def test_the_library_reports_turbulence_above_the_default_limit_and_its_cues_bel
                 assert w < limit, (m.name, w)
     assert torque_frequency(library()[0], TI, DT) < limit  # the bench cue
     assert torque_frequency(motions[0], CFG.controllers["pid"], DT) is None
+
+
+def test_fast_tones_whose_every_reversal_is_strong_keep_their_compensation():
+    """The fast tones (1 + 3.6 Hz, every reversal at least 45 N·m) read faster than any turbulence;
+    the preset's strong_reversal keeps their compensation, as it keeps it on the fast tiny motion;
+    without it they are the plain loop's. Turbulence, whose reversals are always partly weak, still
+    fades (the test above)."""
+    motions = {m.name: m for m in library()}
+    for name in ("tones-fast", "tiny-6.5mrad-3.6Hz"):
+        assert TI.strong_reversal > 0.0
+        ti = TorqueInverse(TI, DT, has_load_encoder=True)
+        _follow(ti, motions[name], 10.0)
+        assert ti.reach > 0.9, (name, ti.reach)
+        ti = TorqueInverse(dataclasses.replace(TI, strong_reversal=0.0), DT, has_load_encoder=True)
+        _follow(ti, motions[name], 10.0)
+        assert ti.reach < 0.05, (name, ti.reach)

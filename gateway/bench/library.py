@@ -124,7 +124,7 @@ def torque_frequency(motion: Motion, controller: ControllerConfig, dt: float, st
     """The characteristic frequency (rad/s) of the shaft torque a torque inverse predicts for the
     motion, as it estimates it (TorqueFrequency over its fade_time, at the loop's period), averaged
     over the scored part; None for a controller that predicts no torque."""
-    from gateway.control.torque_inverse import TorqueFrequency
+    from gateway.control.torque_reversals import TorqueFrequency
     from gateway.control.torque_observer import load_torque
     from gateway.mechanics.gravity import GravityTorque
 

@@ -15,8 +15,10 @@ loop: crossing the play for a reversal of a few N·m costs the motor's inertia m
 shock than the floating load does. Where the predicted torque reverses faster than the loop can place
 a crossing (its characteristic frequency above `max_torque_frequency`: broadband turbulence) the
 whole compensation, twist and Coulomb feed-forward included, fades out and the controller is the
-plain PID with the model's feed-forward; it also starts so after every reset, and fades in as the
-motion shows it is slow enough. The band widens to |dT̂s/dt|·crossing_time/2 when the torque
+plain PID with the model's feed-forward, unless every recent reversal swung at least
+`strong_reversal` (a regular fast motion, whose crossings the anticipation places in time; among
+turbulence's reversals some are always weak). It also starts so after every reset, and fades in
+as the motion shows it is slow enough, or strong enough. The band widens to |dT̂s/dt|·crossing_time/2 when the torque
 changes fast, so a crossing never asks for more motor acceleration than that time allows; it
 is frozen while a crossing is under way. The offset zd − yd then passes a ramp limited in speed
 and acceleration, so no reference (a motion input's steps included) asks for an unbounded
@@ -32,11 +34,11 @@ import math
 from gateway.config.schema import TorqueInverseConfig
 from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition
-from gateway.control.filters import critically_damped
 from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
 from gateway.control.torque_observer import load_torque, observer_for
+from gateway.control.torque_reversals import ReversalStrength, TorqueFrequency
 
 
 def smooth_step(x: float) -> float:
@@ -51,42 +53,6 @@ def smooth_step(x: float) -> float:
 def smooth_rise(u: float) -> float:
     """0 at u ≤ 0, 1 at u ≥ 1, smooth_step between."""
     return 0.5 * (smooth_step(2.0 * u - 1.0) + 1.0)
-
-
-FREQUENCY_CUTOFF = 2.5  # the frequency estimate's low-pass, in units of max_torque_frequency
-
-
-class TorqueFrequency:
-    """The characteristic angular frequency of a signal: rms of its rate over rms of its swing about
-    its running mean, each an exponential average over `time` (a sine of ω gives ω where ω is well
-    above 1/time and below `cutoff`). The signal first passes a critically damped second-order
-    low-pass at `cutoff` whose own state gives the rate: what a reference's cycle-to-cycle jitter
-    (a stream of steps, quantisation) adds lies far above it and is not counted. 0 until the
-    signal has swung."""
-
-    def __init__(self, time: float, cutoff: float):
-        self.time, self.cutoff = time, cutoff
-        self._y: float | None = None
-        self._dy = 0.0
-        self._mean = 0.0
-        self._swing = 0.0  # mean square of (y − mean)
-        self._rate = 0.0  # mean square of dy/dt
-
-    @classmethod
-    def of(cls, cfg: TorqueInverseConfig) -> "TorqueFrequency":
-        """The estimate a torque inverse of this configuration runs."""
-        return cls(cfg.fade_time, FREQUENCY_CUTOFF * cfg.max_torque_frequency)
-
-    def step(self, x: float, dt: float) -> float:
-        if self._y is None:
-            self._y = self._mean = x
-        e, self._dy = critically_damped(self._y - x, self._dy, self.cutoff, dt)  # the low-pass, input held
-        self._y = x + e
-        k = min(1.0, dt / self.time)
-        self._mean += k * (self._y - self._mean)
-        self._swing += k * ((self._y - self._mean) ** 2 - self._swing)
-        self._rate += k * (self._dy * self._dy - self._rate)
-        return math.sqrt(self._rate / self._swing) if self._swing > 1e-12 else 0.0
 
 
 class TorqueInverse(CompensatedPosition):
@@ -108,6 +74,7 @@ class TorqueInverse(CompensatedPosition):
         self._envelope: float | None = None  # peak |predicted torque|, decaying over fade_time
         self.authority = 1.0  # share of the play compensated (fades out where the torque's swings are weak)
         self.frequency = TorqueFrequency.of(self.cfg)
+        self.strength = ReversalStrength.of(self.cfg)
         self.reach = 0.0  # share of the whole compensation (fades out where the torque reverses too fast)
 
     def _fade(self, ahead: float, dt: float) -> None:
@@ -123,14 +90,19 @@ class TorqueInverse(CompensatedPosition):
     def _reach(self, ts: float, dt: float) -> float:
         """Share of the whole compensation from how fast the predicted torque reverses: 1 while its
         characteristic frequency stays at or below max_torque_frequency, 0 at 1.25 times it, a smooth
-        step between; it follows with fade_time, from 0 after a reset (the plain loop until the motion
-        shows it is slow enough). max_torque_frequency 0: always 1."""
+        step between; or, whatever the frequency, 1 while every recent reversal swung at least
+        strong_reversal, 0 where one swung half of it. It follows with fade_time, from 0 after a
+        reset (the plain loop until the motion shows it is slow enough, or strong and regular
+        enough). max_torque_frequency 0: always 1."""
         c = self.cfg
         if c.max_torque_frequency <= 0.0:
             self.reach = 1.0
             return 1.0
         w = self.frequency.step(ts, dt)
         target = 1.0 - smooth_rise((w - c.max_torque_frequency) / (0.25 * c.max_torque_frequency))
+        if c.strong_reversal > 0.0:
+            weakest = self.strength.step(ts, dt)
+            target = max(target, smooth_rise((weakest - 0.5 * c.strong_reversal) / (0.5 * c.strong_reversal)))
         self.reach += min(1.0, dt / c.fade_time) * (target - self.reach)
         return self.reach
 

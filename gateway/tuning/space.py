@@ -46,6 +46,7 @@ SPACES: dict[str, tuple[Parameter, ...]] = {
         Parameter("weak_torque", 0.0, 150.0, unit="N·m"),
         Parameter("fade_time", 0.2, 5.0, log=True, unit="s"),
         Parameter("max_torque_frequency", 5.0, 40.0, log=True, unit="rad/s"),
+        Parameter("strong_reversal", 0.0, 80.0, unit="N·m"),
     ),
     "linuxcnc": (
         Parameter("max_velocity", 0.005, 0.5, log=True, unit="rad/s"),
