@@ -98,6 +98,11 @@ def test_bench_lists_scenarios_and_refuses_unknown_ones():
     assert unknown.exit_code == 2
 
 
+def test_a_seed_is_refused_by_a_scenario_whose_motions_are_fixed():
+    r = CliRunner().invoke(main, ["bench", "tue-models", "--seed", "1"])
+    assert r.exit_code == 2 and "--seed is for library" in r.output, r.output
+
+
 def test_bench_plot_of_a_position_scenario_is_a_png(tmp_path):
     out = tmp_path / "sine.png"
     r = CliRunner().invoke(main, ["bench", "tue-sine", "--plot", str(out)])

@@ -27,12 +27,13 @@ class Scenario:
     plot: Callable[[dict, str], None] | None = None  # (result with traces, png path)
     text: Callable[[dict], str] | None = None  # the human report, where the run table would not do
     takes_machine: bool = False  # runs on `lashgate bench --config`'s machine when one is given
+    draws_motions: bool = False  # draws its motions with `lashgate bench --seed` when one is given
 
 
 def scenario(name: str, summary: str, plot: Callable | None = None, text: Callable | None = None,
-             takes_machine: bool = False):
+             takes_machine: bool = False, draws_motions: bool = False):
     def register(fn):
-        SCENARIOS[name] = Scenario(name, summary, fn, plot, text, takes_machine)
+        SCENARIOS[name] = Scenario(name, summary, fn, plot, text, takes_machine, draws_motions)
         return fn
     return register
 

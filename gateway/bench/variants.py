@@ -12,6 +12,8 @@ from gateway.config import AxisConfig, MachineConfig, load_preset
 BENCH_PROFILE: ContextVar[str | None] = ContextVar("bench_profile", default=None)
 # the user's machine for the scenarios that take one (None: their own); `lashgate bench --config`
 BENCH_MACHINE: ContextVar[MachineConfig | None] = ContextVar("bench_machine", default=None)
+# the seed the motions are drawn with (0: the canonical library); `lashgate bench --seed`
+BENCH_SEED: ContextVar[int] = ContextVar("bench_seed", default=0)
 
 
 @contextmanager
@@ -29,6 +31,10 @@ def bench_profile(name: str | None):
 
 def bench_machine(cfg: MachineConfig | None):
     return _set(BENCH_MACHINE, cfg)
+
+
+def bench_seed(seed: int):
+    return _set(BENCH_SEED, seed)
 
 
 def preset(name: str) -> MachineConfig:

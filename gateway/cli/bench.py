@@ -28,8 +28,11 @@ def _complete_scenario(ctx, param, incomplete: str):
 @click.option("--profile", type=click.Choice(["native", "cia402", "odrive"]), default=None,
               help="Run every machine of the scenario on this drive profile (default: each preset's own; "
                    "odrive has no load encoder).")
+@click.option("--seed", type=click.IntRange(min=0), default=None,
+              help="Draw the motions with this seed: 0 is the canonical library, any other draws motions of "
+                   "every family that no tuning saw (`library` only; default 0).")
 def bench(scenario_name: str | None, config: str | None, list_only: bool, as_json: bool, plot_path: str | None,
-          profile: str | None) -> None:
+          profile: str | None, seed: int | None) -> None:
     """Run SCENARIO in lock-step simulated time (deterministic: the same run gives the same JSON).
 
     Every run is scored on the backlash plant and on a zero-play twin with the same controller
@@ -38,7 +41,8 @@ def bench(scenario_name: str | None, config: str | None, list_only: bool, as_jso
     acceleration beyond the twin's), torque_rms (N·m).
 
     The paper scenarios run the paper's machines; `library` runs on --config's machine (its first
-    axis) when one is given.
+    axis) when one is given, and on the motions --seed draws (`lashgate tune --seed N` holds out
+    seed N + 1).
     """
     from gateway.bench.scenario import SCENARIOS, to_json
     import gateway.bench.scenarios  # noqa: F401  (registers the scenarios)
@@ -59,7 +63,7 @@ def bench(scenario_name: str | None, config: str | None, list_only: bool, as_jso
             click.echo("lashgate: --plot needs matplotlib: pip install 'lashgate[plot]'", err=True)
             sys.exit(EXIT_USAGE)
     from gateway.bench.scenario import ScenarioRefused
-    from gateway.bench.variants import bench_machine, bench_profile
+    from gateway.bench.variants import bench_machine, bench_profile, bench_seed
 
     machine = None
     if config is not None:
@@ -67,7 +71,10 @@ def bench(scenario_name: str | None, config: str | None, list_only: bool, as_jso
             fail_usage(f"scenario {sc.name} runs its own machine (the paper's); --config is for "
                        + ", ".join(s.name for s in SCENARIOS.values() if s.takes_machine))
         machine = resolve_config(config)
-    with bench_profile(profile), bench_machine(machine):
+    if seed is not None and not sc.draws_motions:
+        fail_usage(f"scenario {sc.name} runs fixed motions; --seed is for "
+                   + ", ".join(s.name for s in SCENARIOS.values() if s.draws_motions))
+    with bench_profile(profile), bench_machine(machine), bench_seed(seed or 0):
         try:
             result = sc.run(lambda text: click.echo(f"{sc.name}: {text}", err=True))
         except ScenarioRefused as exc:

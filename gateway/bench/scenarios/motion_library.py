@@ -8,7 +8,8 @@ twin's at the seat) over PID's and torque over PID's; then the median and the wo
 with its gains 0.1 % higher runs beside them: how far its figures move from PID's is the noise
 floor of the comparison (whether an impact in the gap happens at all turns on such trifles). The
 column ω is the characteristic frequency of the shaft torque the torque inverse predicts (rad/s):
-above its max_torque_frequency it is the plain loop.
+above its max_torque_frequency it is the plain loop, unless its recent reversals were all strong
+(strong_reversal).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from gateway.bench.library import (NOISE_LABEL, against_pid, cases, goals, noise
 from gateway.bench.metrics import PERCEPTION
 from gateway.bench.scenario import ScenarioRefused, scenario
 from gateway.bench.scenarios.ensica import AXIS, balanced_axis, with_sensor
-from gateway.bench.variants import BENCH_MACHINE, only_axis
+from gateway.bench.variants import BENCH_MACHINE, BENCH_SEED, only_axis
 
 CONTROLLERS = ("pid", "linuxcnc", "fuzzy_inverse", "torque_inverse_cue", "torque_inverse")
 
@@ -43,7 +44,8 @@ def _run(progress) -> dict:
     given = BENCH_MACHINE.get()
     axis = AXIS if given is None else next(iter(given.axes))
     cfg = balanced_axis() if given is None else only_axis(given, axis)
-    case_list = cases(cfg.axes[axis].plant.shaft.backlash)
+    seed = BENCH_SEED.get()
+    case_list = cases(cfg.axes[axis].plant.shaft.backlash, seed)
     compared = controllers(cfg)
     compared[NOISE_LABEL] = noise_yardstick(compared["pid"])
     step = max(1, len(case_list) * len(compared) // 20)
@@ -57,7 +59,7 @@ def _run(progress) -> dict:
     return {
         "scenario": "library",
         "description": __doc__.strip().splitlines()[0],
-        "machine": cfg.name, "axis": axis,
+        "machine": cfg.name, "axis": axis, "seed": seed,
         "runs": [{"controller": label, "plant": "backlash", "case": case, "metrics": m}
                  for case, row in results.items() for label, m in row.items()],
         "cases": {c.name: c.motion.summary + (f"; {c.plant.name}" if c.plant else "") for c in case_list},
@@ -118,7 +120,19 @@ def _text(result: dict) -> str:
         rows.append([stat, ""] + [" ".join(f"{result['summary'][label][f][stat]:{w}}" for f, w in
                                        (("rms_error_ratio", "6.2f"), ("shock_over_pid", "5.2f"),
                                         ("torque_over_pid", "5.3f"))) for label in labels])
-    lines = [render(head, rows), ""]
+    seed = result.get("seed", 0)
+    lines = [f"{len(table)} cases, " + ("the canonical library (seed 0)" if seed == 0 else
+                                        f"motions drawn with seed {seed} (no tuning saw them)"),
+             render(head, rows), ""]
+    for label in labels:
+        if label == "pid":
+            continue
+        figures = result["summary"][label]
+        lines.append(f"{label} over PID, median / worst (case): " + "; ".join(
+            f"{name} {figures[f]['median']:.3f} / {figures[f]['worst']:.3f} ({figures[f]['worst_case']})"
+            for name, f in (("tracking", "rms_over_pid"), ("seat shock", "shock_over_pid"),
+                            ("torque", "torque_over_pid"))))
+    lines.append("")
     for label, g in result["goals"].items():
         lines.append(f"{label}: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in g.items()))
     noise = result["summary"].get(NOISE_LABEL)
@@ -131,5 +145,5 @@ def _text(result: dict) -> str:
 
 
 scenario("library", "every position compensator against PID over the motion library and plant-mismatch grid",
-         _plot, _text, takes_machine=True)(_run)
+         _plot, _text, takes_machine=True, draws_motions=True)(_run)
 
