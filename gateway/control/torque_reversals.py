@@ -68,6 +68,7 @@ class ReversalStrength:
         self._seen = False  # a reversal has been seen: the excursion under way is a full one
         self._time = 0.0
         self._recent: deque[tuple[float, float]] = deque()  # (time of the reversal that ended it, excursion)
+        self._weakest = 0.0  # the figure, recomputed only when the recent excursions change
 
     @classmethod
     def of(cls, cfg: TorqueInverseConfig) -> "ReversalStrength":
@@ -76,14 +77,21 @@ class ReversalStrength:
 
     def step(self, x: float, dt: float) -> float:
         self._time += dt
+        recent, changed = self._recent, False
         side = 1 if x > self.hysteresis else -1 if x < -self.hysteresis else 0
         if side and side != self._side:
             if self._side:  # a reversal: the excursion since the last one is complete
                 if self._seen:
-                    self._recent.append((self._time, self._peak))
+                    recent.append((self._time, self._peak))
+                    changed = True
                 self._seen = True
             self._side, self._peak = side, 0.0
-        self._peak = max(self._peak, abs(x))
-        while self._recent and self._recent[0][0] < self._time - self.memory:
-            self._recent.popleft()
-        return min(p for _, p in self._recent) if len(self._recent) >= self.count else 0.0
+        size = abs(x)
+        if size > self._peak:
+            self._peak = size
+        while recent and recent[0][0] < self._time - self.memory:
+            recent.popleft()
+            changed = True
+        if changed:
+            self._weakest = min(p for _, p in recent) if len(recent) >= self.count else 0.0
+        return self._weakest
