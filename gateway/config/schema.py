@@ -326,8 +326,9 @@ class TorqueInverseConfig:
                                     "controller fades back to the plain loop (no play, twist or Coulomb "
                                     "compensation), fully at 1.25 times it: the loop cannot place a crossing in "
                                     "time for reversals that fast (0: never)", default=0.0, ge=0.0, le=1000.0)
-    strong_reversal: float = q("N·m", "where every reversal of the predicted torque in the last 2·fade_time "
-                               "swung at least this far from zero, the fade on fast reversals does not apply "
+    strong_reversal: float = q("N·m", "where the predicted torque reversed at least three times in the last "
+                               "2·fade_time and every one of those excursions (past the hysteresis) swung at "
+                               "least this far from zero, the fade on fast reversals does not apply "
                                "(fully where one swung half of it): a regular fast motion, whose crossings the "
                                "anticipation places in time, not broadband turbulence (0: the frequency alone "
                                "decides)", default=0.0, ge=0.0)
