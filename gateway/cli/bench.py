@@ -65,15 +65,15 @@ def bench(scenario_name: str | None, config: str | None, list_only: bool, as_jso
     from gateway.bench.scenario import ScenarioRefused
     from gateway.bench.variants import bench_machine, bench_profile, bench_seed
 
-    machine = None
-    if config is not None:
-        if not sc.takes_machine:
-            fail_usage(f"scenario {sc.name} runs its own machine (the paper's); --config is for "
-                       + ", ".join(s.name for s in SCENARIOS.values() if s.takes_machine))
-        machine = resolve_config(config)
-    if seed is not None and not sc.draws_motions:
-        fail_usage(f"scenario {sc.name} runs fixed motions; --seed is for "
-                   + ", ".join(s.name for s in SCENARIOS.values() if s.draws_motions))
+    def only_where(given: bool, option: str, attr: str, instead: str) -> None:
+        """Refuse an option the scenario does not take, naming those that do."""
+        if given and not getattr(sc, attr):
+            fail_usage(f"scenario {sc.name} {instead}; {option} is for "
+                       + ", ".join(s.name for s in SCENARIOS.values() if getattr(s, attr)))
+
+    only_where(config is not None, "--config", "takes_machine", "runs its own machine (the paper's)")
+    only_where(seed is not None, "--seed", "draws_motions", "runs fixed motions")
+    machine = resolve_config(config) if config is not None else None
     with bench_profile(profile), bench_machine(machine), bench_seed(seed or 0):
         try:
             result = sc.run(lambda text: click.echo(f"{sc.name}: {text}", err=True))
