@@ -122,10 +122,20 @@ def test_a_tune_is_repeatable_and_its_fragment_loads_onto_the_machine(tmp_path):
         assert getattr(tuned.axes["front"].controller, name) == pytest.approx(value, rel=1e-5)
 
 
+def test_a_tune_trains_on_every_library_it_is_given_once():
+    from gateway.tuning.tune import training_cases
+
+    one, two = cases(PLAY, seed=0), cases(PLAY, seed=2)
+    both = training_cases(PLAY, (0, 2, 0))
+    assert [c.name for c in both] == [c.name for c in one + two]
+    assert len({c.name for c in both}) == len(both)
+
+
 @pytest.mark.parametrize("args, words", [
     (["--controller", "nosuch"], "no [controllers.nosuch]"),
     (["--controller", "pid"], "knows no parameters"),
     (["--axis", "nose"], "no axis 'nose'"),
+    (["--seed", "2", "--train-seed", "0", "--train-seed", "3"], "library of seed 3, which --train-seed also names"),
 ])
 def test_tune_refuses_what_it_cannot_tune_with_exit_2(args, words):
     r = CliRunner().invoke(main, ["tune", *args])

@@ -29,6 +29,10 @@ def _report_rows(summary: dict) -> list[list[str]]:
               help="Candidates to evaluate, the present parameters included (rounds of 8).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="The search's seed; the held-out cases are the library drawn with seed + 1.")
+@click.option("--train-seed", "train_seeds", type=click.IntRange(min=0), multiple=True, default=(0,),
+              show_default=True, metavar="N",
+              help="The libraries the search is scored on (repeat it: --train-seed 0 --train-seed 2); seed 0 is "
+                   "the canonical library. More libraries tune slower and overfit less. None may be seed + 1.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Processes to run on (default: every core). The result does not depend on it.")
 @click.option("--output", "-o", "out_path", type=click.Path(dir_okay=False, writable=True, path_type=Path),
@@ -41,7 +45,7 @@ def _report_rows(summary: dict) -> list[list[str]]:
               help="Write the full report (JSON: every case, every candidate) here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON instead of a table.")
 def tune(config: str | None, axis: str | None, controller_name: str | None, budget: int, seed: int,
-         workers: int | None, out_path: Path | None, report_path: Path | None, as_json: bool) -> None:
+         train_seeds: tuple[int, ...], workers: int | None, out_path: Path | None, report_path: Path | None, as_json: bool) -> None:
     """Search a compensator's parameters (the torque-scheduled inverse's band, hysteresis,
     anticipation, crossing time, offset limits and fades; LinuxCNC's ramp; the fuzzy inverse's band) on
     the emulator in lock-step, over the bench's motion library and plant-mismatch grid, on every
@@ -72,7 +76,7 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
     try:
         with bar:
             result = run_tune(cfg, axis, controller_name, budget=budget, seed=seed, workers=workers,
-                              progress=progress, source=config or cfg.name)
+                              train_seeds=train_seeds, progress=progress, source=config or cfg.name)
     except TuneError as exc:
         fail_usage(str(exc))
     if out_path is not None:

@@ -62,8 +62,14 @@ def fragment(table: str, fields: dict, space, note: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def training_cases(play: float, seeds: tuple[int, ...]) -> list[Case]:
+    """The libraries of the given seeds, one after the other (a seed named twice counts once)."""
+    return [c for s in dict.fromkeys(seeds) for c in cases(play, seed=s)]
+
+
 def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, budget: int = 24, seed: int = 0,
-         workers: int | None = None, train: list[Case] | None = None, held: list[Case] | None = None,
+         workers: int | None = None, train_seeds: tuple[int, ...] = (0,), train: list[Case] | None = None,
+         held: list[Case] | None = None,
          progress: Callable[[int, int, str], None] = lambda done, total, text: None, source: str = "") -> dict:
     if axis not in cfg.axes:
         raise TuneError(f"no axis {axis!r} in {cfg.name} (axes: {', '.join(cfg.axes)})")
@@ -74,7 +80,10 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
     pid = cfg.controllers["pid"]
     base = only_axis(cfg, axis)
     play = getattr(controller, "play", 0.0) or base.axes[axis].plant.shaft.backlash
-    train = cases(play, seed=0) if train is None else train
+    if seed + 1 in train_seeds:
+        raise TuneError(f"the held-out cases are the library of seed {seed + 1}, which --train-seed also names: "
+                        f"a tuning judged on its own training cases says nothing")
+    train = training_cases(play, train_seeds) if train is None else train
     held = cases(play, seed=seed + 1) if held is None else held
     search = Search(space, values_of(controller, space), seed, budget)
     evaluations = len(train) * (budget + 1)
@@ -120,6 +129,7 @@ def tune(cfg: MachineConfig, axis: str, controller_name: str | None = None, *, b
     text = fragment(table_name, changes(controller, best), space, note)
     return {
         "axis": axis, "controller": table_name, "type": controller.type, "seed": seed, "budget": budget,
+        "train_seeds": list(dict.fromkeys(train_seeds)),
         "space": [{"name": p.name, "low": p.low, "high": p.high, "log": p.log, "unit": p.unit} for p in space],
         "default": values_of(controller, space), "tuned": best,
         "training": {"cases": [c.name for c in train], "cost_default": default_cost, "cost_tuned": best_cost,
