@@ -67,6 +67,8 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
     shown = [0]
 
     def progress(done: int, total: int, text: str) -> None:
+        if not shown[0]:  # drawn from the first step on, so a refusal is not printed after a bar
+            bar.__enter__()
         if bar.length != total:
             bar.length = total
         bar.label = f"{label}: {text}"
@@ -74,11 +76,13 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
         shown[0] = done
 
     try:
-        with bar:
-            result = run_tune(cfg, axis, controller_name, budget=budget, seed=seed, workers=workers,
-                              train_seeds=train_seeds, progress=progress, source=config or cfg.name)
+        result = run_tune(cfg, axis, controller_name, budget=budget, seed=seed, workers=workers,
+                          train_seeds=train_seeds, progress=progress, source=config or cfg.name)
     except TuneError as exc:
         fail_usage(str(exc))
+    finally:
+        if shown[0]:
+            bar.__exit__(None, None, None)
     if out_path is not None:
         try:
             out_path.write_text(result["fragment"])
