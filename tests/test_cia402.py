@@ -235,8 +235,9 @@ def test_a_drive_watching_the_gateway_s_heartbeat_faults_when_it_stops_before_it
 def test_a_bench_scenario_on_cia402_drives_gives_the_native_figures_within_the_cycle_of_delay():
     """ensica-balanced on both profiles: the RPDO's extra cycle and the per-mille torque quantum
     move the figures a little, never the best compensator. The motor-side adaptations' play
-    estimates hang on crossing timing, and so their tracking moves more (here it improved: 0.74
-    against 1.21 mrad for torque_inverse_motor): for them only a bound is promised."""
+    estimates hang on crossing timing, and so their tracking and shock move more (here both
+    improved for torque_inverse_motor: peak shock 3.9 against 5.9): for them only a bound is
+    promised."""
     import gateway.bench.scenarios  # noqa: F401  (registers the scenarios)
     from gateway.bench.scenario import SCENARIOS
     from gateway.bench.variants import bench_profile
@@ -250,9 +251,10 @@ def test_a_bench_scenario_on_cia402_drives_gives_the_native_figures_within_the_c
     for controller, m in native.items():
         if controller.endswith("_motor"):
             assert cia[controller]["rms_error"] < 1.2 * m["rms_error"], controller
+            assert cia[controller]["shock_peak"] < 1.2 * m["shock_peak"], controller
         else:
             assert cia[controller]["rms_error"] == pytest.approx(m["rms_error"], rel=0.15), controller
-        assert cia[controller]["shock_peak"] == pytest.approx(m["shock_peak"], rel=0.2), controller
+            assert cia[controller]["shock_peak"] == pytest.approx(m["shock_peak"], rel=0.2), controller
         assert cia[controller]["torque_rms"] == pytest.approx(m["torque_rms"], rel=0.03), controller
     by_error = sorted(native, key=lambda c: native[c]["rms_error"])
     assert by_error[0] == sorted(cia, key=lambda c: cia[c]["rms_error"])[0]
