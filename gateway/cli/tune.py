@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 import click
@@ -45,7 +46,8 @@ def _report_rows(summary: dict) -> list[list[str]]:
               help="Write the full report (JSON: every case, every candidate) here.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON instead of a table.")
 def tune(config: str | None, axis: str | None, controller_name: str | None, budget: int, seed: int,
-         train_seeds: tuple[int, ...], workers: int | None, out_path: Path | None, report_path: Path | None, as_json: bool) -> None:
+         train_seeds: tuple[int, ...], workers: int | None, out_path: Path | None, report_path: Path | None,
+         as_json: bool) -> None:
     """Search a compensator's parameters (the torque-scheduled inverse's band, hysteresis,
     anticipation, crossing time, offset limits and fades; LinuxCNC's ramp; the fuzzy inverse's band) on
     the emulator in lock-step, over the bench's motion library and plant-mismatch grid, on every
@@ -65,10 +67,11 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
     label = "lashgate tune"
     bar = click.progressbar(length=1, label=label, file=sys.stderr, show_eta=True)
     shown = [0]
+    drawn = ExitStack()  # the bar is drawn from the first step on, so a refusal is not printed after one
 
     def progress(done: int, total: int, text: str) -> None:
-        if not shown[0]:  # drawn from the first step on, so a refusal is not printed after a bar
-            bar.__enter__()
+        if not shown[0]:
+            drawn.enter_context(bar)
         if bar.length != total:
             bar.length = total
         bar.label = f"{label}: {text}"
@@ -76,13 +79,11 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
         shown[0] = done
 
     try:
-        result = run_tune(cfg, axis, controller_name, budget=budget, seed=seed, workers=workers,
-                          train_seeds=train_seeds, progress=progress, source=config or cfg.name)
+        with drawn:
+            result = run_tune(cfg, axis, controller_name, budget=budget, seed=seed, workers=workers,
+                              train_seeds=train_seeds, progress=progress, source=config or cfg.name)
     except TuneError as exc:
         fail_usage(str(exc))
-    finally:
-        if shown[0]:
-            bar.__exit__(None, None, None)
     if out_path is not None:
         try:
             out_path.write_text(result["fragment"])
