@@ -302,6 +302,29 @@ class FuzzyInverseConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class InertiaAdaptationConfig:
+    """On-line correction of the feed-forward inertia (docs/algorithms.md, "Feed-forward inertia"): a
+    least-squares fit, with a fading memory, of what the position loop adds against the reference's
+    acceleration; the correction joins Ĵm + Ĵl in the feed-forward, bounded, and only as far as the
+    play compensation is in."""
+
+    enabled: bool = q("", "correct the feed-forward inertia on line", default=False)
+    memory: float = q("s", "time constant of the fit's fading memory", default=3.0, gt=0.0, le=60.0)
+    bandwidth: float = q("rad/s", "the loop's output and the regressors pass the same second-order low-pass "
+                         "of this corner (what the loop adds above it is not inertia)", default=9.42,
+                         gt=0.0, le=1000.0)
+    max_reduction: float = q("1", "the correction takes at most this share of Ĵm + Ĵl off", default=0.4,
+                             ge=0.0, le=0.9)
+    max_increase: float = q("1", "the correction adds at most this share of Ĵm + Ĵl (0: it only ever takes "
+                            "inertia off: on a fast multisine the loop's lag reads as extra inertia, and "
+                            "adding it cost seat shock)", default=0.0, ge=0.0, le=1.0)
+    min_excitation: float = q("rad/s²", "the fit is not updated until the filtered reference acceleration's "
+                              "energy in memory reaches that of this rms over a full memory", default=0.05,
+                              ge=0.0)
+    update_period: float = q("s", "how often the fit is solved", default=0.05, gt=0.0, le=1.0)
+
+
+@dataclass(frozen=True, kw_only=True)
 class TorqueInverseConfig:
     """Torque-scheduled backlash inverse: the gap side follows the predicted shaft torque
     T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd); zd = yd + d̂·S(T̂s/band) + T̂s/k̂s, S a C¹ step with zero slope
@@ -347,6 +370,8 @@ class TorqueInverseConfig:
                                 le=1000.0)
     gravity: GravityConfig = section(GravityConfig, "the weight and balance the inverse assumes")
     adaptation: PlayAdaptationConfig = section(PlayAdaptationConfig, "on-line estimate of the play")
+    inertia: InertiaAdaptationConfig = section(InertiaAdaptationConfig, "on-line correction of the "
+                                               "feed-forward inertia")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -9,14 +9,17 @@ from gateway.control.pid import PidPosition
 
 
 class CompensatedPosition:
-    """Subclasses implement shape(); `motor_reference` is what the loop followed last cycle."""
+    """Subclasses implement shape(); `motor_reference` is what the loop followed last cycle and
+    `loop_output` what it added to the feed-forward then (N·m; None before the first cycle)."""
 
     def __init__(self, loop: PidConfig):
         self.loop = PidPosition(loop)
         self.motor_reference = Reference()
+        self.loop_output: float | None = None
 
     def reset(self, torque: float = 0.0) -> None:
         self.loop.reset(torque)
+        self.loop_output = None
         self.reset_shaper()
 
     def reset_shaper(self) -> None:
@@ -28,5 +31,6 @@ class CompensatedPosition:
 
     def step(self, reference: Reference, feedback: AxisFeedback, dt: float) -> float:
         self.motor_reference, feedforward = self.shape(reference, feedback, dt)
-        return self.loop.step(self.motor_reference, feedback, dt) + feedforward
+        self.loop_output = self.loop.step(self.motor_reference, feedback, dt)
+        return self.loop_output + feedforward
 

@@ -23,7 +23,8 @@ changes fast, so a crossing never asks for more motor acceleration than that tim
 is frozen while a crossing is under way. The offset zd − yd then passes a ramp limited in speed
 and acceleration, so no reference (a motion input's steps included) asks for an unbounded
 feed-forward. The position loop follows zd with the motor-side
-feed-forward Ĵm·z̈d + ĉm·żd + F̂m·sgn(żd) + T̂s (the loop's own feed-forward gains are not used).
+feed-forward Ĵm·z̈d + ĉm·żd + F̂m·sgn(żd) + T̂s (the loop's own feed-forward gains are not used),
+plus, where `inertia` is enabled, ΔĴ·ÿd from the on-line inertia correction (inertia_correction.py).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import math
 from gateway.config.schema import TorqueInverseConfig
 from gateway.control.base import AxisFeedback, Reference
 from gateway.control.compensated import CompensatedPosition
+from gateway.control.inertia_correction import InertiaCorrection
 from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
@@ -62,6 +64,7 @@ class TorqueInverse(CompensatedPosition):
         self.gravity = GravityTorque(cfg.gravity)
         self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder, dt, self.gravity)
         self.observer = observer_for(cfg.model, cfg.adaptation.filter_time, dt)
+        self.inertia = InertiaCorrection(cfg.inertia, cfg.model) if cfg.inertia.enabled else None
         self.reset_shaper()
 
     def reset_shaper(self) -> None:
@@ -76,6 +79,8 @@ class TorqueInverse(CompensatedPosition):
         self.frequency = TorqueFrequency.of(self.cfg)
         self.strength = ReversalStrength.of(self.cfg)
         self.reach = 0.0  # share of the whole compensation (fades out where the torque reverses too fast)
+        if self.inertia is not None:
+            self.inertia.reset()
 
     def _fade(self, ahead: float, dt: float) -> None:
         """The authority from how strong the predicted torque's swings are: its envelope (the peak of
@@ -151,4 +156,7 @@ class TorqueInverse(CompensatedPosition):
         coulomb = (reach - 1.0) * m.load_coulomb * math.tanh(reference.velocity / m.coulomb_speed)  # faded: none
         feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
                        + reach * m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed) + ts + coulomb)
+        if self.inertia is not None:  # the loop's output last cycle: the inertia the model missed
+            correction = self.inertia.step(reference, self.loop_output, self.compensation, dt)
+            feedforward += correction * reference.acceleration
         return motor, feedforward

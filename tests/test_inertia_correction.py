@@ -1,0 +1,124 @@
+"""The on-line correction of the feed-forward inertia: it finds the inertia the loop is supplying,
+stays inside its bounds, is off where the compensation has faded out and when the motion does not
+excite it, survives non-finite input, and in closed loop removes the worst held-out case of the
+library (a motor lighter than the model) without costing the nominal plant."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from gateway.bench.library import cases, run_one, versus_pid
+from gateway.bench.variants import only_axis
+from gateway.config import load_preset
+from gateway.config.schema import InertiaAdaptationConfig
+from gateway.control.base import Reference
+from gateway.control.inertia_correction import InertiaCorrection
+
+CFG = load_preset("motion-base-3dof")
+TI = CFG.controllers["torque_inverse"]
+MODEL = TI.model
+J = MODEL.motor_inertia + MODEL.load_inertia
+DT = 1.0 / CFG.cycle_hz
+
+
+def multisine(t: float, scale: float = 1.0) -> Reference:
+    """A reference of three tones, rad: position, velocity, acceleration."""
+    tones = [(0.02, 1.1), (0.01, 2.3), (0.005, 4.1)]
+    w = [2 * math.pi * f for _, f in tones]
+    p = sum(a * math.sin(wi * t) for (a, _), wi in zip(tones, w))
+    v = sum(a * wi * math.cos(wi * t) for (a, _), wi in zip(tones, w))
+    acc = sum(-a * wi * wi * math.sin(wi * t) for (a, _), wi in zip(tones, w))
+    return Reference(scale * p, scale * v, scale * acc)
+
+
+def drive(corr: InertiaCorrection, missing: float, seconds: float, share: float = 1.0,
+          scale: float = 1.0, noise: float = 0.0) -> list[float]:
+    """A loop that supplies `missing`·ÿd (kg·m²) plus a velocity and a constant term, less what the
+    correction already feeds forward; returns the applied correction each cycle."""
+    rng = np.random.default_rng(1)
+    out, applied, u = [], 0.0, None
+    for k in range(int(seconds / DT)):
+        ref = multisine(k * DT, scale)
+        applied = corr.step(ref, u, share, DT)
+        out.append(applied)
+        u = (missing - applied) * ref.acceleration + 3.0 * ref.velocity + 7.0 + noise * rng.standard_normal()
+    return out
+
+
+def test_it_finds_the_inertia_the_loop_supplies():
+    corr = InertiaCorrection(InertiaAdaptationConfig(enabled=True), MODEL)
+    out = drive(corr, missing=-12.0, seconds=12.0, noise=5.0)
+    assert corr.fitted == pytest.approx(-12.0, rel=0.05)
+    assert out[-1] == pytest.approx(-12.0, rel=0.05)
+
+
+@pytest.mark.parametrize("missing, cfg, expected", [
+    (-100.0, InertiaAdaptationConfig(enabled=True), -0.4 * J),  # at most 40 % off
+    (+10.0, InertiaAdaptationConfig(enabled=True), 0.0),  # never on by default
+    (+100.0, InertiaAdaptationConfig(enabled=True, max_increase=0.1), 0.1 * J),
+    (-100.0, InertiaAdaptationConfig(enabled=True, max_reduction=0.0), 0.0),
+])
+def test_it_stays_inside_its_bounds(missing, cfg, expected):
+    corr = InertiaCorrection(cfg, MODEL)
+    out = drive(corr, missing=missing, seconds=8.0)
+    assert corr.fitted == pytest.approx(expected, abs=1e-9)
+    lo, hi = -cfg.max_reduction * J - 1e-9, cfg.max_increase * J + 1e-9
+    assert all(lo <= x <= hi for x in out)
+
+
+def test_it_is_scaled_by_the_compensation_in_force_and_off_when_that_is_off():
+    off = InertiaCorrection(InertiaAdaptationConfig(enabled=True), MODEL)
+    assert all(x == 0.0 for x in drive(off, missing=-12.0, seconds=8.0, share=0.0))
+    half = InertiaCorrection(InertiaAdaptationConfig(enabled=True), MODEL)
+    drive(half, missing=-12.0, seconds=12.0, share=0.5)
+    assert half.applied == pytest.approx(0.5 * half.fitted) and half.fitted == pytest.approx(-12.0, rel=0.05)
+
+
+def test_a_motion_too_slow_to_tell_inertia_from_the_rest_leaves_it_alone():
+    corr = InertiaCorrection(InertiaAdaptationConfig(enabled=True, min_excitation=0.5), MODEL)
+    rms = np.sqrt(np.mean([multisine(k * DT, 0.05).acceleration ** 2 for k in range(5000)]))
+    assert rms < 0.5 / 1.5  # the motion is well under the configured excitation
+    assert all(x == 0.0 for x in drive(corr, missing=-12.0, seconds=8.0, scale=0.05))
+
+
+def test_non_finite_input_neither_crashes_it_nor_comes_out_nor_stops_its_learning():
+    corr = InertiaCorrection(InertiaAdaptationConfig(enabled=True), MODEL)
+    drive(corr, missing=-12.0, seconds=6.0)
+    before = corr.fitted
+    for k in range(200):
+        ref = Reference(math.nan, math.inf, math.nan) if k % 2 else multisine(k * DT)
+        x = corr.step(ref, math.nan if k % 3 else 1e3, 1.0, DT)
+        assert math.isfinite(x)
+    assert math.isfinite(corr.fitted) and abs(corr.fitted - before) < 0.1 * J
+    drive(corr, missing=-6.0, seconds=20.0)  # and it goes on learning afterwards
+    assert corr.fitted == pytest.approx(-6.0, rel=0.1)
+
+
+def _case(seed: int, name: str):
+    return next(c for c in cases(TI.play, seed=seed) if c.name == name)
+
+
+def test_in_closed_loop_it_removes_the_lighter_motor_s_loss_to_pid_and_keeps_the_nominal_plant():
+    """A multisine on a motor 30 % lighter than the model: the feed-forward without correction pushes
+    the load ahead, tracking at 1.38 of PID's; corrected, at most 0.8. On the nominal plant's multisine
+    it changes nothing that matters (within 3 % of PID's figures)."""
+    base = only_axis(CFG, "front")
+    pid = CFG.controllers["pid"]
+    on = dataclasses.replace(TI, inertia=InertiaAdaptationConfig(enabled=True))
+    off = dataclasses.replace(TI, inertia=InertiaAdaptationConfig(enabled=False))
+    light = _case(5, "tones-s5 / motor inertia -30%")
+    p = run_one(base, "front", light, pid)
+    before = versus_pid(run_one(base, "front", light, off), p)
+    after = versus_pid(run_one(base, "front", light, on), p)
+    assert before["rms_over_pid"] > 1.2 and after["rms_over_pid"] < 0.8
+    assert after["torque_over_pid"] < 1.0 and after["shock_over_pid"] < 0.6
+    nominal = _case(5, "tones-s5")
+    p = run_one(base, "front", nominal, pid)
+    before = versus_pid(run_one(base, "front", nominal, off), p)
+    after = versus_pid(run_one(base, "front", nominal, on), p)
+    for k in before:
+        assert after[k] == pytest.approx(before[k], abs=0.03), k
