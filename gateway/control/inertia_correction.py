@@ -21,6 +21,7 @@ from gateway.config.schema import DriveModelConfig, InertiaAdaptationConfig
 from gateway.control.base import Reference
 
 REGRESSORS = 5  # acceleration, velocity, friction sign, position, constant
+_PAIRS = [(i, j) for i in range(REGRESSORS) for j in range(i, REGRESSORS)]  # the Gram matrix's upper triangle
 
 
 class InertiaCorrection:
@@ -34,12 +35,13 @@ class InertiaCorrection:
         self.reset()
 
     def reset(self) -> None:
-        self._gram = np.zeros((REGRESSORS, REGRESSORS))
-        self._moment = np.zeros(REGRESSORS)
-        self._stage1 = np.zeros(REGRESSORS + 1)
-        self._stage2 = np.zeros(REGRESSORS + 1)
+        # Plain floats, not arrays: at five regressors numpy's per-call overhead is most of the cost.
+        self._gram = [0.0] * len(_PAIRS)
+        self._moment = [0.0] * REGRESSORS
+        self._stage1 = [0.0] * (REGRESSORS + 1)
+        self._stage2 = [0.0] * (REGRESSORS + 1)
         self._excitation = 0.0  # ∫ λ·(filtered acceleration)² dt, (rad/s²)²·s
-        self._previous: tuple[np.ndarray, float] | None = None  # regressors and ΔĴ applied last cycle
+        self._previous: tuple[tuple[float, ...], float] | None = None  # regressors and ΔĴ applied last cycle
         self._since_solve = 0.0
         self.fitted = 0.0  # kg·m²: the bounded fit
         self.applied = 0.0  # kg·m²: the fit times the compensation share (what the feed-forward got)
@@ -58,31 +60,36 @@ class InertiaCorrection:
         share = min(1.0, max(0.0, share))
         self.applied = self.fitted * share
         velocity = reference.velocity
-        regressors = np.array([reference.acceleration, velocity, math.tanh(velocity / self.coulomb_speed),
-                               reference.position, 1.0])
-        self._previous = (regressors, self.applied) if np.all(np.isfinite(regressors)) else None
+        regressors = (reference.acceleration, velocity, math.tanh(velocity / self.coulomb_speed),
+                      reference.position, 1.0)
+        self._previous = (regressors, self.applied) if all(map(math.isfinite, regressors)) else None
         return self.applied
 
-    def _learn(self, regressors: np.ndarray, target: float, dt: float) -> None:
+    def _learn(self, regressors: tuple[float, ...], target: float, dt: float) -> None:
         k = min(1.0, dt * self.cfg.bandwidth)
-        sample = np.append(regressors, target)
-        self._stage1 += k * (sample - self._stage1)
-        self._stage2 += k * (self._stage1 - self._stage2)
-        phi, y = self._stage2[:-1], self._stage2[-1]
+        s1, s2 = self._stage1, self._stage2
+        for i, x in enumerate((*regressors, target)):
+            s1[i] += k * (x - s1[i])
+            s2[i] += k * (s1[i] - s2[i])
+        phi, y = s2[:REGRESSORS], s2[REGRESSORS]
         forget = math.exp(-dt / self.cfg.memory)
-        self._gram *= forget
-        self._gram += np.outer(phi, phi)
-        self._moment *= forget
-        self._moment += phi * y
+        gram, moment = self._gram, self._moment
+        for n, (i, j) in enumerate(_PAIRS):
+            gram[n] = forget * gram[n] + phi[i] * phi[j]
+        for i in range(REGRESSORS):
+            moment[i] = forget * moment[i] + phi[i] * y
         self._excitation = forget * self._excitation + phi[0] * phi[0] * dt
 
     def _solve(self) -> None:
         c = self.cfg
         if self._excitation <= 0.0 or self._excitation < c.min_excitation ** 2 * c.memory:
             return  # too little acceleration in memory to tell inertia from the rest
-        ridge = 1e-9 * (np.trace(self._gram) + 1.0)
+        gram = np.empty((REGRESSORS, REGRESSORS))
+        for n, (i, j) in enumerate(_PAIRS):
+            gram[i, j] = gram[j, i] = self._gram[n]
+        ridge = 1e-9 * (np.trace(gram) + 1.0)
         try:
-            theta = np.linalg.solve(self._gram + ridge * np.eye(REGRESSORS), self._moment)
+            theta = np.linalg.solve(gram + ridge * np.eye(REGRESSORS), np.array(self._moment))
         except np.linalg.LinAlgError:
             return
         if math.isfinite(theta[0]):
