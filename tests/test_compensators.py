@@ -235,3 +235,31 @@ def test_a_jittering_target_does_not_switch_the_offset_ramps_acceleration():
         rms[bandwidth] = float(np.sqrt(np.mean(np.square(acc))))
     assert rms[0.0] > 0.3 * amax  # the time-optimal follower hunts
     assert rms[80.0] < 0.1 * amax
+
+
+class _Rounded:
+    """The machine's cue with its acceleration rounded to 0.01 rad/s² (and speed to 1e-3 rad/s): a
+    reference whose derivatives are differences of scaled integers."""
+
+    def __init__(self, cfg):
+        from gateway.motion.cue import MotionCue
+        self.cue = MotionCue(cfg)
+
+    def reference(self, axis, t):
+        r = self.cue.reference(axis, t)
+        return Reference(r.position, round(r.velocity / 1e-3) * 1e-3, round(r.acceleration / 1e-2) * 1e-2)
+
+
+def test_the_torque_rate_filter_keeps_a_jittering_reference_out_of_the_torque():
+    """The anticipation multiplies the predicted torque's rate, a difference of the reference's
+    acceleration: rounded to 0.01 rad/s², it jitters by 75 N·m/s a cycle and moves the flank the
+    offset aims at. Filtered over 20 ms, the cycle-to-cycle torque change is under half of the
+    unfiltered one."""
+    cfg = only_axis(load_preset("motion-base-3dof"), "front")
+    ti = cfg.controllers["torque_inverse"]
+    chatter = {}
+    for tau in (0.0, 0.02):
+        machine = with_controller(cfg, dataclasses.replace(ti, rate_filter_time=tau))
+        tr = simulate(machine, 6.0, motion=_Rounded(cfg))["front"]
+        chatter[tau] = float(np.sqrt(np.mean(np.diff(tr["command"][tr["t"] > 2.0]) ** 2)))
+    assert chatter[0.02] < 0.5 * chatter[0.0], chatter

@@ -360,6 +360,10 @@ class TorqueInverseConfig:
                              ge=0.0, le=1.0)
     anticipation: float = q("s", "how far ahead the crossing is scheduled (loop and drive delay)", default=0.0,
                             ge=0.0, le=0.5)
+    rate_filter_time: float = q("s", "time constant of a first-order low-pass on the predicted torque's rate "
+                                "(a difference of the reference's, which a quantised reference makes jitter: "
+                                "the anticipation and the band's widening multiply it) (0: unfiltered)",
+                                default=0.0, ge=0.0, le=0.2)
     max_offset_speed: float = q("rad/s", "fastest the motor-side offset (twist) may change", default=0.2, gt=0.0)
     max_offset_acceleration: float = q("rad/s²", "largest acceleration of the offset (bounds the feed-forward "
                                        "torque Ĵm·z̈d a crossing asks for)", default=2.0, gt=0.0)

@@ -8,7 +8,8 @@ acceleration, not with the velocity. The motor-side reference is
 
 with S a C¹ step (zero slope at both ends), so the motor crosses the gap smoothly and meets the
 other flank at nearly zero relative speed: the soft landing. T̂s,ahead looks `anticipation`
-ahead (T̂s + anticipation·dT̂s/dt), shifted by `hysteresis` towards the flank last reached
+ahead (T̂s + anticipation·dT̂s/dt, the rate through a low-pass of `rate_filter_time`), shifted by
+`hysteresis` towards the flank last reached
 (the gear stays on it until the torque is that far past zero). Where the predicted torque's
 swings stay weak (their envelope below `weak_torque`) the compensation fades out toward the plain
 loop: crossing the play for a reversal of a few N·m costs the motor's inertia more torque and
@@ -70,6 +71,7 @@ class TorqueInverse(CompensatedPosition):
     def reset_shaper(self) -> None:
         self.observer.reset()
         self._last_ts: float | None = None
+        self._rate = 0.0  # dT̂s/dt, N·m/s, through rate_filter_time
         self.offset_ramp = RampFollower(bandwidth=self.cfg.offset_bandwidth)
         self._primed = False  # the offset ramp starts where the first offset is
         self._band: float | None = None  # frozen while crossing
@@ -123,8 +125,10 @@ class TorqueInverse(CompensatedPosition):
     def shape(self, reference: Reference, feedback: AxisFeedback, dt: float) -> tuple[Reference, float]:
         c, m, est = self.cfg, self.m, self.estimate
         ts = self.predicted_shaft_torque(reference)
-        rate = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
+        raw = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
         self._last_ts = ts
+        k = 1.0 if c.rate_filter_time <= 0.0 else min(1.0, dt / c.rate_filter_time)
+        rate = self._rate = self._rate + k * (raw - self._rate)
         ahead = ts + c.anticipation * rate
         reach = self._reach(ts, dt)
         band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
