@@ -303,10 +303,10 @@ class FuzzyInverseConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class InertiaAdaptationConfig:
-    """On-line correction of the feed-forward inertia (docs/algorithms.md, "Feed-forward inertia"): a
-    least-squares fit, with a fading memory, of what the position loop adds against the reference's
-    acceleration; the correction joins Ĵm + Ĵl in the feed-forward, bounded, and only as far as the
-    play compensation is in."""
+    """On-line correction of the feed-forward inertia (docs/algorithms.md, "The feed-forward inertia,
+    corrected on line"): a least-squares fit, with a fading memory, of what the position loop adds
+    against the reference's acceleration; the correction joins Ĵm + Ĵl in the feed-forward, bounded,
+    and only as far as the play compensation is in."""
 
     enabled: bool = q("", "correct the feed-forward inertia on line", default=False)
     memory: float = q("s", "time constant of the fit's fading memory", default=3.0, gt=0.0, le=60.0)
