@@ -155,7 +155,13 @@ def test_silent_drives_fault_the_machine_at_zero_torque(tmp_path, transport):
     d = drive("silent_drive", tmp_path, transport)
     f = d["fault"]
     assert f is not None and f["state"] == "fault" and "feedback silent" in f["reason"]
-    assert all(a["torque"] == 0.0 and a["state"] == "fault" for a in f["axes"].values())
+    # The first axis to time out faults the machine; the others time out on their own feedback, up
+    # to a timeout later (the drives fell silent between their frames). A faulted axis never has
+    # torque, from the first status on; half a second later every axis is faulted at zero torque.
+    assert all(a["torque"] == 0.0 for a in f["axes"].values() if a["state"] == "fault"), f["axes"]
+    after = d["after"]
+    assert after is not None and after["state"] == "fault", after
+    assert all(a["torque"] == 0.0 and a["state"] == "fault" for a in after["axes"].values()), after["axes"]
     assert d["gateway"]["returncode"] == 1
 
 

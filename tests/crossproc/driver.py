@@ -273,6 +273,8 @@ def silent_drive(s: Session, args) -> dict:
     s.emulator.send_signal(signal.SIGSTOP)
     s.note("emulator stopped")
     doc["fault"] = s.wait_state({"fault"}, args.timeout)
+    time.sleep(0.5)  # every axis' own feedback timeout has run out by now
+    doc["after"] = s.status()
     s.emulator.send_signal(signal.SIGCONT)
     return finish(s, doc, sender)
 
