@@ -22,26 +22,14 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gateway.bench.simulate import simulate  # noqa: E402
+from gateway.bench.motions import RoundedSource  # noqa: E402
 from gateway.bench.variants import only_axis, with_controller  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
-from gateway.control import Reference  # noqa: E402
 from gateway.control.registry import is_speed_loop  # noqa: E402
 from gateway.motion.cue import MotionCue  # noqa: E402
 
 QUANTA = ((1e-6, 1e-4, 1e-3), (1e-5, 1e-3, 1e-2))  # rad, rad/s, rad/s²
 START = 2.0  # s: scored after
-
-
-class Quantised:
-    """The machine's cue, every reference rounded to the given quanta."""
-
-    def __init__(self, cfg, quanta):
-        self.cue, self.quanta = MotionCue(cfg), quanta
-
-    def reference(self, axis, t):
-        r = self.cue.reference(axis, t)
-        qp, qv, qa = self.quanta
-        return Reference(round(r.position / qp) * qp, round(r.velocity / qv) * qv, round(r.acceleration / qa) * qa)
 
 
 def figures(tr, clean=None) -> dict:
@@ -73,7 +61,7 @@ def main() -> int:
         clean = figures(clean_tr)
         print(f"{name:20s} {'clean':30s} {clean['chatter']:11.2f} {1.0:8.2f} {'':>16s} {clean['rms_error_mrad']:15.3f}")
         for quanta in QUANTA:
-            f = figures(simulate(machine, args.seconds, motion=Quantised(cfg, quanta))[args.axis], clean_tr)
+            f = figures(simulate(machine, args.seconds, motion=RoundedSource(MotionCue(cfg), quanta))[args.axis], clean_tr)
             label = "rounded to " + ", ".join(f"{q:g}" for q in quanta)
             print(f"{'':20s} {label:30s} {f['chatter']:11.2f} {f['chatter'] / clean['chatter']:8.2f} "
                   f"{f['torque_diff']:16.2f} {f['rms_error_mrad']:15.3f}")

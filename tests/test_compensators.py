@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from gateway.bench.motions import RoundedSource
 from gateway.bench.simulate import simulate
 from gateway.bench.variants import only_axis, with_controller
 from gateway.config import ConfigError, load_preset, parse_config
@@ -16,6 +17,7 @@ from gateway.control.filters import DiscreteFilter, biquad, frequency_response, 
 from gateway.control.linuxcnc import LinuxCncBacklash
 from gateway.control.soft_switching import switching_weight
 from gateway.control.speed_filter import SpeedFilter
+from gateway.motion.cue import MotionCue
 
 
 def _continuous_g(c, w):
@@ -237,19 +239,6 @@ def test_a_jittering_target_does_not_switch_the_offset_ramps_acceleration():
     assert rms[80.0] < 0.1 * amax
 
 
-class _Rounded:
-    """The machine's cue with its acceleration rounded to 0.01 rad/s² (and speed to 1e-3 rad/s): a
-    reference whose derivatives are differences of scaled integers."""
-
-    def __init__(self, cfg):
-        from gateway.motion.cue import MotionCue
-        self.cue = MotionCue(cfg)
-
-    def reference(self, axis, t):
-        r = self.cue.reference(axis, t)
-        return Reference(r.position, round(r.velocity / 1e-3) * 1e-3, round(r.acceleration / 1e-2) * 1e-2)
-
-
 def test_the_torque_rate_filter_keeps_a_jittering_reference_out_of_the_torque():
     """The anticipation multiplies the predicted torque's rate, a difference of the reference's
     acceleration: rounded to 0.01 rad/s², it jitters by 75 N·m/s a cycle and moves the flank the
@@ -257,9 +246,10 @@ def test_the_torque_rate_filter_keeps_a_jittering_reference_out_of_the_torque():
     unfiltered one."""
     cfg = only_axis(load_preset("motion-base-3dof"), "front")
     ti = cfg.controllers["torque_inverse"]
+    rounded = RoundedSource(MotionCue(cfg), (0.0, 1e-3, 1e-2))  # speed to 1e-3 rad/s, acceleration to 0.01
     chatter = {}
     for tau in (0.0, 0.02):
         machine = with_controller(cfg, dataclasses.replace(ti, rate_filter_time=tau))
-        tr = simulate(machine, 6.0, motion=_Rounded(cfg))["front"]
+        tr = simulate(machine, 6.0, motion=rounded)["front"]
         chatter[tau] = float(np.sqrt(np.mean(np.diff(tr["command"][tr["t"] > 2.0]) ** 2)))
     assert chatter[0.02] < 0.5 * chatter[0.0], chatter

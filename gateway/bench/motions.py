@@ -70,6 +70,20 @@ class MotionSource:
         return self.motion(t)
 
 
+class RoundedSource:
+    """Another reference source with its position, velocity and acceleration each rounded to a
+    quantum (rad, rad/s, rad/s²; 0 leaves it as it is): what a stream of scaled integers gives."""
+
+    def __init__(self, source, quanta: tuple[float, float, float]):
+        self.source, self.quanta = source, quanta
+
+    def reference(self, axis: str, t: float) -> Reference:
+        r = self.source.reference(axis, t)
+        p, v, a = (round(x / q) * q if q > 0.0 else x
+                   for x, q in zip((r.position, r.velocity, r.acceleration), self.quanta))
+        return Reference(p, v, a)
+
+
 def _grid(duration: float) -> np.ndarray:
     return np.arange(0.0, duration + GRID / 2, GRID)
 
