@@ -239,6 +239,27 @@ def test_a_jittering_target_does_not_switch_the_offset_ramps_acceleration():
     assert rms[80.0] < 0.1 * amax
 
 
+def test_the_ramp_follows_a_smooth_moving_target_with_its_acceleration_fed_forward():
+    """With a linear zone and the target's velocity and acceleration given, a sine within the limits
+    is followed within a few µrad and with its own acceleration (fed back alone, the error would be
+    a/ω², 1.1 mrad here), without chatter."""
+    from gateway.control.ramp import RampFollower
+
+    r, dt, w = RampFollower(0.0, bandwidth=30.0), 0.002, 2.0 * np.pi * 0.5
+    errors, accel_errors, accel = [], [], []
+    for i in range(1, 3000):
+        t = i * dt
+        x, v, a = 0.1 * np.sin(w * t), 0.1 * w * np.cos(w * t), -0.1 * w * w * np.sin(w * t)
+        r.step(x, 1.0, 3.0, dt, v, a)
+        if t > 1.0:
+            errors.append(x - r.position)
+            accel_errors.append(a - r.acceleration)
+            accel.append(r.acceleration)
+    assert np.max(np.abs(errors)) < 1e-5
+    assert np.max(np.abs(accel_errors)) < 0.02 * 0.1 * w * w
+    assert np.max(np.abs(np.diff(accel))) < 0.01 * 0.1 * w * w  # smooth: no switching
+
+
 def test_the_torque_rate_filter_keeps_a_jittering_reference_out_of_the_torque():
     """The anticipation multiplies the predicted torque's rate, a difference of the reference's
     acceleration: rounded to 0.01 rad/s², it jitters by 75 N·m/s a cycle and moves the flank the

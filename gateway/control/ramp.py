@@ -25,8 +25,10 @@ class RampFollower:
         self.position, self.velocity, self.acceleration = position, velocity, 0.0
 
     def step(self, target: float, max_velocity: float, max_acceleration: float, dt: float,
-             target_velocity: float = 0.0) -> None:
-        """One step toward a target moving at target_velocity (0: a fixed target)."""
+             target_velocity: float = 0.0, target_acceleration: float = 0.0) -> None:
+        """One step toward a target moving at target_velocity (0: a fixed target). In the linear
+        zone the target's acceleration is fed forward (a = a_target + ω²·e + 2ω·(v_target − v)),
+        so a smooth target within the limits is followed without a lag in its acceleration."""
         if dt <= 0.0:
             return
         err = target - self.position
@@ -35,14 +37,24 @@ class RampFollower:
         brake = -0.5 * dv + math.sqrt(0.25 * dv * dv + 2.0 * max_acceleration * abs(err))
         w = self.bandwidth
         linear = w and 0.5 * w * abs(err) < brake  # the end of the travel: critically damped at ω
+        speed = target_velocity
         if linear:
-            brake = 0.5 * w * abs(err)
-        wanted = max(-max_velocity, min(max_velocity, target_velocity + math.copysign(brake, err)))
+            # there the step's speed is compared with the target's over the same step (its speed half
+            # a step back), and the error with the one left at the end of the step at that speed
+            speed = target_velocity - 0.5 * target_acceleration * dt
+            ahead = err - speed * dt
+            brake, err = 0.5 * w * abs(ahead), ahead
+        wanted = max(-max_velocity, min(max_velocity, speed + math.copysign(brake, err)))
         if linear:
-            # there the velocity approaches its wanted value at 2ω (a = ω²·e + 2ω·(v_target − v)),
-            # no faster than the acceleration limit and at most the whole way in one step
-            dv = min(dv, min(1.0, 2.0 * w * dt) * abs(wanted - self.velocity))
-        rate = min(self.velocity + dv, max(self.velocity - dv, wanted))
+            # there the velocity approaches its wanted value at 2ω (a = a_target + ω²·e + 2ω·(v_target − v)),
+            # no faster than the acceleration limit and at most the whole way in one step; the
+            # speed is compared with the target's a step back (the acceleration is fed forward)
+            lead = target_acceleration * dt
+            change = min(1.0, 2.0 * w * dt) * (wanted - lead - self.velocity) + lead
+            rate = self.velocity + max(-dv, min(dv, change))
+            rate = max(-max_velocity, min(max_velocity, rate))
+        else:
+            rate = min(self.velocity + dv, max(self.velocity - dv, wanted))
         if (not w and not target_velocity and abs(rate * dt) >= abs(err)
                 and abs(self.velocity) <= dv):  # lands within a step, slow enough to stop
             self.acceleration = -self.velocity / dt
