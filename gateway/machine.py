@@ -6,7 +6,8 @@ velocity and acceleration, so no state change is a jump:
 - PARKING: every axis goes to its park position at its park speed; then PARKED.
 - PARKED: holding the park position, enabled. `arm` (only here, and only with a fresh input
   stream) starts RUNNING.
-- RUNNING: following the motion software's targets (soft-limited, rate-limited). `park`, or
+- RUNNING: following the motion software's targets (soft-limited, rebuilt between samples by
+  the input's interpolation, rate-limited). `park`, or
   the input stream going silent for input.timeout, parks the machine.
 - ESTOP: `estop` from any state: every axis Enable=0, zero torque, at once. Latched.
 - FAULT: any axis fault (feedback silence, drive fault, following error, ...): that axis is at
@@ -27,6 +28,9 @@ from gateway.control.ramp import RampFollower
 from gateway.core import GatewayCore
 from gateway.motion.setpoint_input import SetpointInput
 from gateway.motion.smoothing import ReferenceSmoother
+
+
+FOLLOW_BANDWIDTH = 30.0  # rad/s: the ramp's linear zone while it follows the stream (see RampFollower)
 
 
 class MachineState(str, Enum):
@@ -135,8 +139,12 @@ class Supervisor:
         self.input.locked = self.state == MachineState.RUNNING
         for n, ramp in self.ramps.items():
             m = self.motion[n]
+            # following the stream: a linear zone that follows a smooth target without chattering;
+            # parking and stopping: none, so the ramp lands on its target exactly
+            ramp.bandwidth = FOLLOW_BANDWIDTH if self.state == MachineState.RUNNING else 0.0
             if self.state == MachineState.RUNNING:
-                ramp.step(self.input.targets[n], m.max_velocity, m.max_acceleration, dt, self.input.velocities[n])
+                target, velocity, acceleration = self.input.target(n, t)
+                ramp.step(target, m.max_velocity, m.max_acceleration, dt, velocity, acceleration)
             elif self.state in (MachineState.PARKING, MachineState.PARKED):
                 ramp.step(m.park_position, m.park_speed, m.max_acceleration, dt)
             elif self.state == MachineState.FAULT:  # quick stop: brake to standstill and hold

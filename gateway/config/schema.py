@@ -452,7 +452,8 @@ class MotionConfig:
                                    "natural frequency: its acceleration (and every feed-forward of it) is smooth "
                                    "instead of switching between ±max_acceleration every cycle on a stream of "
                                    "steps; it lags 2/ω at constant speed (20 ms at 100 rad/s) and stays within "
-                                   "the limits. 0: the ramp's output as it is", default=100.0, ge=0.0, le=2000.0)
+                                   "the limits. 0: the ramp's output as it is (the default: input.interpolation "
+                                   "= b-spline already makes a smooth target)", default=0.0, ge=0.0, le=2000.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -472,6 +473,16 @@ class InputConfig:
         default="auto")
     timeout: float = q("s", "park when no valid datagram came for this long", default=0.5, gt=0.0, le=60.0)
     intensity: float = q("1", "scale applied to every target before the soft limits", default=1.0, ge=0.0, le=1.0)
+    interpolation: Literal["b-spline", "hold"] = q(
+        "", "how each axis' target is rebuilt between samples: b-spline, the samples as the control points of "
+            "a cubic B-spline on the stream's own (de-jittered) clock, with continuous velocity and "
+            "acceleration, 2 sample periods plus interpolation_margin behind the newest sample; hold, the "
+            "newest sample as it is, with the speed between the last two (least latency, and an acceleration "
+            "that jumps at every sample: set motion.reference_bandwidth, 100 rad/s, to smooth it)",
+        default="b-spline")
+    interpolation_margin: float = q("1", "interpolation = b-spline: extra latency, in sample periods, that a late "
+                                         "sample may use up before the curve runs out of samples",
+                                    default=0.25, ge=0.0, le=1.0)
     status_socket: str = q("", "Unix socket of the status and command interface ('' for none)",
                            default="/run/lashgate/lashgate.sock")
     allow: tuple[str, ...] = q("", "the sender addresses datagrams are taken from (default: this host only)",

@@ -5,7 +5,8 @@ Every datagram is either taken or counted under the reason it was dropped (not_a
 unauthenticated, malformed, wrong_axis_count, not_finite, out_of_range, unsupported_version,
 stale, other_source). A target outside its axis' soft limits is refused, never clipped into
 motion; a taken one is scaled by the intensity about the park position. The stream is fresh
-while the last taken datagram is younger than the timeout.
+while the last taken datagram is younger than the timeout. Between samples each axis' target is
+rebuilt by its interpolator (input.interpolation; see stream_interpolation): `target(name, t)`.
 
 Who may move the cabin: datagrams only from the allowed addresses (input.allow, default this
 host), and with a shared key (input.key_file) only signed ones with the right tag. One sender
@@ -21,6 +22,7 @@ from collections import Counter
 from gateway.config import MachineConfig
 from gateway.protocol.alive import AliveCounter
 from gateway.motion.setpoints import SetpointError, decode
+from gateway.motion.stream_interpolation import CubicStream, HeldTarget
 
 
 def _newer(seq: int, last: int) -> bool:
@@ -48,8 +50,9 @@ class SetpointInput:
         self.last_refused: str | None = None  # the last datagram refused, with its sender
         self.names = list(cfg.axes)
         self.motion = {n: a.motion for n, a in cfg.axes.items()}
-        self.targets: dict[str, float] | None = None
-        self.velocities: dict[str, float] = {n: 0.0 for n in self.names}  # rad/s, from the last two targets
+        self.targets: dict[str, float] | None = None  # the last target taken per axis
+        self.interpolators = {n: CubicStream(cfg.input.interpolation_margin) if cfg.input.interpolation == "b-spline"
+                              else HeldTarget(cfg.input.timeout) for n in self.names}
         self._axis_t: dict[str, float] = {}  # when each axis' target last came
         self._counters = {n: AliveCounter() for n in self.names}  # CAN setpoints: a counter per axis
         self.last_t: float | None = None
@@ -78,19 +81,20 @@ class SetpointInput:
         except SetpointError as exc:
             return self._refuse(exc.reason, source, str(exc))
         host = source[0] if source is not None else None
+        last, new = self.last_sequence, False  # new: this datagram, once taken, starts a new stream
         if self.owner is not None and host != self.owner:
             if self.locked:
                 self.interruption = f"datagrams from a second sender ({host}) while running on {self.owner}'s"
                 return self._refuse("other_source", source)
-            self.last_sequence = None  # parked: a new sender starts a new stream
-        if sp.sequence is not None and self.last_sequence is not None and not _newer(sp.sequence, self.last_sequence):
-            restart = sp.sequence < RESTART_WINDOW <= self.last_sequence
+            last, new = None, True  # parked: a new sender starts a new stream
+        if sp.sequence is not None and last is not None and not _newer(sp.sequence, last):
+            restart = sp.sequence < RESTART_WINDOW <= last
             if restart and not self.locked:
-                self.last_sequence = None  # the motion software started again: a new stream
+                last, new = None, True  # the motion software started again: a new stream
             else:
                 if restart:
                     self.interruption = "the motion software restarted its sequence numbers while running"
-                return self._refuse("stale", source, f"sequence {sp.sequence} after {self.last_sequence}")
+                return self._refuse("stale", source, f"sequence {sp.sequence} after {last}")
         values = []
         for name, value in zip(self.names, sp.targets):
             m = self.motion[name]
@@ -100,11 +104,15 @@ class SetpointInput:
                 return self._refuse("out_of_range", source, f"{name} {value:+.4f} rad is outside its soft limits "
                                     f"[{m.soft_min:g}, {m.soft_max:g}]")
             values.append(value)
-        if sp.sequence is not None:
-            self.last_sequence = sp.sequence
+        lost = 0
+        if new:
+            self._new_stream()
+        elif sp.sequence is not None and last is not None:
+            lost = (sp.sequence - last) % (1 << 32) - 1
+        self.last_sequence = sp.sequence if sp.sequence is not None else last
         self.owner = host
         for name, value in zip(self.names, values):
-            self._take(name, value, t)
+            self._take(name, value, t, lost)
         self.last_t = t
         self.accepted += 1
         return True
@@ -117,25 +125,35 @@ class SetpointInput:
         m = self.motion[name]
         if not m.soft_min <= position <= m.soft_max:
             return self._refuse("out_of_range", None, f"{name} {position:+.4f} rad is outside its soft limits")
-        self._take(name, position, t)
+        self._take(name, position, t, self._counters[name].step - 1)
         self.last_t = min(self._axis_t.values()) if len(self._axis_t) == len(self.names) else None
         self.accepted += 1
         return True
 
-    def _take(self, name: str, value: float, t: float) -> None:
-        """Scale by the intensity about the park position, clip to the soft limits, keep with its speed."""
+    def _new_stream(self) -> None:
+        for interpolator in self.interpolators.values():
+            interpolator.reset()
+
+    def _take(self, name: str, value: float, t: float, lost: int = 0) -> None:
+        """Scale by the intensity about the park position, clip to the soft limits, hand to the axis'
+        interpolator (a sample after a silence longer than the timeout starts its curve again)."""
         m = self.motion[name]
         value = m.park_position + self.cfg.intensity * (value - m.park_position)
         clipped = min(m.soft_max, max(m.soft_min, value))
         self.clipped += clipped != value
         last_t = self._axis_t.get(name)
-        if self.targets is not None and name in self.targets and last_t is not None and t > last_t:
-            gap = t - last_t
-            self.velocities[name] = (clipped - self.targets[name]) / gap if gap <= self.cfg.timeout else 0.0
+        interpolator = self.interpolators[name]
+        if last_t is not None and t - last_t > self.cfg.timeout:
+            interpolator.reset()
+        interpolator.add(clipped, t, lost)
         if self.targets is None:
             self.targets = {n: m.park_position for n, m in self.motion.items()}
         self.targets[name] = clipped
         self._axis_t[name] = t
+
+    def target(self, name: str, t: float) -> tuple[float, float, float]:
+        """(position, velocity, acceleration) of the axis' target at t, rebuilt from the samples taken."""
+        return self.interpolators[name].at(t)
 
     def fresh(self, t: float) -> bool:
         """Every axis has a target younger than the timeout."""

@@ -1,5 +1,7 @@
 """The service's reference, smoothed: a critically damped second-order low-pass after the
-limited ramp that follows the motion software's stream. Sans-I/O.
+limited ramp that follows the motion software's stream (motion.reference_bandwidth; off by
+default, where input.interpolation = "b-spline" makes the target smooth already; for "hold").
+Sans-I/O.
 
 The ramp keeps the reference within the axis' speed and acceleration limits, but it follows a
 stream of steps (a target every 1/60 s, held in between) by braking at its full acceleration:
