@@ -72,6 +72,16 @@ def test_the_curve_stays_within_the_range_of_its_samples():
     assert np.all(np.abs(x[:, 0]) <= 0.24 + 1e-12)
 
 
+def test_a_stream_that_stops_at_full_speed_never_goes_past_its_last_sample():
+    """Carried on past the last sample (its polynomial would go on 4 mrad further here), the curve
+    never leaves its samples' range: a last sample at the soft limit keeps it within the limit."""
+    s = CubicStream()
+    _, x = _play(s, lambda due: 0.5 * due, 2.0, stop_after=0.47)
+    last = 0.5 * 28 / RATE  # the last sample sent (due at 28/60 s)
+    assert np.max(x[:, 0]) <= last + 1e-12 and np.max(x[:, 0]) > last - 1e-3
+    assert x[-1, 1] == 0.0 and x[-1, 2] == 0.0
+
+
 def test_a_lost_sample_is_filled_in_on_the_line_between_its_neighbours():
     line = lambda due: 0.05 * due  # noqa: E731
     full = CubicStream()

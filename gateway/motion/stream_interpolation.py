@@ -21,7 +21,7 @@ The clock is the stream's own: arrival times carry the sender's and the network'
 are rounded to the service's cycle), so the spline runs on their phase-locked estimate
 (`StreamClock`, a straight line fitted to the recent arrivals), not on them, and its parameter glides onto that estimate rather than stepping
 with it. A sample that comes late (or not at all) is bridged by continuing the last segment's
-polynomial for up to BRIDGE periods, then the curve holds still; a lost sample (a gap in the
+polynomial for up to BRIDGE periods (never beyond the range of its samples), then the curve holds still; a lost sample (a gap in the
 sequence numbers, up to MAX_FILL) is filled in on the straight line between its neighbours; a
 longer gap starts the curve again from the sample that came (the ramp after the interpolation
 bounds the step).
@@ -173,6 +173,10 @@ class CubicStream:
         w = 1.0 - u
         x = (w * w * w * p0 + (3.0 * u ** 3 - 6.0 * u * u + 4.0) * p1
              + (-3.0 * u ** 3 + 3.0 * u * u + 3.0 * u + 1.0) * p2 + u ** 3 * p3) / 6.0
+        if u > 1.0:  # carried on past its samples: never beyond their range (nor the soft limits)
+            lo, hi = min(p0, p1, p2, p3), max(p0, p1, p2, p3)
+            if not lo <= x <= hi:
+                x, held = min(hi, max(lo, x)), True
         if held:
             return x, 0.0, 0.0
         dx = (-w * w * p0 + (3.0 * u * u - 4.0 * u) * p1 + (-3.0 * u * u + 2.0 * u + 1.0) * p2 + u * u * p3) / 2.0
