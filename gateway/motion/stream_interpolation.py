@@ -18,13 +18,13 @@ so the curve runs 2 sample periods behind the newest sample, plus `margin` perio
 arrivals (at 60 Hz and a margin of 0.25: 37.5 ms).
 
 The clock is the stream's own: arrival times carry the sender's and the network's jitter (and
-are rounded to the service's cycle), so the spline runs on their phase-locked estimate
-(`StreamClock`, a straight line fitted to the recent arrivals), not on them, and its parameter glides onto that estimate rather than stepping
-with it. A sample that comes late (or not at all) is bridged by continuing the last segment's
-polynomial for up to BRIDGE periods (never beyond the range of its samples), then the curve holds still; a lost sample (a gap in the
-sequence numbers, up to MAX_FILL) is filled in on the straight line between its neighbours; a
-longer gap starts the curve again from the sample that came (the ramp after the interpolation
-bounds the step).
+are rounded to the service's cycle), so the spline runs on a straight line fitted to the recent
+arrivals (`StreamClock`), not on them, and its parameter glides onto that line rather than
+stepping with it. A sample that comes late (or not at all) is bridged by continuing the last
+segment's polynomial for up to BRIDGE periods (never beyond the range of its samples), then the
+curve holds still; a lost sample (a gap in the sequence numbers, up to MAX_FILL) is filled in on
+the straight line between its neighbours; a longer gap starts the curve again from the sample
+that came (the ramp after the interpolation bounds the step).
 
 `HeldTarget` is the stream as it comes: the newest sample, with the speed between the last two
 (interpolation = "hold", the least latency and the most chatter).
