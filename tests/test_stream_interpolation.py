@@ -122,6 +122,22 @@ def test_the_clock_finds_the_period_through_jitter_and_a_change_of_rate(rate):
     assert clock.period == pytest.approx(1.0 / (1.5 * rate), rel=1e-2)
 
 
+def test_a_queue_let_go_at_once_does_not_mislead_the_clock():
+    """Datagrams queued before the service started (or while the host stalled) arrive in one cycle;
+    the clock starts again from the last of them instead of fitting a rate to the burst."""
+    clock = StreamClock()
+    for _ in range(50):
+        clock.take(0.1)
+    t = 0.1
+    for _ in range(20):
+        t += 1.0 / RATE
+        clock.take(math.ceil(t / TICK) * TICK)
+    assert clock.period == pytest.approx(1.0 / RATE, rel=0.03)
+    for _ in range(30):  # and again after a stall of the host, with the period it had
+        clock.take(t + 0.5)
+    assert clock.period == pytest.approx(1.0 / RATE, rel=0.03) and clock.last == t + 0.5
+
+
 def test_held_targets_are_the_newest_sample_with_the_speed_between_the_last_two():
     h = HeldTarget(timeout=0.5)
     h.add(0.0, 0.0)

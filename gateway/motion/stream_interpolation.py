@@ -37,6 +37,8 @@ from collections import deque
 MAX_FILL = 3  # lost samples in a row that are filled in; more start the curve again
 BRIDGE = 1.5  # periods the last segment is continued when the next sample is late (or lost)
 WINDOW = 128  # arrivals the stream's clock is fitted to
+BURST = 3  # samples taken at one moment that restart the stream's clock
+TOGETHER = 0.1  # "one moment": within this share of a period
 GLIDE = 0.6  # s: the curve's parameter follows the clock's with this time constant (no jumps)
 JUMP = 1.0  # sample periods: further off than this, the parameter jumps to the clock's
 
@@ -46,7 +48,10 @@ class StreamClock:
     through the last WINDOW arrivals against their sample numbers (least squares), whose slope is
     the period and whose value at the newest sample is when it was due. Jitter of σ leaves the
     period within about σ·√(12/WINDOW³) (0.03 % at 60 Hz for 2 ms) and the due time within
-    σ·√(4/WINDOW); a change of rate is followed within a window."""
+    σ·√(4/WINDOW); a change of rate is followed within a window. BURST samples or more taken at one
+    moment (queued while the host, the network or the sender stalled, or before the service
+    started) say nothing of when they were due: the line starts again from the last of them, and
+    the period is kept until the new line gives one."""
 
     def __init__(self) -> None:
         self.reset()
@@ -59,6 +64,8 @@ class StreamClock:
         self._origin = (0, 0.0)  # the sums are of (number, arrival) less this, recomputed every window
         self._sums = [0.0, 0.0, 0.0, 0.0]  # Σk, Σt, Σk², Σk·t
         self._since_rebase = 0
+        self._together = 1  # samples taken at the moment of the newest one
+        self._before: float | None = None  # the period before the newest moment's samples
 
     def _add(self, k: int, t: float, sign: float) -> None:
         dk, dt = k - self._origin[0], t - self._origin[1]
@@ -72,6 +79,15 @@ class StreamClock:
         """A sample arrived at t, `count` sample periods after the previous one (more than 1: lost ones between)."""
         self._number += count
         arrivals = self._arrivals
+        together = bool(arrivals) and t - arrivals[-1][1] < TOGETHER * (self.period or 0.01)
+        if not together:
+            self._before = self.period  # the period before a burst that may begin with this sample
+        self._together = self._together + 1 if together else 1
+        if self._together >= BURST:  # a queue let go at once: start the line again from its last sample
+            self.period = self._before
+            arrivals.clear()
+            self._origin, self._sums, self._since_rebase = (self._number, t), [0.0, 0.0, 0.0, 0.0], 0
+            self.last = t
         arrivals.append((self._number, t))
         self._add(self._number, t, 1.0)
         if len(arrivals) > WINDOW:
@@ -83,6 +99,9 @@ class StreamClock:
                 self._add(k, a, 1.0)
         n = len(arrivals)
         if n < 2:
+            self.last = t
+            return
+        if n < 3 and self.period is not None:  # just started again: the kept period, from this arrival
             self.last = t
             return
         sk, st, skk, skt = self._sums
@@ -112,6 +131,11 @@ class CubicStream:
         self._s: float | None = None  # the curve's parameter (in samples) at _t
         self._t = 0.0
         self.clock.reset()
+
+    @property
+    def period(self) -> float | None:
+        """s between samples, as the stream's clock finds it (None before it is known)."""
+        return self.clock.period
 
     @property
     def latency(self) -> float | None:
@@ -197,6 +221,7 @@ class HeldTarget:
         self._t: float | None = None
         self._velocity = 0.0
 
+    period = None  # not measured
     latency = 0.0
 
     def add(self, value: float, t: float, lost: int = 0) -> None:
