@@ -179,7 +179,8 @@ class Supervisor:
         inp = self.input
         return {"state": self.state.value, "reason": self.reason, "time": t, "axes": axes,
                 "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped,
-                          "fresh": inp.fresh(t), "age": None if inp.last_t is None else t - inp.last_t},
+                          "fresh": inp.fresh(t), "age": None if inp.last_t is None else t - inp.last_t,
+                          "interpolation": inp.cfg.interpolation, "period": inp.period, "latency": inp.latency},
                 "events": [f"{te:.3f} {e}" for te, e in self.events[-10:]]}
 
 

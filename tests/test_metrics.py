@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import urllib.request
 
+import pytest
+
 from prometheus_client.parser import text_string_to_metric_families
 
 from click.testing import CliRunner
@@ -69,6 +71,10 @@ def test_the_metrics_endpoint_tells_the_running_machine(tmp_path):
     assert cycles > 100 and abs(observations - cycles) <= 1  # the histogram holds one observation a cycle
     assert value(m, "lashgate_input_datagrams", fate="accepted") > 10
     assert value(m, "lashgate_input_datagrams", fate="not_allowed") > 10
+    period = value(m, "lashgate_input_period_seconds")  # the sender's 0.02 s, as the stream's clock finds it
+    assert 0.015 < period < 0.04
+    assert value(m, "lashgate_input_latency_seconds") == pytest.approx(2.25 * period, rel=1e-9)
+    assert "rebuilt by b-spline" in human
 
 
 def test_a_fault_reason_is_counted_by_its_kind_not_its_numbers():

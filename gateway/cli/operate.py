@@ -47,8 +47,13 @@ def _print_status(doc: dict) -> None:
     age = "never" if i["age"] is None else f"{i['age'] * 1e3:.0f} ms ago"
     where = f"udp {doc['udp']['address']}" if doc["udp"]["address"] else "the bus"
     dropped = ", ".join(f"{n} {why.replace('_', ' ')}" for why, n in sorted(i["dropped"].items())) or "none"
+    stream = ""
+    if i.get("period"):
+        stream = f"; {1.0 / i['period']:.1f} Hz"
+        if i.get("latency"):
+            stream += f", rebuilt by {i['interpolation']} {i['latency'] * 1e3:.1f} ms behind"
     click.echo(f"setpoints on {where}: {i['accepted']} taken, dropped: {dropped}, "
-               f"{i['clipped']} clipped; last {age} ({'live' if i['fresh'] else 'not live'})")
+               f"{i['clipped']} clipped; last {age} ({'live' if i['fresh'] else 'not live'}){stream}")
     timing = f"timing: {tm['cycles']} cycles, {tm['late_cycles']} late, lateness p99 {tm['lateness_p99_s'] * 1e6:.0f} µs, "
     if tm.get("simulated") or tm["latency_p99_s"] is None:
         timing += "frame in to out not measured (the built-in emulator, in simulated time)"

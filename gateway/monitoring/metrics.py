@@ -20,6 +20,8 @@ by reason as the snapshots see them appear.
     lashgate_cycle_lateness_seconds               histogram: how late each cycle started
     lashgate_frame_latency_seconds                histogram: frame in to frame out
     lashgate_input_datagrams_total{fate}          accepted, and each reason a datagram was dropped
+    lashgate_input_period_seconds                 the motion stream's period, as its clock finds it
+    lashgate_input_latency_seconds                how far the rebuilt targets run behind the newest samples
 """
 
 from __future__ import annotations
@@ -124,3 +126,8 @@ class MetricsBook:
         for fate, n in sorted(inp["dropped"].items()):
             datagrams.add_metric([fate], n)
         yield datagrams
+        for key, metric, text in (("period", "lashgate_input_period_seconds", "the motion stream's period"),
+                                  ("latency", "lashgate_input_latency_seconds",
+                                   "how far the rebuilt targets run behind the newest samples")):
+            if inp.get(key) is not None:
+                yield GaugeMetricFamily(metric, text, value=inp[key])

@@ -155,6 +155,18 @@ class SetpointInput:
         """(position, velocity, acceleration) of the axis' target at t, rebuilt from the samples taken."""
         return self.interpolators[name].at(t)
 
+    @property
+    def period(self) -> float | None:
+        """s between the stream's samples (the slowest axis'; None: not known, or not measured)."""
+        periods = [p for p in (i.period for i in self.interpolators.values()) if p is not None]
+        return max(periods) if periods else None
+
+    @property
+    def latency(self) -> float | None:
+        """s the rebuilt targets run behind the newest samples (the most of any axis; None: not known yet)."""
+        latencies = [i.latency for i in self.interpolators.values()]
+        return None if any(x is None for x in latencies) else max(x for x in latencies if x is not None)
+
     def fresh(self, t: float) -> bool:
         """Every axis has a target younger than the timeout."""
         return (len(self._axis_t) == len(self.names)
