@@ -35,10 +35,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from emulator.core import EmulatorCore  # noqa: E402
-from gateway.bench.motions import library  # noqa: E402
+from gateway.bench.motions import MotionFromArming, library  # noqa: E402
 from gateway.bench.variants import map_axes, with_controller  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
-from gateway.control import Reference  # noqa: E402
 from gateway.machine import SupervisedGateway  # noqa: E402
 from gateway.motion.setpoints import encode_native  # noqa: E402
 from gateway.runners.lockstep import LockStep  # noqa: E402
@@ -48,18 +47,6 @@ CASES = ("bench-cue", "tones-fast", "turbulence-s2-1", "washout", "slow-0.1Hz", 
 PATHS = {"motion": None, "hold": ("hold", 100.0), "b-spline": ("b-spline", 0.0)}
 
 
-class Exact:
-    """The service's references replaced by the motion itself from the moment it is armed."""
-
-    def __init__(self, supervisor, motion, names):
-        self.supervisor, self.motion, self.names, self.armed_at = supervisor, motion, names, None
-
-    def reference(self, axis: str, t: float) -> Reference:
-        if self.armed_at is None:
-            return self.supervisor.reference(axis, t)
-        return self.motion(t - self.armed_at)
-
-
 def run(cfg, motion, path, axis: str, rate: float, jitter: float, seconds: float, seed: int = 0) -> dict:
     if path is not None:
         interpolation, bandwidth = path
@@ -67,7 +54,7 @@ def run(cfg, motion, path, axis: str, rate: float, jitter: float, seconds: float
         cfg = map_axes(cfg, lambda a: dataclasses.replace(a, motion=dataclasses.replace(a.motion,
                                                                                           reference_bandwidth=bandwidth)))
     service = SupervisedGateway(cfg)
-    exact = Exact(service.supervisor, motion, list(cfg.axes)) if path is None else None
+    exact = MotionFromArming(service.supervisor, motion) if path is None else None
     if exact is not None:
         service.gateway.references = exact
     emulator = EmulatorCore(cfg)

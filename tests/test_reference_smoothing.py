@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gateway.bench.motions import library
+from gateway.bench.motions import MotionFromArming, library
 from gateway.bench.variants import map_axes
 from gateway.config import load_preset
 from gateway.machine import MachineState
@@ -41,16 +41,6 @@ def test_the_low_pass_stays_within_the_speed_and_acceleration_it_is_given_and_la
     assert (s.position, s.velocity, s.acceleration) == (x, 0.0, 0.0) and s.at_rest
 
 
-class _Exact:
-    """The supervisor's references, replaced by the cue itself once armed (what the bench scores)."""
-
-    def __init__(self, supervisor, cue):
-        self.supervisor, self.cue, self.armed_at = supervisor, cue, None
-
-    def reference(self, axis, t):
-        return self.supervisor.reference(axis, t) if self.armed_at is None else self.cue(t - self.armed_at)
-
-
 def _streamed(interpolation: str = "b-spline", bandwidth: float = 0.0, seconds: float = 6.0, rate: float = 60.0,
               exact: bool = False):
     """The default machine's service armed on the bench cue, streamed as native datagrams at `rate`
@@ -61,7 +51,7 @@ def _streamed(interpolation: str = "b-spline", bandwidth: float = 0.0, seconds: 
                                                                                      reference_bandwidth=bandwidth)))
     cue = library()[0]
     m = Machine(cfg, supervised=True)
-    source = _Exact(m.supervised.supervisor, cue) if exact else None
+    source = MotionFromArming(m.supervised.supervisor, cue) if exact else None
     if source is not None:
         m.gateway.references = source
     st = {"next": 0.0, "seq": 0, "armed": None}

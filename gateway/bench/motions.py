@@ -70,6 +70,19 @@ class MotionSource:
         return self.motion(t)
 
 
+class MotionFromArming:
+    """A supervised machine's references (`before`, its Supervisor) until `armed_at` is set, then one
+    Motion for every axis from that moment: the service's run on the motion itself, exact, to set
+    beside the same run on the motion streamed."""
+
+    def __init__(self, before, motion: Motion):
+        self.before, self.motion = before, motion
+        self.armed_at: float | None = None
+
+    def reference(self, axis: str, t: float) -> Reference:
+        return self.before.reference(axis, t) if self.armed_at is None else self.motion(t - self.armed_at)
+
+
 class RoundedSource:
     """Another reference source with its position, velocity and acceleration each rounded to a
     quantum (rad, rad/s, rad/s²; 0 leaves it as it is): what a stream of scaled integers gives."""
