@@ -165,7 +165,8 @@ class SetpointInput:
     def latency(self) -> float | None:
         """s the rebuilt targets run behind the newest samples (the most of any axis; None: not known yet)."""
         latencies = [i.latency for i in self.interpolators.values()]
-        return None if any(x is None for x in latencies) else max(x for x in latencies if x is not None)
+        known = [x for x in latencies if x is not None]
+        return max(known) if len(known) == len(latencies) else None
 
     def fresh(self, t: float) -> bool:
         """Every axis has a target younger than the timeout."""

@@ -1,5 +1,5 @@
 """One axis' target, rebuilt from the motion software's stream as a smooth function of time. Sans-I/O:
-samples and their arrival times in, (position, velocity) at any time out.
+samples and their arrival times in, (position, velocity, acceleration) at any time out.
 
 Motion software sends a target 30 to 100 times a second; the controller runs at 500 Hz and feeds
 the reference's velocity and acceleration forward. Held from one datagram to the next, the
