@@ -62,6 +62,8 @@ def _print_status(doc: dict) -> None:
                    + (f", the job's work after each SYNC p99 {tm['after_sync_work_p99_s'] * 1e6:.0f} µs"
                       if tm.get("after_sync_work_p99_s") is not None else ""))
     click.echo(timing)
+    if tm.get("lateness_before_fault_s") is not None:
+        click.echo(f"in the second before the fault, cycles ran up to {tm['lateness_before_fault_s'] * 1e3:.1f} ms late")
     if doc.get("realtime"):
         click.echo("real-time: " + "; ".join(f"{k} {v}" for k, v in doc["realtime"].items()))
     click.echo(f"bus: {b['frames_sent']} sent, {b['frames_received']} received, {b['send_errors']} send errors, "

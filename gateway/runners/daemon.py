@@ -28,6 +28,7 @@ from gateway.runners.session import open_log, paced
 from gateway.runners.udp_input import UdpListener, load_key
 
 PARK_TIMEOUT_MAX = 30.0  # s: the longest a stop waits for the cabin to park
+BEFORE_FAULT = 1.0  # s: the status tells how late the loop ran over this long before a fault
 
 
 @dataclass
@@ -83,6 +84,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             job50, job99 = st.job_work.percentiles(50, 99) if measured else (None, None)
             doc["timing"] = {"simulated": not measured, "cycles": st.ticks, "late_cycles": st.late_ticks + st.skipped_ticks,
                              "lateness_p50_s": late50, "lateness_p99_s": late99,
+                             "lateness_before_fault_s": fault_lateness,
                              "latency_p50_s": lat50, "latency_p99_s": lat99,
                              "after_sync_work_p50_s": job50, "after_sync_work_p99_s": job99}
             doc["realtime"] = getattr(runner, "realtime", {})
@@ -99,9 +101,16 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             metrics = MetricsServer(book, cfg.metrics.host, cfg.metrics.port)
             stack.callback(metrics.close)
         next_publish = 0.0
+        # while the machine is in fault: the most a cycle ran late in the BEFORE_FAULT s before it, so
+        # that an operator (and a test) tells a host that could not keep the cycle from a drive's fault
+        fault_lateness: float | None = None
 
         def on_tick(t: float) -> None:
-            nonlocal next_publish
+            nonlocal next_publish, fault_lateness
+            if sup.state != MachineState.FAULT:
+                fault_lateness = None
+            elif fault_lateness is None:
+                fault_lateness = runner.stats.lateness_max_between(t - BEFORE_FAULT, t)
             if udp is not None:
                 udp.poll(core.input, t)
             if server is not None:

@@ -99,7 +99,7 @@ class PacedRunner:
                 if wait > 0.0:
                     self.sleep(wait)
                 late = -wait if wait < 0.0 else 0.0
-                st.lateness.record(late)
+                st.record_lateness(target, late)
                 if late > self.late_threshold:
                     st.late_ticks += 1
                 if late > period:  # the host stalled: simulated time goes on from here, it does not leap

@@ -26,6 +26,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -38,6 +39,7 @@ from gateway.runners.node import Core, blamed
 
 FAILSAFE_CYCLES = 5  # cycles the failsafe frames are sent after a core raised
 MAX_BACKDATE = 1.0  # s: a bus-time core's frame is taken at most this long before its arrival
+RECENT_TICKS = 4096  # ticks whose lateness is kept with their moment: 2 s at 2 kHz, for what came before a fault
 
 log = logging.getLogger("lashgate.runner")
 
@@ -82,6 +84,17 @@ class RunnerStats:
     lateness: DurationHistogram = field(default_factory=DurationHistogram)  # s, one per tick
     job_work: DurationHistogram = field(default_factory=DurationHistogram)  # s: the job's callback, after the frames
     latency: DurationHistogram = field(default_factory=DurationHistogram)  # s, frame in (its timestamp) to reply sent
+    # (tick moment, lateness) of the last RECENT_TICKS ticks: how late the loop ran just before a moment
+    recent_lateness: deque = field(default_factory=lambda: deque(maxlen=RECENT_TICKS))
+
+    def record_lateness(self, t: float, late: float) -> None:
+        """A tick at core time `t` that ran `late` s after its moment."""
+        self.lateness.record(late)
+        self.recent_lateness.append((t, late))
+
+    def lateness_max_between(self, t0: float, t1: float) -> float:
+        """The most a tick at a core time in [t0, t1] ran late (s; 0 if none is kept)."""
+        return max((late for t, late in self.recent_lateness if t0 <= t <= t1), default=0.0)
 
     def bus_counters(self) -> dict:
         """Frames and every kind of bus trouble counted, for summaries and the status socket."""
@@ -289,7 +302,7 @@ class RealTimeRunner:
         ID `drop`), then the job's own work (input, control socket, notify), measured: nothing
         but the core stands between the cycle's moment and its frames."""
         st = self.stats
-        st.lateness.record(late)
+        st.record_lateness(now, late)
         if late > self.late_threshold:
             st.late_ticks += 1
         self.t = now
