@@ -107,6 +107,13 @@ class GatewayCore:
         for a in self.axes.values():
             a.fault(reason)
 
+    def sync_age(self, age: float) -> None:
+        """The runner ticks the next cycle `age` s after its SYNC went out (SYNC from the kernel's
+        broadcast manager, which a loop held up by its host falls behind): the drives' samples
+        of that cycle are that old, and an axis whose feedback timeout they exceed faults."""
+        for a in self.axes.values():
+            a.check_sample_age(age)
+
     def sync_sequence(self) -> list[can.Message]:
         """The SYNC frames this core sends, one per cycle, in the order they repeat (for the
         kernel's broadcast manager to send instead: gateway/runners/kernel_sync.py)."""

@@ -102,7 +102,7 @@ class _Broadcaster(threading.Thread):
         self.halt = threading.Event()
 
     def run(self) -> None:
-        t0, k, n = time.monotonic(), 0, 0
+        t0, k, n, last = time.monotonic(), 0, 0, -1.0
         while not self.halt.is_set():
             k += 1
             due = t0 + k * self.period
@@ -113,7 +113,10 @@ class _Broadcaster(threading.Thread):
                 k = int((time.monotonic() - t0) / self.period)  # missed expiries are skipped
             if self.halt.is_set():
                 break
+            if time.monotonic() - last < 0.75 * self.period:  # fired late, the next expiry came early
+                continue
             self.bus.send(self.frames[n % len(self.frames)])
+            last = time.monotonic()
             n += 1
 
     def stop(self) -> None:
@@ -190,3 +193,55 @@ def test_config_check_takes_kernel_sync_on_socketcan_for_native_and_cia402_drive
         path.write_text(f'base = "{base}"\n[bus]\ninterface = "socketcan"\nchannel = "vcan0"\nsync = "kernel"\n')
         r = CliRunner().invoke(main, ["config", "check", str(path)])
         assert r.exit_code == 0, r.output
+
+
+SLOW_PERIOD = 0.005  # s: with the emulator's real-time thread beside it, the broadcaster thread of
+# this process keeps a 5 ms grid well within its half period (a 2 ms one it does not on a busy host)
+
+
+def _held_up_with_drives(bus, tmp_path, stall: float) -> dict:
+    """The gateway and the built-in emulator in real time at 200 Hz, SYNC from a broadcaster; the axes
+    enable; the job then holds the loop up for `stall` s once. Feedback timeout 0.25 s (margins
+    for a busy host), the drives' command timeout 2 s (they keep answering through the stall).
+    Returns each axis' (state, fault reason) at 1.6 s."""
+    from gateway.config import load_config
+    from gateway.runners.session import emulated
+
+    path = tmp_path / "machine.toml"
+    path.write_text(f'base = "motion-base-3dof"\ncycle_hz = {1 / SLOW_PERIOD}\nphysics_hz = 2000.0\n'
+                    '[bus]\nchannel = "kernel-sync-test"\n'
+                       '[axis_defaults.watchdog]\nfeedback_timeout = 0.25\n'
+                       '[axis_defaults.drive]\ncommand_timeout = 2.0\n')
+    cfg = load_config(path)
+    gw = GatewayCore(cfg, MotionCue(cfg))
+    frames = gw.sync_sequence()
+    with emulated(cfg, True):
+        kernel = _Broadcaster(frames, SLOW_PERIOD)
+        kernel.start()
+        runner = RealTimeRunner(gw, bus, SLOW_PERIOD, kernel_sync=_TestKernel(bus, frames, SLOW_PERIOD, loss_timeout=LOSS))
+        held = []
+
+        def job(now):
+            if now > 0.1 and not gw.axes["front"].active and not held:
+                gw.enable(now)
+            if now > 0.6 and not held:
+                held.append(now)
+                assert all(a.state.name == "ENABLED" for a in gw.axes.values()), {n: (a.state, a.fault_reason) for n, a in gw.axes.items()}
+                time.sleep(stall)
+
+        try:
+            runner.run(1.6, on_tick=job)
+        finally:
+            kernel.stop()
+    return {n: (a.state.name, a.fault_reason) for n, a in gw.axes.items()}
+
+
+def test_a_loop_that_fell_behind_the_kernels_sync_by_more_than_the_feedback_timeout_faults_its_axes(bus, tmp_path):
+    """The SYNCs that piled up while the loop was held up 0.5 s are taken, but the drives sampled
+    at them: samples older than the 0.25 s feedback timeout fault every axis, at zero torque. A
+    loop held up 0.1 s goes on."""
+    behind = _held_up_with_drives(bus, tmp_path, 0.5)
+    assert all(state == "FAULT" and "behind the SYNC its drives sampled at" in reason
+               for state, reason in behind.values()), behind
+    kept = _held_up_with_drives(bus, tmp_path, 0.1)
+    assert all(state == "ENABLED" for state, _ in kept.values()), kept

@@ -215,6 +215,13 @@ class Axis:
         if reason is not None:
             self.fault(reason)
 
+    def check_sample_age(self, age: float) -> None:
+        """This cycle runs `age` s after the SYNC the drives sampled at (SYNC from the kernel)."""
+        if self.active:
+            reason = watchdogs.stale_samples(age, self.cfg.watchdog.feedback_timeout)
+            if reason is not None:
+                self.fault(reason)
+
     # ------------------------------------------------------------ output
     def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
         """The command for this cycle (call after this cycle's feedback, or when it is missing)."""

@@ -17,6 +17,15 @@ def feedback_silence(t: float, last_feedback_t: float | None, since: float, time
     return None
 
 
+def stale_samples(age: float, timeout: float) -> str | None:
+    """The cycle runs `age` s after the SYNC its drives sampled at (the kernel sends SYNC, and the
+    loop fell behind it): samples older than the feedback timeout are as good as none."""
+    if age > timeout + _EPS:
+        return (f"the loop ran {age:.3f} s behind the SYNC its drives sampled at (limit watchdog.feedback_timeout "
+                f"{timeout:g} s): the host did not keep the cycle")
+    return None
+
+
 def enable_overdue(t: float, since: float, timeout: float) -> str | None:
     if t - since > timeout + _EPS:
         return f"drive did not enable within {timeout:g} s"

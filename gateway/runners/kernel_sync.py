@@ -14,6 +14,8 @@ cycle (commands, watchdogs) is unchanged.
   periods) stops the runner with the failsafe (zero torque, Enable=0): without SYNC no drive
   samples, and no cycle runs. Before it judges so, the runner takes what waits in its socket: a
   loop its host held up finds the kernel's SYNCs of meanwhile there, and that is not a silence.
+  But the drives sampled at those SYNCs: a cycle ticked more than an axis' feedback timeout
+  after its SYNC faults that axis (zero torque), as a late feedback would.
 - The task ends with the bus (python-can stops it at shutdown) or with the process (the kernel
   drops a closed socket's tasks), so no SYNC outlives the gateway.
 """

@@ -289,8 +289,15 @@ class RealTimeRunner:
         lateness is how long after the kernel sent the SYNC the core ticked. Every kernel SYNC is
         a cycle, also those that piled up while the loop was held up: each is followed in the
         queue by the drives' answers to it, so the core takes them in their order (and counts
-        how late the answers come, FeedbackTracker.answer_lag_max)."""
-        self._tick(now, max(0.0, time.time() - stamp) if stamp else 0.0, drop=self.kernel_sync.id)
+        how late the answers come, FeedbackTracker.answer_lag_max). The gateway first hears how
+        old the cycle's samples are (GatewayCore.sync_age): older than an axis' feedback timeout,
+        that axis faults, as its feedback watchdog faults it when the gateway sends SYNC itself
+        and its loop stalls that long."""
+        age = max(0.0, time.time() - stamp) if stamp else 0.0
+        judge = getattr(self.core, "sync_age", None)  # the gateway: samples older than its feedback timeout
+        if judge is not None:
+            judge(age)
+        self._tick(now, age, drop=self.kernel_sync.id)
         self.stats.kernel_syncs_missed = self.kernel_sync.missed
 
     @staticmethod
