@@ -226,6 +226,66 @@ def test_setpoint_frames_on_can_drive_the_machine_like_datagrams():
     assert m.supervised.input.dropped["stale"] == stale + 1
 
 
+def test_a_second_sender_of_setpoint_frames_parks_the_machine_and_is_refused_until_it_stops():
+    """input.source = can: the bus names no sender. Another node sending SETPOINT frames for the
+    front axis (0.1 rad, its count ahead of the motion software's) while the machine runs parks
+    it, with the reason, before its targets move the cabin; parked, arming is refused while both
+    send; once it stops, the motion software's count alone becomes the stream again."""
+    import dataclasses
+
+    from gateway.protocol import AxisSetpoint
+
+    cfg = dataclasses.replace(CFG, input=dataclasses.replace(CFG.input, source="can"))
+    m = Machine(cfg, supervised=True)
+    codec = m.gateway.codec
+    sup, inp = m.supervised.supervisor, m.supervised.input
+    front = m.gateway.axes["front"]
+    pc = {"next": 0.0, "n": 0}
+    rogue = {"on": False, "next": 0.0}
+    worst = [0.0]
+
+    def legit(t):
+        return 0.02 * math.sin(2 * math.pi * 0.5 * t)
+
+    def send(idx, t):
+        if idx != 0:
+            return
+        if t >= pc["next"]:
+            v = legit(t)
+            m.runner.send(1, [codec.encode(AxisSetpoint(a.node, p, pc["n"] % 256))
+                              for a, p in zip(cfg.axes.values(), (v, -v, 0.0))], t)
+            pc["n"] += 1
+            pc["next"] += 0.01
+        if rogue["on"] and t >= rogue["next"]:
+            m.runner.send(1, [codec.encode(AxisSetpoint(front.node, 0.1, (pc["n"] + 5) % 256))], t)
+            rogue["next"] = t + 0.01
+        if sup.state == MachineState.RUNNING and t >= pc["judged_from"]:
+            worst[0] = max(worst[0], abs(front.reference.position - legit(t)))
+
+    pc["judged_from"] = 2.5  # the reference has come from the park position onto the stream
+    m.run(1.5, send)
+    sup.arm(m.runner.t)
+    m.run(3.0, send)
+    assert sup.state == MachineState.RUNNING and worst[0] < 0.005, worst
+    rogue.update(on=True, next=m.runner.t)
+    m.run(3.5, send)
+    assert sup.state in (MachineState.PARKING, MachineState.PARKED), sup.reason
+    parking = [e for _, e in sup.events if e.startswith("parking")][-1]
+    assert "two senders" in parking and "front" in parking, sup.events
+    assert worst[0] < 0.01, worst  # the rogue's 0.1 rad never reached the reference
+    assert inp.dropped["other_source"] > 0
+    m.run(6.0, send)
+    assert sup.state == MachineState.PARKED
+    with pytest.raises(CommandRefused, match="two senders"):
+        sup.arm(m.runner.t)
+    rogue["on"] = False
+    m.run(6.0 + 2 * cfg.input.timeout, send)
+    sup.arm(m.runner.t)
+    pc["judged_from"], worst[0] = m.runner.t + 1.0, 0.0
+    m.run(m.runner.t + 2.5, send)
+    assert sup.state == MachineState.RUNNING and worst[0] < 0.005
+
+
 def test_a_stalled_host_does_not_make_the_references_leap():
     m, send = started()
     sup = m.supervised.supervisor

@@ -12,7 +12,9 @@ Who may move the cabin: datagrams only from the allowed addresses (input.allow, 
 host), and with a shared key (input.key_file) only signed ones with the right tag. One sender
 owns the stream: while the machine runs (`locked`), datagrams from another address are refused
 and a sequence restart is refused, and either is an `interruption` the supervisor parks on;
-while it does not run, a new sender or a restarted sequence simply starts a new stream.
+while it does not run, a new sender or a restarted sequence simply starts a new stream. SETPOINT
+frames name no sender: a second one on the bus shows as a second count interleaved with the
+first, and is refused the same way (on_axis_setpoint).
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ class SetpointInput:
                               else HeldTarget(cfg.input.timeout) for n in self.names}
         self._axis_t: dict[str, float] = {}  # when each axis' target last came
         self._counters = {n: AliveCounter() for n in self.names}  # CAN setpoints: a counter per axis
+        self._probes: dict[str, tuple[AliveCounter, float]] = {}  # after two counts: one on trial, since when
         self.last_t: float | None = None
         self.last_sequence: int | None = None
         self.accepted = 0
@@ -118,16 +121,54 @@ class SetpointInput:
         return True
 
     def on_axis_setpoint(self, name: str, position: float, counter: int, t: float) -> bool:
-        """One axis' SETPOINT frame from the bus (input.source = can); counters are per axis, mod 256."""
-        if not self._counters[name].take(counter):
-            self.dropped["stale"] += 1
-            return False
+        """One axis' SETPOINT frame from the bus (input.source = can), its counter per axis, mod 256
+        (the alive-counter rule). The bus names no sender: a second one shows as a second count
+        interleaved with the first. From then on no SETPOINT frame of that axis is taken; while
+        the machine runs that, and a restarted count, is an interruption (the supervisor parks).
+        Parked, a count that has run alone for input.timeout becomes the axis' stream again."""
+        c = self._counters[name]
+        if c.two_sources:
+            if not self._alone(name, counter, t):
+                return self._refuse("other_source", None, f"{name}: SETPOINT frames from two senders on the bus "
+                                    "(two interleaved counts)")
+        else:
+            restarts = c.restarts
+            if not c.take(counter):
+                if c.two_sources:
+                    if self.locked:
+                        self.interruption = f"SETPOINT frames for {name} from two senders on the bus while running"
+                    return self._refuse("other_source", None, f"{name}: SETPOINT frames from two senders on the bus "
+                                        "(two interleaved counts)")
+                self.dropped["stale"] += 1
+                return False
+            if c.restarts != restarts:
+                if self.locked:
+                    self.interruption = f"the SETPOINT count of {name} restarted while running"
+                    return self._refuse("stale", None, f"{name}: its SETPOINT count restarted")
+                self.interpolators[name].reset()  # parked: a new stream
         m = self.motion[name]
         if not m.soft_min <= position <= m.soft_max:
             return self._refuse("out_of_range", None, f"{name} {position:+.4f} rad is outside its soft limits")
         self._take(name, position, t, self._counters[name].step - 1)
         self.last_t = min(self._axis_t.values()) if len(self._axis_t) == len(self.names) else None
         self.accepted += 1
+        return True
+
+    def _alone(self, name: str, counter: int, t: float) -> bool:
+        """Two counts were seen on this axis: True once, parked, one count has run alone (every
+        frame one that count takes) for input.timeout; it becomes the axis' counter, a new stream."""
+        if self.locked:
+            return False
+        probe, since = self._probes.get(name, (None, t))
+        if probe is None or not probe.take(counter) or probe.two_sources:
+            probe, since = AliveCounter(), t
+            probe.take(counter)
+        if t - since < self.cfg.timeout:
+            self._probes[name] = (probe, since)
+            return False
+        del self._probes[name]
+        self._counters[name] = probe
+        self.interpolators[name].reset()
         return True
 
     def _new_stream(self) -> None:
