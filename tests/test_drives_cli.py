@@ -9,7 +9,6 @@ import threading
 from pathlib import Path
 
 import can
-import pytest
 from click.testing import CliRunner
 
 from emulator.cia402_drive import EMULATED_EDS

@@ -8,8 +8,8 @@ import textwrap
 import pytest
 
 from gateway.config import ConfigError, load_preset, parse_config
-from gateway.control import controller_kinds, make_controller
-from gateway.control.registry import ENTRY_POINT_GROUP, RegistryError
+from gateway.control import controller_kinds
+from gateway.control.registry import ENTRY_POINT_GROUP
 from tests.harness import Machine
 
 PLUGIN = '''

@@ -7,7 +7,7 @@ for validation and error messages, `lashgate config check` prints them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Optional, Union
+from typing import Literal, Optional
 
 
 def q(unit: str, doc: str, *, default=None, ge: float | None = None, gt: float | None = None,

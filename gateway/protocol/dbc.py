@@ -19,7 +19,7 @@ def render(protocol: Protocol, *others: Protocol) -> str:
     nodes = list(protocol.nodes)
     drives = [f"DRIVE{n}" for n in nodes]
     senders = sorted({m.sender for p in (protocol, *others) for m in p.messages if m.sender != "DRIVE"})
-    lines = [f'VERSION "lashgate 1"', "", "NS_ :", "    CM_", "    VAL_", "", "BS_:", "",
+    lines = ['VERSION "lashgate 1"', "", "NS_ :", "    CM_", "    VAL_", "", "BS_:", "",
              "BU_: " + " ".join(senders + drives), ""]
     comments = [f'CM_ "{protocol.comment}";'] if protocol.comment else []
     values: list[str] = []

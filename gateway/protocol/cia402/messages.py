@@ -22,7 +22,7 @@ from enum import IntEnum
 from typing import Union
 
 from gateway.protocol.model import (
-    FIXED, LOAD_ANGLE, MOTOR_ANGLE, TORQUE_PERMILLE, Conversion, Protocol, enum, signal, wire_message,
+    LOAD_ANGLE, MOTOR_ANGLE, TORQUE_PERMILLE, Conversion, Protocol, enum, signal, wire_message,
 )
 from gateway.protocol.native import Emergency, Heartbeat, NmtState
 
