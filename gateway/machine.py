@@ -202,8 +202,5 @@ class SupervisedGateway:
     def on_frame(self, frame, t: float):
         return self.gateway.on_frame(frame, t)
 
-    def sync_age(self, age: float) -> None:
-        self.gateway.sync_age(age)
-
     def failsafe(self, t: float):
         return self.gateway.failsafe(t)

@@ -200,11 +200,12 @@ SLOW_PERIOD = 0.005  # s: with the emulator's real-time thread beside it, the br
 
 
 def _held_up_with_drives(bus, tmp_path, stall: float) -> dict:
-    """The gateway and the built-in emulator in real time at 200 Hz, SYNC from a broadcaster; the axes
-    enable; the job then holds the loop up for `stall` s once. Feedback timeout 0.25 s (margins
-    for a busy host), the drives' command timeout 2 s (they keep answering through the stall).
-    Returns each axis' (state, fault reason) at 1.6 s."""
+    """The service's core and the built-in emulator in real time at 200 Hz, SYNC from a broadcaster;
+    the axes enable and park; the job then holds the loop up for `stall` s once. Feedback timeout
+    0.25 s (margins for a busy host), the drives' command timeout 2 s (they keep answering through
+    the stall). Returns each axis' (state, fault reason) at 1.6 s."""
     from gateway.config import load_config
+    from gateway.machine import SupervisedGateway
     from gateway.runners.session import emulated
 
     path = tmp_path / "machine.toml"
@@ -213,17 +214,17 @@ def _held_up_with_drives(bus, tmp_path, stall: float) -> dict:
                        '[axis_defaults.watchdog]\nfeedback_timeout = 0.25\n'
                        '[axis_defaults.drive]\ncommand_timeout = 2.0\n')
     cfg = load_config(path)
-    gw = GatewayCore(cfg, MotionCue(cfg))
+    service = SupervisedGateway(cfg)  # the service's core: it enables the axes and parks the cabin
+    gw = service.gateway
     frames = gw.sync_sequence()
     with emulated(cfg, True):
         kernel = _Broadcaster(frames, SLOW_PERIOD)
         kernel.start()
-        runner = RealTimeRunner(gw, bus, SLOW_PERIOD, kernel_sync=_TestKernel(bus, frames, SLOW_PERIOD, loss_timeout=LOSS))
+        runner = RealTimeRunner(service, bus, SLOW_PERIOD,
+                                kernel_sync=_TestKernel(bus, frames, SLOW_PERIOD, loss_timeout=LOSS))
         held = []
 
         def job(now):
-            if now > 0.1 and not gw.axes["front"].active and not held:
-                gw.enable(now)
             if now > 0.6 and not held:
                 held.append(now)
                 assert all(a.state.name == "ENABLED" for a in gw.axes.values()), {n: (a.state, a.fault_reason) for n, a in gw.axes.items()}

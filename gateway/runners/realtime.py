@@ -294,7 +294,8 @@ class RealTimeRunner:
         that axis faults, as its feedback watchdog faults it when the gateway sends SYNC itself
         and its loop stalls that long."""
         age = max(0.0, time.time() - stamp) if stamp else 0.0
-        judge = getattr(self.core, "sync_age", None)  # the gateway: samples older than its feedback timeout
+        # the gateway (itself, or inside a job: the master session.py hands the kernel's SYNC to)
+        judge = getattr(getattr(self.core, "gateway", self.core), "sync_age", None)
         if judge is not None:
             judge(age)
         self._tick(now, age, drop=self.kernel_sync.id)
