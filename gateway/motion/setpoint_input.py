@@ -129,16 +129,12 @@ class SetpointInput:
         c = self._counters[name]
         if c.two_sources:
             if not self._alone(name, counter, t):
-                return self._refuse("other_source", None, f"{name}: SETPOINT frames from two senders on the bus "
-                                    "(two interleaved counts)")
+                return self._second_sender(name)
         else:
             restarts = c.restarts
             if not c.take(counter):
                 if c.two_sources:
-                    if self.locked:
-                        self.interruption = f"SETPOINT frames for {name} from two senders on the bus while running"
-                    return self._refuse("other_source", None, f"{name}: SETPOINT frames from two senders on the bus "
-                                        "(two interleaved counts)")
+                    return self._second_sender(name)
                 self.dropped["stale"] += 1
                 return False
             if c.restarts != restarts:
@@ -153,6 +149,13 @@ class SetpointInput:
         self.last_t = min(self._axis_t.values()) if len(self._axis_t) == len(self.names) else None
         self.accepted += 1
         return True
+
+    def _second_sender(self, name: str) -> bool:
+        """A SETPOINT frame of an axis two counts are seen on: refused; running, an interruption."""
+        if self.locked:
+            self.interruption = f"SETPOINT frames for {name} from two senders on the bus while running"
+        return self._refuse("other_source", None, f"{name}: SETPOINT frames from two senders on the bus "
+                            "(two interleaved counts)")
 
     def _alone(self, name: str, counter: int, t: float) -> bool:
         """Two counts were seen on this axis: True once, parked, one count has run alone (every
