@@ -99,8 +99,19 @@ def test_the_histogram_percentiles_are_the_samples_to_a_bin():
         width = 1e-6 if want < 1e-3 else 1e-5
         assert abs(got - want) <= width, (p, got, want)  # to a bin (and one sample of rank)
     assert h.max == 0.3 and len(h) == len(samples)
-    assert h.percentiles(100)[0] <= 0.3  # beyond 50 ms in the last bin, never above the maximum
+    assert h.percentiles(100)[0] <= 0.3  # to its bin, never above the maximum
     assert DurationHistogram().percentiles(50, 99) == [0.0, 0.0]
+
+
+def test_the_histogram_reads_a_loop_seconds_behind_as_seconds_to_a_percent():
+    """Beyond 50 ms the bins widen by 1 % each: a loop 0.65 s or 7 s behind reads so (it read
+    50 ms when the last bin started there)."""
+    h = DurationHistogram()
+    for s in [0.001] * 40 + [0.65] * 50 + [7.0] * 10:
+        h.record(s)
+    p50, p95 = h.percentiles(50, 95)
+    assert 0.65 / 1.01 <= p50 <= 0.65 and 7.0 / 1.01 <= p95 <= 7.0, (p50, p95)
+    assert h.above(0.6) == 60
 
 
 def test_the_latency_test_counts_late_wake_ups_and_finds_no_margin_after_a_stall_beyond_half_a_watchdog():
