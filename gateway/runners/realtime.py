@@ -170,6 +170,9 @@ class RealTimeRunner:
         self.core, self.bus, self.period = core, bus, period
         # SYNC from the kernel's broadcast manager: the core ticks on each one (kernel_sync.py)
         self.kernel_sync = kernel_sync
+        # with it, the gateway (itself, or inside a job: the master session.py hands the kernel's
+        # SYNC to) hears how old each SYNC is when the loop ticks on it
+        self._sync_age = getattr(getattr(core, "gateway", core), "sync_age", None) if kernel_sync else None
         self._on_tick: Callable[[float], None] | None = None
         self.channel = channel  # the channel name written to the log
         self.clock, self.log = clock, log
@@ -294,10 +297,8 @@ class RealTimeRunner:
         that axis faults, as its feedback watchdog faults it when the gateway sends SYNC itself
         and its loop stalls that long."""
         age = max(0.0, time.time() - stamp) if stamp else 0.0
-        # the gateway (itself, or inside a job: the master session.py hands the kernel's SYNC to)
-        judge = getattr(getattr(self.core, "gateway", self.core), "sync_age", None)
-        if judge is not None:
-            judge(age)
+        if self._sync_age is not None:
+            self._sync_age(age)
         self._tick(now, age, drop=self.kernel_sync.id)
         self.stats.kernel_syncs_missed = self.kernel_sync.missed
 
