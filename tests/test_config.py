@@ -118,7 +118,7 @@ def test_busload_shows_the_frames_of_a_cycle_and_the_rate_that_fits(tmp_path):
     doc = json.loads(r.stdout)
     assert len(doc["per_cycle"]) == 1 + 3 * 3  # SYNC, and COMMAND, FEEDBACK, LOAD_FEEDBACK per axis
     assert doc["bits_per_cycle_worst"] == sum(f["bits_worst"] for f in doc["per_cycle"]) == 1070
-    assert round(doc["load_worst"] * 100, 1) == 53.8 and round(doc["max_cycle_hz_within_limit"]) == 652
+    assert round(doc["load_worst"] * 100, 1) == 53.8 and round(doc["max_cycle_hz_within_limit"]) == 651
     over = runner.invoke(main, ["busload", "--config", str(write(tmp_path, PRESET.replace(
         "cycle_hz = 500.0", "cycle_hz = 1000.0")))])
     assert over.exit_code == 2 and "OVER the limit" in over.output

@@ -136,7 +136,7 @@ def test_run_refuses_a_configuration_over_the_bus_budget_and_says_what_fits(tmp_
     proc = subprocess.run([sys.executable, "-m", "gateway", "run", "--config", str(path), "-d", "1"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
-    assert "over bus.load_limit 70 %" in proc.stderr and "lower cycle_hz to 652 Hz" in proc.stderr
+    assert "over bus.load_limit 70 %" in proc.stderr and "lower cycle_hz to 651 Hz" in proc.stderr
 
 
 def test_the_service_notifies_systemd_and_rotates_its_recording_without_losing_frames(tmp_path):

@@ -136,10 +136,11 @@ class Signal:
 
 def signal(name: str, start: int, length: int, *, signed: bool = False, factor: float = 1, unit: str = "",
            comment: str, choices: Iterable[tuple[int, str]] = (), conversion: Conversion = INTEGER,
-           is_float: bool = False) -> Any:
-    """Declare a message field that travels on the wire as this signal."""
-    return dataclasses.field(metadata={"signal": Signal(name, start, length, signed, factor, unit, comment,
-                                                        tuple(choices), conversion, is_float)})
+           is_float: bool = False, default: Any = dataclasses.MISSING) -> Any:
+    """Declare a message field that travels on the wire as this signal (`default`: its value where
+    a sender does not give one; only for trailing fields)."""
+    return dataclasses.field(default=default, metadata={"signal": Signal(name, start, length, signed, factor, unit,
+                                                                         comment, tuple(choices), conversion, is_float)})
 
 
 @dataclass(frozen=True)

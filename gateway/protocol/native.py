@@ -71,7 +71,7 @@ class Sync:
     counter: int = signal("SyncCounter", 0, 8, comment="Cycle counter, increments by one (mod 256) every SYNC.")
 
 
-@wire_message("GATEWAY_HEARTBEAT", 0x700 + GATEWAY_NODE, 2, sender="GATEWAY",
+@wire_message("GATEWAY_HEARTBEAT", 0x700 + GATEWAY_NODE, 6, sender="GATEWAY",
               comment="Heartbeat of the gateway (node 127).")
 class GatewayHeartbeat:
     nmt_state: NmtState = signal("NmtState", 0, 8, comment="NMT state.", choices=_NMT_CHOICES,
@@ -79,6 +79,11 @@ class GatewayHeartbeat:
     state: GatewayState = signal("GatewayState", 8, 8, comment="Gateway machine state.",
                                  choices=((0, "Starting"), (1, "Running"), (2, "Fault"), (3, "Stopping")),
                                  conversion=enum(GatewayState))
+    session: int = signal(
+        "SetpointSession", 16, 32,
+        comment="The session SETPOINT frames are signed in (input.key_file with input.source = can): a random "
+                "number the gateway draws, and draws again after a refused frame while parked; 0 without a key.",
+        default=0)
 
 
 @wire_message("FEEDBACK", 0x180, 8, sender="DRIVE", comment=(
@@ -152,7 +157,7 @@ class Heartbeat:
     state: NmtState = signal("NmtState", 0, 8, comment="NMT state.", choices=_NMT_CHOICES, conversion=enum(NmtState))
 
 
-@wire_message("SETPOINT", 0x300, 5, sender="MOTION", comment=(
+@wire_message("SETPOINT", 0x300, 8, sender="MOTION", comment=(
     "Motion setpoint for axis n (RPDO2 range) from the motion software to the gateway: the CAN "
     "alternative to the UDP input (input.source = can). The gateway soft-limits and rate-limits it."))
 class AxisSetpoint:
@@ -165,6 +170,11 @@ class AxisSetpoint:
     counter: int = signal(
         "SetpointCounter", 32, 8,
         comment="Increments by one (mod 256) with every setpoint of this axis; an older or repeated one is dropped.")
+    mac: int = signal(
+        "SetpointMac", 40, 24,
+        comment="With input.key_file: the first 3 bytes of HMAC-SHA256 over the node, the target and the "
+                "setpoint's whole count in the gateway's session (gateway.motion.setpoint_mac); 0 without a key.",
+        default=0)
 
 
 Message = Union[Sync, DriveFeedback, LoadFeedback, TorqueCommand, Emergency, Heartbeat, GatewayHeartbeat,
