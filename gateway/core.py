@@ -70,6 +70,8 @@ class GatewayCore:
         self.link = link_for(cfg)  # the drive profile's frames to and from the axes' messages
         self.drive_heartbeats: dict[int, NmtState] = {}
         self.on_setpoint: Callable[[str, AxisSetpoint, float], None] | None = None  # CAN setpoints go here
+        self.setpoint_session = 0  # the session signed SETPOINT frames use, in the heartbeat (0: unsigned)
+        self._announced_session = 0
         self.stopping = False
         self.records: list | None = None  # [] to have each cycle's references noted for a recording
         self.foreign_master_frames = 0  # SYNC or COMMAND frames on our IDs that we did not send
@@ -159,8 +161,9 @@ class GatewayCore:
         out.append(Sync(self.cycles % SYNC_COUNTER_SPAN))
         self.cycle_t = t
         self.cycles += 1
-        if t >= self._next_heartbeat:
-            out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state))
+        if t >= self._next_heartbeat or self.setpoint_session != self._announced_session:  # a new session at once
+            out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state, self.setpoint_session))
+            self._announced_session = self.setpoint_session
             self._next_heartbeat = t + self.cfg.heartbeat_period
         return self._send(out, t)
 

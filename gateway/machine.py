@@ -21,12 +21,14 @@ velocity and acceleration, so no state change is a jump:
 from __future__ import annotations
 
 from enum import Enum
+from typing import Callable
 
 from gateway.axis import AxisState
 from gateway.control import Reference
 from gateway.control.ramp import RampFollower
 from gateway.core import GatewayCore
 from gateway.motion.setpoint_input import SetpointInput
+from gateway.motion.setpoint_mac import draw_session
 from gateway.motion.smoothing import ReferenceSmoother
 
 
@@ -73,10 +75,8 @@ class Supervisor:
     def arm(self, t: float) -> None:
         if self.state != MachineState.PARKED:
             raise CommandRefused(f"arm needs the machine parked; it is {self.state.value}")
-        if self.input.exposed:
-            raise CommandRefused(f"the motion input listens on {self.input.cfg.host} with neither input.allow "
-                                 "(the motion PC's address) nor input.key_file: anyone on that network could "
-                                 "move the cabin")
+        if self.input.exposure is not None:
+            raise CommandRefused(self.input.exposure)
         if not self.input.fresh(t):
             refused = f" (last refused: {self.input.last_refused})" if self.input.last_refused else ""
             raise CommandRefused("arm needs a live motion input stream; no valid datagram within "
@@ -187,16 +187,18 @@ class Supervisor:
 class SupervisedGateway:
     """The gateway core under the supervisor: one core for the runners (real time or lock-step)."""
 
-    def __init__(self, cfg, key: bytes | None = None):
-        self.input = SetpointInput(cfg, key)
+    def __init__(self, cfg, key: bytes | None = None, draw_session: Callable[[], int] = draw_session):
+        """`draw_session`: where signed SETPOINT frames' sessions come from (random; a test's own)."""
+        self.input = SetpointInput(cfg, key, draw_session)
         self.supervisor = Supervisor(cfg, self.input)
         self.gateway = GatewayCore(cfg, self.supervisor)
         self.supervisor.bind(self.gateway)
         if cfg.input.source == "can":
-            self.gateway.on_setpoint = lambda name, sp, t: self.input.on_axis_setpoint(name, sp.position, sp.counter, t)
+            self.gateway.on_setpoint = lambda name, sp, t: self.input.on_axis_setpoint(name, sp.position, sp.counter, t, sp.mac)
 
     def on_tick(self, t: float):
         self.supervisor.on_tick(t)
+        self.gateway.setpoint_session = self.input.session
         return self.gateway.on_tick(t)
 
     def on_frame(self, frame, t: float):

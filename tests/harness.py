@@ -23,7 +23,7 @@ class Machine:
     """Gateway and emulator cores of one config in lock-step, with a frame trace."""
 
     def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None, supervised=False,
-                 faults=(), seed=0):
+                 faults=(), seed=0, key=None, draw_session=None):
         from emulator.core import EmulatorCore
         from gateway.core import GatewayCore
         from gateway.machine import SupervisedGateway
@@ -31,7 +31,8 @@ class Machine:
         from gateway.runners.lockstep import LockStep
 
         self.cfg = cfg
-        self.supervised = SupervisedGateway(cfg) if supervised else None
+        keys = {"key": key} if draw_session is None else {"key": key, "draw_session": draw_session}
+        self.supervised = SupervisedGateway(cfg, **keys) if supervised else None
         self.gateway = self.supervised.gateway if supervised else GatewayCore(cfg, MotionCue(cfg))
         self.emulator = EmulatorCore(cfg)
         self.injector = None

@@ -194,7 +194,7 @@ def test_setpoint_frames_on_can_drive_the_machine_like_datagrams():
     from gateway.protocol import AxisSetpoint
     from gateway.resources import dbc_path
 
-    cfg = dataclasses.replace(CFG, input=dataclasses.replace(CFG.input, source="can"))
+    cfg = dataclasses.replace(CFG, input=dataclasses.replace(CFG.input, source="can", trusted_bus=True))
     m = Machine(cfg, supervised=True)
     db = cantools.database.load_file(str(dbc_path()))
     codec = m.gateway.codec
@@ -235,7 +235,7 @@ def test_a_second_sender_of_setpoint_frames_parks_the_machine_and_is_refused_unt
 
     from gateway.protocol import AxisSetpoint
 
-    cfg = dataclasses.replace(CFG, input=dataclasses.replace(CFG.input, source="can"))
+    cfg = dataclasses.replace(CFG, input=dataclasses.replace(CFG.input, source="can", trusted_bus=True))
     m = Machine(cfg, supervised=True)
     codec = m.gateway.codec
     sup, inp = m.supervised.supervisor, m.supervised.input

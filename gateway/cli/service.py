@@ -50,12 +50,13 @@ def run_service(cfg, duration: float | None, *, with_emulator: bool, as_json: bo
                + (f"; status socket {status_socket}" if status_socket else "")
                + (f"; metrics on http://{cfg.metrics.host}:{cfg.metrics.port}/metrics" if cfg.metrics.port else ""),
                err=True)
-    from gateway.motion.setpoint_input import exposed
+    from gateway.motion.setpoint_input import exposure
 
-    if exposed(cfg.input, cfg.input.key_file is not None):
-        click.echo(f"lashgate: WARNING: the motion input listens on {cfg.input.host}:{cfg.input.port} with neither "
-                   "input.allow (the motion PC's address) nor input.key_file; datagrams from other hosts are "
-                   "refused and arming is refused until one is set", err=True)
+    why = exposure(cfg.input, cfg.input.key_file is not None)
+    if why is not None:
+        click.echo(f"lashgate: WARNING: {why}; arming is refused until that changes"
+                   + ("" if cfg.input.source == "can" else " (datagrams from other hosts are refused meanwhile)"),
+                   err=True)
     stop = threading.Event()
     started = time.monotonic()
     with stop_on_signals(stop):

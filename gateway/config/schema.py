@@ -488,8 +488,12 @@ class InputConfig:
     allow: tuple[str, ...] = q("", "the sender addresses datagrams are taken from (default: this host only)",
                                default=("127.0.0.1", "::1"))
     key_file: Optional[str] = q("", "a file (mode 0600) holding the shared key: every native datagram must then "
-                                    "carry its HMAC-SHA256 (version 2), and text datagrams are refused",
+                                    "carry its HMAC-SHA256 (version 2), and text datagrams are refused; with "
+                                    "source = can, every SETPOINT frame its MAC in the gateway's session",
                                 default=None)
+    trusted_bus: bool = q("", "source = can without key_file: take unsigned SETPOINT frames, declaring that nothing "
+                              "but the drives, this gateway and the motion hardware can reach the bus (otherwise "
+                              "arming is refused)", default=False)
 
 
 @dataclass(frozen=True, kw_only=True)

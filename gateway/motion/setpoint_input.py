@@ -9,7 +9,8 @@ while the last taken datagram is younger than the timeout. Between samples each 
 rebuilt by its interpolator (input.interpolation; see stream_interpolation): `target(name, t)`.
 
 Who may move the cabin: datagrams only from the allowed addresses (input.allow, default this
-host), and with a shared key (input.key_file) only signed ones with the right tag. One sender
+host), and with a shared key (input.key_file) only signed ones with the right tag; SETPOINT
+frames with a key only signed ones, fresh in the gateway's session (setpoint_mac). One sender
 owns the stream: while the machine runs (`locked`), datagrams from another address are refused
 and a sequence restart is refused, and either is an `interruption` the supervisor parks on;
 while it does not run, a new sender or a restarted sequence simply starts a new stream. SETPOINT
@@ -20,9 +21,11 @@ first, and is refused the same way (on_axis_setpoint).
 from __future__ import annotations
 
 from collections import Counter
+from typing import Callable
 
 from gateway.config import MachineConfig
 from gateway.protocol.alive import AliveCounter
+from gateway.motion.setpoint_mac import SetpointVerifier, draw_session
 from gateway.motion.setpoints import SetpointError, decode
 from gateway.motion.stream_interpolation import CubicStream, HeldTarget
 
@@ -35,16 +38,31 @@ RESTART_WINDOW = 64  # a sequence number this small, behind the last one, is the
 LOOPBACK = frozenset({"127.0.0.1", "::1", "localhost"})
 
 
-def exposed(cfg, keyed: bool) -> bool:
-    """An input (InputConfig) bound beyond this host with neither an allow-list beyond it nor a key."""
-    return (cfg.port != 0 and cfg.source == "udp" and cfg.host not in LOOPBACK and not keyed
-            and frozenset(cfg.allow) <= LOOPBACK)
+def exposure(cfg, keyed: bool) -> str | None:
+    """Why an input (InputConfig) lets anyone beyond this host move the cabin, or None: bound beyond
+    this host with neither an allow-list beyond it nor a key; or SETPOINT frames on the bus
+    without a key on a bus not declared closed (input.trusted_bus)."""
+    if cfg.source == "can":
+        if keyed or cfg.trusted_bus:
+            return None
+        return ("SETPOINT frames on the bus are unsigned (no input.key_file) and input.trusted_bus is not set: "
+                "any node on the bus could move the cabin")
+    if cfg.port != 0 and cfg.host not in LOOPBACK and not keyed and frozenset(cfg.allow) <= LOOPBACK:
+        return (f"the motion input listens on {cfg.host}:{cfg.port} with neither input.allow (the motion PC's "
+                "address) nor input.key_file: anyone on that network could move the cabin")
+    return None
 
 
 class SetpointInput:
-    def __init__(self, cfg: MachineConfig, key: bytes | None = None):
+    def __init__(self, cfg: MachineConfig, key: bytes | None = None, draw_session: Callable[[], int] = draw_session):
         self.cfg = cfg.input
         self.key = key
+        # SETPOINT frames with a key: signed in a session the gateway's heartbeat announces; a refused
+        # frame while parked draws a new one, at most once per input.timeout (and 3 heartbeats, so
+        # that a sender has heard of the last one)
+        self.frame_signatures = (SetpointVerifier(key, max(cfg.input.timeout, 3.0 * cfg.heartbeat_period), draw_session)
+                                 if key is not None and cfg.input.source == "can" else None)
+        self.nodes = {n: a.node for n, a in cfg.axes.items()}
         self.allow = frozenset(cfg.input.allow)
         self.owner: tuple | None = None  # the sender of the current stream
         self.locked = False  # the machine runs on this stream: no other sender, no restart
@@ -65,9 +83,9 @@ class SetpointInput:
         self.dropped: Counter[str] = Counter()
 
     @property
-    def exposed(self) -> bool:
-        """Listening beyond this host with nothing to tell the motion software from anyone else."""
-        return exposed(self.cfg, self.key is not None)
+    def exposure(self) -> str | None:
+        """Why anyone beyond this host could move the cabin through this input (None: nobody can)."""
+        return exposure(self.cfg, self.key is not None)
 
     def _refuse(self, reason: str, source, detail: str = "") -> bool:
         self.dropped[reason] += 1
@@ -120,12 +138,25 @@ class SetpointInput:
         self.accepted += 1
         return True
 
-    def on_axis_setpoint(self, name: str, position: float, counter: int, t: float) -> bool:
+    @property
+    def session(self) -> int:
+        """The session SETPOINT frames are signed in (the gateway's heartbeat carries it; 0: unsigned)."""
+        return self.frame_signatures.session if self.frame_signatures is not None else 0
+
+    def on_axis_setpoint(self, name: str, position: float, counter: int, t: float, mac: int = 0) -> bool:
         """One axis' SETPOINT frame from the bus (input.source = can), its counter per axis, mod 256
-        (the alive-counter rule). The bus names no sender: a second one shows as a second count
-        interleaved with the first. From then on no SETPOINT frame of that axis is taken; while
-        the machine runs that, and a restarted count, is an interruption (the supervisor parks).
-        Parked, a count that has run alone for input.timeout becomes the axis' stream again."""
+        (the alive-counter rule). With a key, only a frame signed in this session and ahead of its
+        axis' count gets further (`mac`). The bus names no sender: a second one shows as a second
+        count interleaved with the first. From then on no SETPOINT frame of that axis is taken;
+        while the machine runs that, and a restarted count, is an interruption (the supervisor
+        parks). Parked, a count that has run alone for input.timeout becomes the axis' stream again."""
+        if self.frame_signatures is not None:
+            node = self.nodes[name]
+            refused = self.frame_signatures.check(node, position, counter, mac, t)
+            if refused is not None:
+                if self.frame_signatures.refused(node, t, parked=not self.locked):
+                    self._new_session()
+                return self._refuse(refused[0], None, refused[1])
         c = self._counters[name]
         if c.two_sources:
             if not self._alone(name, counter, t):
@@ -177,6 +208,12 @@ class SetpointInput:
     def _new_stream(self) -> None:
         for interpolator in self.interpolators.values():
             interpolator.reset()
+
+    def _new_session(self) -> None:
+        """Signed SETPOINT frames start a new session: a new stream, whose counts start at 0."""
+        self._new_stream()
+        self._counters = {n: AliveCounter() for n in self.names}
+        self._probes.clear()
 
     def _take(self, name: str, value: float, t: float, lost: int = 0) -> None:
         """Scale by the intensity about the park position, clip to the soft limits, hand to the axis'
