@@ -183,6 +183,24 @@ def test_a_faulty_drive_faults_its_axis_and_the_others_stop_and_hold(tmp_path, t
 
 @pytest.mark.parametrize("transport", TRANSPORTS)
 @judged_by_guest_timing
+def test_signed_setpoint_frames_from_send_motion_drive_the_machine_and_a_rogue_node_does_not(tmp_path, transport):
+    """input.source = can with a key, three processes on the bus (the service, the emulator,
+    `lashgate send-motion`) and a rogue node sending the front axis 0.23 rad all along."""
+    d = drive("can_setpoints", tmp_path, transport)
+    assert d["parked"] and d["arm"]["ok"], d["timeline"]
+    running = d["running"]
+    assert running["state"] == "running", running.get("reason")
+    dropped = running["input"]["dropped"]
+    assert dropped.get("unauthenticated", 0) + dropped.get("stale", 0) > 0.5 * d["rogue_sent"], (dropped, d["rogue_sent"])
+    assert running["input"]["accepted"] > 100
+    # the cue's front axis peaks at 0.169 rad; the rogue's 0.23 rad never reached the reference
+    assert d["front_reference_peak"] < 0.2, d["front_reference_peak"]
+    assert d["sender"]["returncode"] == 0 and "frames sent" in d["sender"]["stderr"], d["sender"]
+    assert d["gateway"]["returncode"] == 0
+
+
+@pytest.mark.parametrize("transport", TRANSPORTS)
+@judged_by_guest_timing
 def test_loss_of_the_motion_input_parks_the_machine(tmp_path, transport):
     d = drive("input_loss", tmp_path, transport)
     assert d["parking"] is not None and "silent" in d["parking"]["reason"]

@@ -35,7 +35,7 @@ UDP_PORT = 47310
 
 
 def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz: float | None = None,
-                 sync: str = "gateway", profile: str = "native") -> Path:
+                 sync: str = "gateway", profile: str = "native", input_extra: str = "") -> Path:
     """The default machine on this transport, its drives on `profile`. axes > 3 adds copies of
     the front axis (nodes 4..); with more than 3 axes or a faster cycle than 500 Hz the load
     encoders are left out and the bus budget raised to 0.9, or the frames would not fit a
@@ -76,7 +76,7 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         # failed the lane's tracking bound in the guest; beyond, the lane's checks skip on the
         # gateway's own lag count (tests/test_crossproc.py)
         text = text.replace(DEFAULT_GAINS, loop_gains(*SLOW_LOOP))
-    text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n'
+    text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n' + input_extra
     path = work / "machine.toml"
     path.write_text(text)
     return path
@@ -123,9 +123,9 @@ class Sender(threading.Thread):
 
 class Session:
     def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True, axes=3, cycle_hz=None,
-                 sync="gateway", profile="native"):
+                 sync="gateway", profile="native", input_extra=""):
         self.work = work
-        self.cfg = write_config(work, interface, slow, axes, cycle_hz, sync, profile)
+        self.cfg = write_config(work, interface, slow, axes, cycle_hz, sync, profile, input_extra)
         self.sock = work / "lashgate.sock"
         self.log = work / "session.log" if log else None
         env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -360,7 +360,96 @@ def kernel_sync(s: Session, args) -> dict:
     return doc
 
 
-SCENARIOS = {f.__name__: f for f in (full, kill9, silent_drive, faulty_drive, input_loss, link_down, kernel_sync)}
+ROGUE_TARGET = 0.23  # rad: what the rogue node asks of the front axis (within its soft limits, beyond the cue)
+
+
+def signed_can_input(work: Path) -> str:
+    """[input] lines for SETPOINT frames on the bus, signed with a key file written here."""
+    key = work / "input.key"
+    key.write_bytes(os.urandom(32))
+    os.chmod(key, 0o600)
+    return f'source = "can"\nkey_file = "{key}"\n'
+
+
+class Rogue(threading.Thread):
+    """A node on the bus sending the front axis ROGUE_TARGET at 100 Hz: unsigned frames and frames
+    with made-up MACs, its counter running ahead."""
+
+    def __init__(self, cfg_path: Path):
+        super().__init__(daemon=True)
+        from gateway.config import load_config
+        from gateway.fieldbus.codec import codec_for
+
+        self.cfg = load_config(cfg_path)
+        self.codec = codec_for(self.cfg)
+        self.running = threading.Event()
+        self.running.set()
+        self.sent = 0
+
+    def run(self) -> None:
+        import can
+
+        from gateway.protocol import AxisSetpoint
+
+        bus = can.Bus(interface=self.cfg.bus.interface, channel=self.cfg.bus.channel)
+        node = self.cfg.axes["front"].node
+        try:
+            while self.running.is_set():
+                mac = 0 if self.sent % 2 else int.from_bytes(os.urandom(3), "little")
+                bus.send(self.codec.encode(AxisSetpoint(node, ROGUE_TARGET, (self.sent * 3) % 256, mac)))
+                self.sent += 1
+                time.sleep(0.01)
+        finally:
+            bus.shutdown()
+
+    def stop(self) -> None:
+        self.running.clear()
+        self.join(5.0)
+
+
+def can_setpoints(s: Session, args) -> dict:
+    """input.source = can with a key: `lashgate send-motion` sends the cue as SETPOINT frames signed
+    in the gateway's session, a rogue node sends the front axis elsewhere all along; park, arm,
+    follow, SIGTERM. Records the front reference's peak from the gateway's log."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    sender = subprocess.Popen([sys.executable, "-m", "gateway", "send-motion", "--config", str(s.cfg)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    rogue = Rogue(s.cfg)
+    rogue.start()
+    try:
+        doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+        time.sleep(1.0)
+        doc["arm"] = s.command("arm")
+        time.sleep(args.motion)
+        doc["running"] = s.status()
+    finally:
+        rogue.stop()
+        sender.send_signal(signal.SIGTERM)
+        _, err = sender.communicate(timeout=30)
+        doc_sender = {"returncode": sender.returncode, "stderr": err[-1500:]}
+    doc["sender"], doc["rogue_sent"] = doc_sender, rogue.sent
+    finish(s, doc)
+    doc["front_reference_peak"] = _reference_peak(s.log, s.cfg) if s.log and s.log.exists() else None
+    return doc
+
+
+def _reference_peak(log: Path, cfg_path: Path) -> float:
+    import can
+
+    from gateway.config import load_config
+    from gateway.protocol.recording import ReferenceRecord, parse
+
+    node = load_config(cfg_path).axes["front"].node
+    peak = 0.0
+    for msg in can.LogReader(str(log)):
+        rec = parse(msg)
+        if isinstance(rec, ReferenceRecord) and rec.node == node:
+            peak = max(peak, abs(rec.position))
+    return peak
+
+
+SCENARIOS = {f.__name__: f for f in (full, kill9, silent_drive, faulty_drive, input_loss, link_down, kernel_sync,
+                                     can_setpoints)}
 
 
 def main() -> int:
@@ -380,7 +469,8 @@ def main() -> int:
     args.work.mkdir(parents=True, exist_ok=True)
     emulate_args = ("--fault", f"rear_left@{args.fault_at}") if args.scenario == "faulty_drive" else ()
     s = Session(args.work, args.interface, args.slow, emulate_args,
-                sync="kernel" if args.scenario == "kernel_sync" else "gateway", profile=args.profile)
+                sync="kernel" if args.scenario == "kernel_sync" else "gateway", profile=args.profile,
+                input_extra=signed_can_input(args.work) if args.scenario == "can_setpoints" else "")
     try:
         doc = SCENARIOS[args.scenario](s, args)
     finally:
