@@ -255,3 +255,32 @@ def test_unsigned_frames_on_a_bus_not_declared_closed_refuse_arming_with_the_rea
         else:
             with pytest.raises(CommandRefused, match="unsigned .* any node on the bus could move the cabin"):
                 sup.arm(m.runner.t)
+
+
+def test_random_setpoint_frames_never_move_the_cabin_nor_shift_the_stream_off_its_count():
+    """Seeded random SETPOINT frames (any node, target within the soft limits, counter and MAC) at
+    1 kHz beside the signed stream of a running machine: none is taken, the stream's every frame
+    is, and the reference stays on the motion software's path."""
+    import random
+
+    m, node = machine()
+    worst = running(m, judged_from=2.5)
+    inp, sup = m.supervised.input, m.supervised.supervisor
+    rng = random.Random(20261218)
+    accepted = inp.accepted
+    legit_before = len(m.sent_by_node())
+
+    def noise(idx, t):
+        m.judge(idx, t)
+        if idx == 0:
+            for _ in range(2):  # the gateway ticks at 500 Hz
+                frame = node.codec.encode(AxisSetpoint(rng.choice((1, 2, 3)), rng.uniform(-0.24, 0.24),
+                                                       rng.randrange(256), rng.randrange(1 << 24)))
+                m.runner.send(5, [frame], t)
+
+    m.run(7.0, noise)
+    legit = len(m.sent_by_node()) - legit_before
+    assert sup.state == MachineState.RUNNING, sup.events
+    assert inp.dropped["unauthenticated"] + inp.dropped["stale"] >= 2990  # every one of 3 s at 1 kHz
+    assert abs((inp.accepted - accepted) - legit) <= 3, (inp.accepted - accepted, legit)  # frames in flight
+    assert worst[0] < 0.005, worst
