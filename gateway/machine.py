@@ -180,7 +180,10 @@ class Supervisor:
         return {"state": self.state.value, "reason": self.reason, "time": t, "axes": axes,
                 "input": {"accepted": inp.accepted, "dropped": dict(inp.dropped), "clipped": inp.clipped,
                           "fresh": inp.fresh(t), "age": None if inp.last_t is None else t - inp.last_t,
-                          "interpolation": inp.cfg.interpolation, "period": inp.period, "latency": inp.latency},
+                          "interpolation": inp.cfg.interpolation, "period": inp.period, "latency": inp.latency,
+                          "exposure": inp.exposure, "last_refused": inp.last_refused,
+                          "signed_frames": None if inp.frame_signatures is None else {
+                              "session": inp.session, "sessions_drawn": inp.frame_signatures.sessions}},
                 "events": [f"{te:.3f} {e}" for te, e in self.events[-10:]]}
 
 

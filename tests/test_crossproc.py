@@ -193,6 +193,8 @@ def test_signed_setpoint_frames_from_send_motion_drive_the_machine_and_a_rogue_n
     dropped = running["input"]["dropped"]
     assert dropped.get("unauthenticated", 0) + dropped.get("stale", 0) > 0.5 * d["rogue_sent"], (dropped, d["rogue_sent"])
     assert running["input"]["accepted"] > 100
+    assert running["input"]["signed_frames"]["session"] != 0 and running["input"]["exposure"] is None
+    assert "setpoints on the bus (signed, session 0x" in d["status_text"], d["status_text"]
     # the cue's front axis peaks at 0.169 rad; the rogue's 0.23 rad never reached the reference
     assert d["front_reference_peak"] < 0.2, d["front_reference_peak"]
     assert d["sender"]["returncode"] == 0 and "frames sent" in d["sender"]["stderr"], d["sender"]

@@ -284,3 +284,20 @@ def test_random_setpoint_frames_never_move_the_cabin_nor_shift_the_stream_off_it
     assert inp.dropped["unauthenticated"] + inp.dropped["stale"] >= 2990  # every one of 3 s at 1 kHz
     assert abs((inp.accepted - accepted) - legit) <= 3, (inp.accepted - accepted, legit)  # frames in flight
     assert worst[0] < 0.005, worst
+
+
+def test_a_can_input_opens_no_udp_listener_and_says_so_for_a_port(tmp_path):
+    """SETPOINT frames and datagrams never feed one stream: input.port with source = can is a
+    configuration error, and so is run --input-port."""
+    from click.testing import CliRunner
+
+    from gateway.cli import main
+    from gateway.config import ConfigError, load_config
+
+    path = tmp_path / "m.toml"
+    path.write_text('base = "motion-base-3dof"\n[input]\nsource = "can"\nport = 4321\n')
+    with pytest.raises(ConfigError, match="input.port.*SETPOINT frames on the bus"):
+        load_config(path)
+    path.write_text('base = "motion-base-3dof"\n[input]\nsource = "can"\n')
+    r = CliRunner().invoke(main, ["run", "-c", str(path), "--input-port", "4321", "-d", "1"])
+    assert r.exit_code == 2 and "--input-port is the UDP input's" in r.output, r.output

@@ -46,6 +46,9 @@ def _print_status(doc: dict) -> None:
     i, tm, b = doc["input"], doc["timing"], doc["bus"]
     age = "never" if i["age"] is None else f"{i['age'] * 1e3:.0f} ms ago"
     where = f"udp {doc['udp']['address']}" if doc["udp"]["address"] else "the bus"
+    if i.get("signed_frames"):
+        where += (f" (signed, session 0x{i['signed_frames']['session']:08X}, "
+                  f"{i['signed_frames']['sessions_drawn']} drawn so far)")
     dropped = ", ".join(f"{n} {why.replace('_', ' ')}" for why, n in sorted(i["dropped"].items())) or "none"
     stream = ""
     if i.get("period"):
@@ -54,6 +57,10 @@ def _print_status(doc: dict) -> None:
             stream += f", rebuilt by {i['interpolation']} {i['latency'] * 1e3:.1f} ms behind"
     click.echo(f"setpoints on {where}: {i['accepted']} taken, dropped: {dropped}, "
                f"{i['clipped']} clipped; last {age} ({'live' if i['fresh'] else 'not live'}){stream}")
+    if i.get("last_refused"):
+        click.echo(f"last refused: {i['last_refused']}")
+    if i.get("exposure"):
+        click.echo(f"WARNING: {i['exposure']}; arming is refused")
     timing = f"timing: {tm['cycles']} cycles, {tm['late_cycles']} late, lateness p99 {tm['lateness_p99_s'] * 1e6:.0f} µs, "
     if tm.get("simulated") or tm["latency_p99_s"] is None:
         timing += "frame in to out not measured (the built-in emulator, in simulated time)"

@@ -125,6 +125,9 @@ def run(config: str | None, duration: float | None, input_port: int | None, stat
     cfg = resolve_config(config)
     _check_bus_budget(cfg)
     if input_port is not None:
+        if cfg.input.source == "can" and input_port:
+            fail_usage("--input-port is the UDP input's; this configuration takes SETPOINT frames on the bus "
+                       "(input.source = \"can\")")
         cfg = dataclasses.replace(cfg, input=dataclasses.replace(cfg.input, port=input_port))
     if metrics_port is not None:
         cfg = dataclasses.replace(cfg, metrics=dataclasses.replace(cfg.metrics, port=metrics_port))

@@ -197,6 +197,9 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if unsynced:
             b.fail("bus.sync", f"\"kernel\" sends the SYNC the drives answer; the {', '.join(unsynced)} profile has "
                    "none (its drives report at their own rate): expected \"gateway\"")
+    if cfg.input.source == "can" and cfg.input.port:
+        b.fail("input.port", f"input.source = \"can\" takes SETPOINT frames on the bus, not datagrams: expected 0 "
+               f"(no UDP listener), got {cfg.input.port}")
     nodes: dict[int, str] = {}
     for name, ax in cfg.axes.items():
         if ax.node in nodes:

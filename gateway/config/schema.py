@@ -467,7 +467,8 @@ class InputConfig:
                         default=100.0, gt=0.0, le=4000.0)
     host: str = q("", "address the listener binds to (keep 127.0.0.1 unless the motion PC is remote)",
                   default="127.0.0.1")
-    port: int = q("", "UDP port (0: no listener; the built-in cue drives the axes)", default=0, ge=0, le=65535)
+    port: int = q("", "UDP port (0: no listener; the built-in cue drives the axes, or with source = can the "
+                      "SETPOINT frames do; with source = can it must be 0)", default=0, ge=0, le=65535)
     format: Literal["auto", "native", "text"] = q(
         "", "native: lashgate's binary datagram; text: FlyPT Mover / SimTools style numbers; auto: by content",
         default="auto")

@@ -76,7 +76,8 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         # failed the lane's tracking bound in the guest; beyond, the lane's checks skip on the
         # gateway's own lag count (tests/test_crossproc.py)
         text = text.replace(DEFAULT_GAINS, loop_gains(*SLOW_LOOP))
-    text += f'\n[input]\nport = {UDP_PORT}\nstatus_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n' + input_extra
+    port = "" if 'source = "can"' in input_extra else f"port = {UDP_PORT}\n"  # SETPOINT frames: no UDP listener
+    text += f'\n[input]\n{port}status_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n' + input_extra
     path = work / "machine.toml"
     path.write_text(text)
     return path
@@ -422,6 +423,8 @@ def can_setpoints(s: Session, args) -> dict:
         doc["arm"] = s.command("arm")
         time.sleep(args.motion)
         doc["running"] = s.status()
+        doc["status_text"] = subprocess.run([sys.executable, "-m", "gateway", "status", "--status-socket", str(s.sock)],
+                                            capture_output=True, text=True, timeout=30, env=env).stdout
     finally:
         rogue.stop()
         sender.send_signal(signal.SIGTERM)
