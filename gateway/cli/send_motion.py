@@ -51,7 +51,8 @@ def send_motion(config: str | None, target: str | None, rate: float | None, dura
         if target:
             raise click.BadParameter("input.source is can: setpoints go on the config's [bus], not to an address",
                                      param_hint="--to")
-        _send_frames(cfg, key, rate or cfg.input.can_rate, duration)
+        _send_frames(cfg, key, rate or cfg.input.can_rate, duration)  # exits
+        return
     rate = rate or 60.0
     if target:
         host, _, p = target.rpartition(":")

@@ -57,9 +57,9 @@ class SetpointInput:
     def __init__(self, cfg: MachineConfig, key: bytes | None = None, draw_session: Callable[[], int] = draw_session):
         self.cfg = cfg.input
         self.key = key
-        # SETPOINT frames with a key: signed in a session the gateway's heartbeat announces; a refused
-        # frame while parked draws a new one, at most once per input.timeout (and 3 heartbeats, so
-        # that a sender has heard of the last one)
+        # SETPOINT frames with a key: signed in a session the gateway's heartbeat announces; parked, a
+        # node whose frames have all been refused for input.timeout (at least 3 heartbeats, so that a
+        # sender has heard of the last session) draws a new one
         self.frame_signatures = (SetpointVerifier(key, max(cfg.input.timeout, 3.0 * cfg.heartbeat_period), draw_session)
                                  if key is not None and cfg.input.source == "can" else None)
         self.nodes = {n: a.node for n, a in cfg.axes.items()}
