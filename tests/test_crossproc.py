@@ -185,13 +185,14 @@ def test_a_faulty_drive_faults_its_axis_and_the_others_stop_and_hold(tmp_path, t
 @judged_by_guest_timing
 def test_signed_setpoint_frames_from_send_motion_drive_the_machine_and_a_rogue_node_does_not(tmp_path, transport):
     """input.source = can with a key, three processes on the bus (the service, the emulator,
-    `lashgate send-motion`) and a rogue node sending the front axis 0.23 rad all along."""
+    `lashgate send-motion`) and a rogue node sending the front axis 0.23 rad from the park on."""
     d = drive("can_setpoints", tmp_path, transport)
     assert d["parked"] and d["arm"]["ok"], d["timeline"]
     running = d["running"]
     assert running["state"] == "running", running.get("reason")
     dropped = running["input"]["dropped"]
-    assert dropped.get("unauthenticated", 0) + dropped.get("stale", 0) > 0.5 * d["rogue_sent"], (dropped, d["rogue_sent"])
+    sent = d["rogue_sent_before_status"]
+    assert dropped.get("unauthenticated", 0) + dropped.get("stale", 0) > 0.5 * sent, (dropped, sent)
     assert running["input"]["accepted"] > 100
     assert running["input"]["signed_frames"]["session"] != 0 and running["input"]["exposure"] is None
     assert "setpoints on the bus (signed, session 0x" in d["status_text"], d["status_text"]

@@ -405,24 +405,26 @@ class Rogue(threading.Thread):
 
     def stop(self) -> None:
         self.running.clear()
-        self.join(5.0)
+        if self.is_alive():
+            self.join(5.0)
 
 
 def can_setpoints(s: Session, args) -> dict:
     """input.source = can with a key: `lashgate send-motion` sends the cue as SETPOINT frames signed
-    in the gateway's session, a rogue node sends the front axis elsewhere all along; park, arm,
+    in the gateway's session, a rogue node sends the front axis elsewhere from the park on; arm,
     follow, SIGTERM. Records the front reference's peak from the gateway's log."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     sender = subprocess.Popen([sys.executable, "-m", "gateway", "send-motion", "--config", str(s.cfg)],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     rogue = Rogue(s.cfg)
-    rogue.start()
     try:
         doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+        rogue.start()  # once the service is up: each of its frames reaches the input from then on
         time.sleep(1.0)
         doc["arm"] = s.command("arm")
         time.sleep(args.motion)
         doc["running"] = s.status()
+        doc["rogue_sent_before_status"] = rogue.sent
         doc["status_text"] = subprocess.run([sys.executable, "-m", "gateway", "status", "--status-socket", str(s.sock)],
                                             capture_output=True, text=True, timeout=30, env=env).stdout
     finally:
@@ -430,7 +432,7 @@ def can_setpoints(s: Session, args) -> dict:
         sender.send_signal(signal.SIGTERM)
         _, err = sender.communicate(timeout=30)
         doc_sender = {"returncode": sender.returncode, "stderr": err[-1500:]}
-    doc["sender"], doc["rogue_sent"] = doc_sender, rogue.sent
+    doc["sender"] = doc_sender
     finish(s, doc)
     doc["front_reference_peak"] = _reference_peak(s.log, s.cfg) if s.log and s.log.exists() else None
     return doc
