@@ -376,7 +376,7 @@ class Rogue(threading.Thread):
     """A node on the bus sending the front axis ROGUE_TARGET at 100 Hz: unsigned frames and frames
     with made-up MACs, its counter running ahead."""
 
-    def __init__(self, cfg_path: Path):
+    def __init__(self, cfg_path: Path, period: float = 0.01):
         super().__init__(daemon=True)
         from gateway.config import load_config
         from gateway.fieldbus.codec import codec_for
@@ -386,6 +386,7 @@ class Rogue(threading.Thread):
         self.running = threading.Event()
         self.running.set()
         self.sent = 0
+        self.period = period
 
     def run(self) -> None:
         import can
@@ -399,7 +400,7 @@ class Rogue(threading.Thread):
                 mac = 0 if self.sent % 2 else int.from_bytes(os.urandom(3), "little")
                 bus.send(self.codec.encode(AxisSetpoint(node, ROGUE_TARGET, (self.sent * 3) % 256, mac)))
                 self.sent += 1
-                time.sleep(0.01)
+                time.sleep(self.period)
         finally:
             bus.shutdown()
 
@@ -414,9 +415,11 @@ def can_setpoints(s: Session, args) -> dict:
     in the gateway's session, a rogue node sends the front axis elsewhere from the park on; arm,
     follow, SIGTERM. Records the front reference's peak from the gateway's log."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    sender = subprocess.Popen([sys.executable, "-m", "gateway", "send-motion", "--config", str(s.cfg)],
+    rate = 50.0 if args.slow else 100.0  # the UML guest's one slow CPU runs four processes here
+    sender = subprocess.Popen([sys.executable, "-m", "gateway", "send-motion", "--config", str(s.cfg),
+                               "--rate", f"{rate:g}"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    rogue = Rogue(s.cfg)
+    rogue = Rogue(s.cfg, 1.0 / rate)
     try:
         doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
         rogue.start()  # once the service is up: each of its frames reaches the input from then on
@@ -425,8 +428,7 @@ def can_setpoints(s: Session, args) -> dict:
         time.sleep(args.motion)
         doc["running"] = s.status()
         doc["rogue_sent_before_status"] = rogue.sent
-        doc["status_text"] = subprocess.run([sys.executable, "-m", "gateway", "status", "--status-socket", str(s.sock)],
-                                            capture_output=True, text=True, timeout=30, env=env).stdout
+        doc["status_text"] = human_status(doc["running"])
     finally:
         rogue.stop()
         sender.send_signal(signal.SIGTERM)
@@ -436,6 +438,21 @@ def can_setpoints(s: Session, args) -> dict:
     finish(s, doc)
     doc["front_reference_peak"] = _reference_peak(s.log, s.cfg) if s.log and s.log.exists() else None
     return doc
+
+
+def human_status(status: dict | None) -> str:
+    """What `lashgate status` prints for this status (rendered here: another process would cost the
+    UML guest's one CPU the cycle)."""
+    import contextlib
+    import io
+
+    from gateway.cli.operate import _print_status
+
+    out = io.StringIO()
+    if status is not None:
+        with contextlib.redirect_stdout(out):
+            _print_status(status)
+    return out.getvalue()
 
 
 def _reference_peak(log: Path, cfg_path: Path) -> float:
