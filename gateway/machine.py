@@ -144,7 +144,9 @@ class Supervisor:
             ramp.bandwidth = FOLLOW_BANDWIDTH if self.state == MachineState.RUNNING else 0.0
             if self.state == MachineState.RUNNING:
                 target, velocity, acceleration = self.input.target(n, t)
-                ramp.step(target, m.max_velocity, m.max_acceleration, dt, velocity, acceleration)
+                # within the soft limits, also while it catches up with a stream that turns near one
+                ramp.step(target, m.max_velocity, m.max_acceleration, dt, velocity, acceleration,
+                          bounds=(m.soft_min, m.soft_max))
             elif self.state in (MachineState.PARKING, MachineState.PARKED):
                 ramp.step(m.park_position, m.park_speed, m.max_acceleration, dt)
             elif self.state == MachineState.FAULT:  # quick stop: brake to standstill and hold

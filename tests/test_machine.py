@@ -325,3 +325,26 @@ def service_flow(cfg, *, followed, stopped, running_again, tolerance=0.005):
     assert sup.state == MachineState.PARKED, sup.reason
     assert running_again(m.emulator)
 
+
+
+def test_arming_while_the_stream_turns_near_a_soft_limit_never_takes_the_reference_past_it():
+    """Armed while the stream runs toward a soft limit and turns just inside it: the ramp that
+    catches up with the stream brakes so as to stop on the limit, never past it (it overshot by
+    its braking distance, to 10 mrad beyond the limit of a busy run's rear axis)."""
+    m, send = started({"amplitude": 0.235, "hz": 0.5})
+    sup = m.supervised.supervisor
+    m.run(2.0, send)  # the stream heads from 0 toward -0.235 (the front axis) and +0.235 (rear left)
+    sup.arm(m.runner.t)
+    worst = {n: 0.0 for n in NAMES}
+
+    def watch(idx, t):
+        send(idx, t)
+        if idx == 0:
+            for n in NAMES:
+                lim = CFG.axes[n].motion
+                r = m.gateway.axes[n].reference.position
+                worst[n] = max(worst[n], r - lim.soft_max, lim.soft_min - r)
+
+    m.run(6.0, watch)
+    assert sup.state == MachineState.RUNNING, sup.reason
+    assert all(w <= 1e-9 for w in worst.values()), worst
