@@ -373,8 +373,8 @@ def signed_can_input(work: Path) -> str:
 
 
 class Rogue(threading.Thread):
-    """A node on the bus sending the front axis ROGUE_TARGET at 100 Hz: unsigned frames and frames
-    with made-up MACs, its counter running ahead."""
+    """A node on the bus sending the front axis ROGUE_TARGET every `period` s: unsigned frames and
+    frames with made-up MACs, its counter running ahead."""
 
     def __init__(self, cfg_path: Path, period: float = 0.01):
         super().__init__(daemon=True)
@@ -413,15 +413,16 @@ class Rogue(threading.Thread):
 def can_setpoints(s: Session, args) -> dict:
     """input.source = can with a key: `lashgate send-motion` sends the cue as SETPOINT frames signed
     in the gateway's session, a rogue node sends the front axis elsewhere from the park on; arm,
-    follow, SIGTERM. Records the front reference's peak from the gateway's log."""
+    follow, SIGTERM. Records the front reference's peak while running, from the gateway's log."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    rate = 50.0 if args.slow else 100.0  # the UML guest's one slow CPU runs four processes here
+    rate = 50.0 if args.slow else 100.0  # the UML guest's one slow CPU runs all four senders here
     sender = subprocess.Popen([sys.executable, "-m", "gateway", "send-motion", "--config", str(s.cfg),
                                "--rate", f"{rate:g}"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     rogue = Rogue(s.cfg, 1.0 / rate)
+    doc: dict = {}
     try:
-        doc = {"parked": s.wait_state({"parked"}, args.timeout) is not None}
+        doc["parked"] = s.wait_state({"parked"}, args.timeout) is not None
         rogue.start()  # once the service is up: each of its frames reaches the input from then on
         time.sleep(1.0)
         doc["arm"] = s.command("arm")
@@ -433,8 +434,7 @@ def can_setpoints(s: Session, args) -> dict:
         rogue.stop()
         sender.send_signal(signal.SIGTERM)
         _, err = sender.communicate(timeout=30)
-        doc_sender = {"returncode": sender.returncode, "stderr": err[-1500:]}
-    doc["sender"] = doc_sender
+        doc["sender"] = {"returncode": sender.returncode, "stderr": err[-1500:]}
     finish(s, doc)
     doc["front_reference_peak"] = _reference_peak(s.log, s.cfg) if s.log and s.log.exists() else None
     return doc
@@ -455,17 +455,23 @@ def human_status(status: dict | None) -> str:
     return out.getvalue()
 
 
-def _reference_peak(log: Path, cfg_path: Path) -> float:
+def _reference_peak(log: Path, cfg_path: Path, settled: float = 1.5) -> float:
+    """The front axis' largest |reference| while running, from `settled` s after arming on (the ramp
+    that catches up with the stream after arming may overshoot it, within the soft limits)."""
     import can
 
     from gateway.config import load_config
-    from gateway.protocol.recording import ReferenceRecord, parse
+    from gateway.protocol.recording import MachineRecord, ReferenceRecord, machine_state, parse
 
     node = load_config(cfg_path).axes["front"].node
-    peak = 0.0
+    peak, state, armed = 0.0, None, None
     for msg in can.LogReader(str(log)):
         rec = parse(msg)
-        if isinstance(rec, ReferenceRecord) and rec.node == node:
+        if isinstance(rec, MachineRecord):
+            state = machine_state(rec)
+            armed = (armed or msg.timestamp) if state == "running" else None
+        elif (isinstance(rec, ReferenceRecord) and rec.node == node and armed is not None
+              and msg.timestamp - armed >= settled):
             peak = max(peak, abs(rec.position))
     return peak
 
