@@ -26,11 +26,11 @@ class RampFollower:
 
     def step(self, target: float, max_velocity: float, max_acceleration: float, dt: float,
              target_velocity: float = 0.0, target_acceleration: float = 0.0,
-             bounds: tuple[float, float] = (-math.inf, math.inf)) -> None:
+             bounds: tuple[float, float] | None = None) -> None:
         """One step toward a target moving at target_velocity (0: a fixed target). In the linear
         zone the target's acceleration is fed forward (a = a_target + ω²·e + 2ω·(v_target − v)),
         so a smooth target within the limits is followed without a lag in its acceleration.
-        `bounds` (low, high): the position never runs past them; toward one the speed is held to
+        `bounds` (low, high; None: none): the position never runs past them; toward one the speed is held to
         the one that can still brake to a stop on it (a follower chasing a target that turns near
         a bound would otherwise overshoot past it by its braking distance). Outside them it may
         only move back in."""
@@ -59,10 +59,11 @@ class RampFollower:
             rate = max(-max_velocity, min(max_velocity, rate))
         else:
             rate = min(self.velocity + dv, max(self.velocity - dv, wanted))
-        low, high = bounds  # (and at most the whole way to a bound in one step)
-        up, down = max(0.0, high - self.position), max(0.0, self.position - low)
-        rate = min(rate, _braking_speed(up, dv, max_acceleration), up / dt)
-        rate = max(rate, -_braking_speed(down, dv, max_acceleration), -down / dt)
+        if bounds is not None:  # (and at most the whole way to a bound in one step)
+            low, high = bounds
+            up, down = max(0.0, high - self.position), max(0.0, self.position - low)
+            rate = min(rate, _braking_speed(up, dv, max_acceleration), up / dt)
+            rate = max(rate, -_braking_speed(down, dv, max_acceleration), -down / dt)
         if (not w and not target_velocity and abs(rate * dt) >= abs(err)
                 and abs(self.velocity) <= dv):  # lands within a step, slow enough to stop
             self.acceleration = -self.velocity / dt
@@ -81,6 +82,4 @@ def _braking_speed(distance: float, dv: float, max_acceleration: float) -> float
     """The speed from which braking by dv every step ends `distance` ahead (0 at or past it)."""
     if distance <= 0.0:
         return 0.0
-    if distance == math.inf:
-        return math.inf
     return -0.5 * dv + math.sqrt(0.25 * dv * dv + 2.0 * max_acceleration * distance)
