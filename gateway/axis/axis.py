@@ -17,6 +17,7 @@ number.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 
 from gateway.axis import watchdogs
@@ -66,7 +67,7 @@ class AxisStats:
 
 
 def _tracked(name: str, doc: str) -> property:
-    return property(lambda self: getattr(self.feedback, name), doc=doc)
+    return property(operator.attrgetter("feedback." + name), doc=doc)
 
 
 class Axis:

@@ -113,9 +113,10 @@ class FeedbackTracker:
             # no speed is reported for the load: its last step, at constant speed, is what it explains
             step = position - self.load_position
             nominal = self._nominal_interval(counter.step, dt)
-            if self._last_load_speed is not None and check_step:
-                jump = self._unexplained("load", step, ((self._last_load_speed[0], dt),
-                                                        (self._last_load_speed[1], nominal)))
+            last_speed = self._last_load_speed
+            if (last_speed is not None and check_step
+                    and abs(step - last_speed[0] * max(dt, 0.0)) > self.max_encoder_step):  # the usual case first
+                jump = self._unexplained("load", step, ((last_speed[0], dt), (last_speed[1], nominal)))
             self._last_load_speed = (step / dt, step / nominal) if dt > 0.0 and nominal > 0.0 else None
         self.load_position = position
         self._last_load_t = t

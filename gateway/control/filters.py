@@ -69,8 +69,17 @@ class DiscreteFilter:
 
     def step(self, x: float) -> float:
         b, a, s = self.b, self.a, self.state
-        y = b[0] * x + (s[0] if s else 0.0)
         n = len(s)
+        if n == 1:  # the orders the controllers run, unrolled (the same arithmetic, in the same order)
+            y = b[0] * x + s[0]
+            s[0] = b[1] * x - a[1] * y + 0.0
+            return y
+        if n == 2:
+            y = b[0] * x + s[0]
+            s[0] = b[1] * x - a[1] * y + s[1]
+            s[1] = b[2] * x - a[2] * y + 0.0
+            return y
+        y = b[0] * x + (s[0] if s else 0.0)
         for i in range(n):
             s[i] = b[i + 1] * x - a[i + 1] * y + (s[i + 1] if i + 1 < n else 0.0)
         return y

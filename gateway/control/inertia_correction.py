@@ -21,7 +21,7 @@ from gateway.config.schema import DriveModelConfig, InertiaAdaptationConfig
 from gateway.control.base import Reference
 
 REGRESSORS = 5  # acceleration, velocity, friction sign, position, constant
-_PAIRS = [(i, j) for i in range(REGRESSORS) for j in range(i, REGRESSORS)]  # the Gram matrix's upper triangle
+_PAIRS = [(i, j) for i in range(REGRESSORS) for j in range(i, REGRESSORS)]  # the Gram matrix's upper triangle, row by row
 
 
 class InertiaCorrection:
@@ -66,19 +66,37 @@ class InertiaCorrection:
         return self.applied
 
     def _learn(self, regressors: tuple[float, ...], target: float, dt: float) -> None:
+        # unrolled over the five regressors (this runs every cycle of every axis)
         k = min(1.0, dt * self.cfg.bandwidth)
         s1, s2 = self._stage1, self._stage2
         for i, x in enumerate((*regressors, target)):
-            s1[i] += k * (x - s1[i])
-            s2[i] += k * (s1[i] - s2[i])
-        phi, y = s2[:REGRESSORS], s2[REGRESSORS]
+            first = s1[i] = s1[i] + k * (x - s1[i])
+            s2[i] += k * (first - s2[i])
+        p0, p1, p2, p3, p4, y = s2
         forget = math.exp(-dt / self.cfg.memory)
-        gram, moment = self._gram, self._moment
-        for n, (i, j) in enumerate(_PAIRS):
-            gram[n] = forget * gram[n] + phi[i] * phi[j]
-        for i in range(REGRESSORS):
-            moment[i] = forget * moment[i] + phi[i] * y
-        self._excitation = forget * self._excitation + phi[0] * phi[0] * dt
+        g = self._gram
+        g[0] = forget * g[0] + p0 * p0
+        g[1] = forget * g[1] + p0 * p1
+        g[2] = forget * g[2] + p0 * p2
+        g[3] = forget * g[3] + p0 * p3
+        g[4] = forget * g[4] + p0 * p4
+        g[5] = forget * g[5] + p1 * p1
+        g[6] = forget * g[6] + p1 * p2
+        g[7] = forget * g[7] + p1 * p3
+        g[8] = forget * g[8] + p1 * p4
+        g[9] = forget * g[9] + p2 * p2
+        g[10] = forget * g[10] + p2 * p3
+        g[11] = forget * g[11] + p2 * p4
+        g[12] = forget * g[12] + p3 * p3
+        g[13] = forget * g[13] + p3 * p4
+        g[14] = forget * g[14] + p4 * p4
+        m = self._moment
+        m[0] = forget * m[0] + p0 * y
+        m[1] = forget * m[1] + p1 * y
+        m[2] = forget * m[2] + p2 * y
+        m[3] = forget * m[3] + p3 * y
+        m[4] = forget * m[4] + p4 * y
+        self._excitation = forget * self._excitation + p0 * p0 * dt
 
     def _solve(self) -> None:
         c = self.cfg
