@@ -101,7 +101,7 @@ def test_config_check_cli_exit_codes(tmp_path):
     assert bad.exit_code == 2
     assert "axis.front.controller.loop.kp" in bad.output
     over = runner.invoke(main, ["config", "check", "--json", str(write(tmp_path, PRESET.replace("cycle_hz = 500.0", "cycle_hz = 1000.0")))])
-    assert over.exit_code == 2 and "exceeds bus.load_limit" in over.output  # a config error, as in run
+    assert over.exit_code == 2 and "over bus.load_limit 70 %: lower cycle_hz to 651 Hz" in over.output  # as in run
     missing = runner.invoke(main, ["run", "--config", "no-such-machine"])
     assert missing.exit_code == 2 and "not a preset" in missing.output
 

@@ -129,6 +129,19 @@ def test_log_files_python_can_cannot_write_are_refused_clearly(tmp_path):
     assert "Traceback" not in unknown.stderr + nowhere.stderr + unwritable.stderr
 
 
+def test_the_six_arm_machine_fits_one_bus_at_its_rate_and_controls_every_arm():
+    load = json.loads(lashgate("busload", "--config", "motion-base-6dof", "--json").stdout)
+    assert load["fits"] and load["cycle_hz"] < load["max_cycle_hz_within_limit"] < 500.0  # not at the 3-DOF rate
+    proc = lashgate("run", "--config", "motion-base-6dof", "--duration", "3", "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert sorted(a["node"] for a in doc["axes"].values()) == [1, 2, 3, 4, 5, 6]
+    play = 0.25 * 3.141592653589793 / 180.0
+    for name, a in doc["axes"].items():
+        assert a["fault"] is None and a["feedback_received"] >= 0.9 * doc["cycles"], (name, a)
+        assert 0.0 < a["rms_error"] < play, (name, a)  # each arm followed its own cue
+
+
 def test_run_refuses_a_configuration_over_the_bus_budget_and_says_what_fits(tmp_path):
     text = (ROOT / "config" / "motion-base-3dof.toml").read_text().replace("cycle_hz = 500.0", "cycle_hz = 1000.0")
     path = tmp_path / "fast.toml"

@@ -8,7 +8,7 @@ import sys
 import click
 
 from gateway.cli.common import EXIT_OK, EXIT_USAGE, config_option, resolve_config, table
-from gateway.fieldbus.bus_load import bus_load, cycle_frames, message_lengths
+from gateway.fieldbus.bus_load import bus_load, cycle_frames, message_lengths, over_budget
 from gateway.protocol.frames import frame_bits
 
 
@@ -34,7 +34,7 @@ def busload(config: str | None, as_json: bool) -> None:
         "load_worst": load.worst, "load_typical": load.typical,
         "cycle_time_worst_s": load.bits_per_cycle_worst / cfg.bus.bitrate,
         "max_cycle_hz_within_limit": load.max_rate(limit),
-        "fits": load.worst <= limit,
+        "fits": over_budget(cfg, load) is None,
     }
     if as_json:
         click.echo(json.dumps(doc, indent=2))

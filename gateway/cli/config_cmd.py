@@ -9,7 +9,7 @@ import sys
 import click
 
 from gateway.cli.common import EXIT_OK, EXIT_USAGE, resolve_config, table
-from gateway.fieldbus.bus_load import bus_load
+from gateway.fieldbus.bus_load import bus_load, over_budget
 from gateway.config.tables import controller_table, shared_controller
 
 
@@ -104,7 +104,7 @@ def check(file: str | None, config_file: str | None, as_json: bool) -> None:
         "bus_load_worst": load.worst, "bus_load_typical": load.typical, "bus_load_limit": cfg.bus.load_limit,
         "max_cycle_hz_within_limit": load.max_rate(cfg.bus.load_limit),
     }
-    over = load.worst > cfg.bus.load_limit
+    problem = over_budget(cfg, load)
     if as_json:
         click.echo(json.dumps(report, indent=2))
     else:
@@ -118,8 +118,6 @@ def check(file: str | None, config_file: str | None, as_json: bool) -> None:
         click.echo(f"bus at {cfg.cycle_hz:g} Hz: worst case {load.worst * 100:.1f} %, typical "
                    f"{load.typical * 100:.1f} % of {cfg.bus.bitrate / 1e6:g} Mbit/s (limit {cfg.bus.load_limit * 100:.0f} %, "
                    f"fits up to {load.max_rate(cfg.bus.load_limit):.0f} Hz)")
-    if over:
-        click.echo(f"{file}: bus load {load.worst * 100:.1f} % exceeds bus.load_limit "
-                   f"{cfg.bus.load_limit * 100:.0f} %: lower cycle_hz to {load.max_rate(cfg.bus.load_limit):.0f} Hz "
-                   "or fewer, or split the axes over two buses", err=True)
-    sys.exit(EXIT_USAGE if over else EXIT_OK)  # over the bus budget is a configuration error, as in run
+    if problem is not None:
+        click.echo(f"{file}: {problem}", err=True)
+    sys.exit(EXIT_OK if problem is None else EXIT_USAGE)  # over the bus budget is a configuration error, as in run

@@ -16,7 +16,7 @@ from gateway.cli.common import (
     EXIT_FAILURE, EXIT_OK, check_log_path, config_option, fail_core, fail_runtime, fail_usage, resolve_config, stop_on_signals,
 )
 from gateway.core import GatewayCore
-from gateway.fieldbus.bus_load import bus_load
+from gateway.fieldbus.bus_load import over_budget
 from gateway.runners.bus import BusOpenError
 from gateway.runners.realtime import CoreFailure
 from gateway.cli.summary import error_text, print_summary
@@ -69,12 +69,9 @@ def _commission_drives(cfg, with_emulator: bool, quiet: bool, wait: float) -> No
 
 
 def _check_bus_budget(cfg) -> None:
-    load = bus_load(cfg)
-    if load.worst > cfg.bus.load_limit:
-        fail_usage(f"{cfg.name}: {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz need {load.worst * 100:.1f} % of the "
-                   f"{cfg.bus.bitrate / 1e6:g} Mbit/s bus (worst-case stuffing), over bus.load_limit "
-                   f"{cfg.bus.load_limit * 100:.0f} %: lower cycle_hz to {load.max_rate(cfg.bus.load_limit):.0f} Hz "
-                   "or fewer axes fit")
+    problem = over_budget(cfg)
+    if problem is not None:
+        fail_usage(f"{cfg.name}: {problem}")
 
 
 @click.command(short_help="Run the gateway in real time (default: 3-axis machine, built-in emulator).")

@@ -66,3 +66,16 @@ def bus_load(cfg: MachineConfig) -> BusLoad:
     if cfg.input.source == "can":  # the motion software's SETPOINT frames, at their own rate
         hb += len(cfg.axes) * frame_bits(dlc["SETPOINT"]) * cfg.input.can_rate
     return BusLoad(worst, typical, len(kinds), cfg.cycle_hz, cfg.bus.bitrate, hb)
+
+
+def over_budget(cfg: MachineConfig, load: BusLoad | None = None) -> str | None:
+    """Why the machine does not fit its bus (the worst case over bus.load_limit), with what would
+    make it fit; None when it fits. A gateway drives one bus: every axis' frames share it."""
+    load = load or bus_load(cfg)
+    limit = cfg.bus.load_limit
+    if load.worst <= limit:
+        return None
+    return (f"{len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz need {load.worst * 100:.1f} % of the "
+            f"{cfg.bus.bitrate / 1e6:g} Mbit/s bus (worst-case stuffing), over bus.load_limit {limit * 100:.0f} %: "
+            f"lower cycle_hz to {load.max_rate(limit):.0f} Hz or less (a gateway drives one bus, which all its "
+            "axes share)")
