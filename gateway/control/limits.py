@@ -20,9 +20,12 @@ class TorqueLimiter:
         """The bounded torque. A non-finite request is a caller error and raises ValueError."""
         if not math.isfinite(torque):
             raise ValueError(f"torque request is not finite: {torque!r}")
-        step = self.max_slew * max(dt, 0.0)
-        lo, hi = self.last - step, self.last + step
-        out = max(-self.max_torque, min(self.max_torque, max(lo, min(hi, torque))))
+        step = self.max_slew * (dt if dt > 0.0 else 0.0)
+        last, limit = self.last, self.max_torque
+        # the slew window about the last torque, then the magnitude (conditionals, not min/max: this
+        # runs every cycle of every axis, on finite values)
+        out = last + step if torque > last + step else last - step if torque < last - step else torque
+        out = limit if out > limit else -limit if out < -limit else out
         self.clipped = out != torque
         self.last = out
         return out

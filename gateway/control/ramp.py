@@ -48,17 +48,25 @@ class RampFollower:
             speed = target_velocity - 0.5 * target_acceleration * dt
             ahead = err - speed * dt
             brake, err = 0.5 * w * abs(ahead), ahead
-        wanted = max(-max_velocity, min(max_velocity, speed + math.copysign(brake, err)))
+        # (min and max written as conditionals, argument order kept: this runs every cycle of every axis)
+        wanted = speed + math.copysign(brake, err)
+        wanted = wanted if wanted < max_velocity else max_velocity
+        wanted = wanted if wanted > -max_velocity else -max_velocity
         if linear:
             # there the velocity approaches its wanted value at 2ω (a = a_target + ω²·e + 2ω·(v_target − v)),
             # no faster than the acceleration limit and at most the whole way in one step; the
             # speed is compared with the target's a step back (the acceleration is fed forward)
             lead = target_acceleration * dt
-            change = min(1.0, 2.0 * w * dt) * (wanted - lead - self.velocity) + lead
-            rate = self.velocity + max(-dv, min(dv, change))
-            rate = max(-max_velocity, min(max_velocity, rate))
+            gain = 2.0 * w * dt
+            change = (gain if gain < 1.0 else 1.0) * (wanted - lead - self.velocity) + lead
+            change = change if change < dv else dv
+            rate = self.velocity + (change if change > -dv else -dv)
+            rate = rate if rate < max_velocity else max_velocity
+            rate = rate if rate > -max_velocity else -max_velocity
         else:
-            rate = min(self.velocity + dv, max(self.velocity - dv, wanted))
+            v = self.velocity
+            rate = wanted if wanted > v - dv else v - dv
+            rate = rate if rate < v + dv else v + dv
         if bounds is not None:  # (and at most the whole way to a bound in one step)
             low, high = bounds
             up, down = max(0.0, high - self.position), max(0.0, self.position - low)

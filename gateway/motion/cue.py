@@ -15,7 +15,7 @@ from gateway.control.base import Reference
 class AxisCue:
     def __init__(self, cfg: CueConfig):
         self.cfg = cfg
-        self.sines = [(s.amplitude, 2.0 * math.pi * s.frequency, s.phase) for s in cfg.sines]
+        self.sines = [(s.amplitude, 2.0 * math.pi * s.frequency, s.phase, math.sin(s.phase)) for s in cfg.sines]
 
     def _fade(self, t: float) -> tuple[float, float, float]:
         T = self.cfg.fade_in
@@ -28,9 +28,9 @@ class AxisCue:
 
     def __call__(self, t: float) -> Reference:
         s = ds = dds = 0.0
-        for a, w, ph in self.sines:
+        for a, w, ph, sin_ph in self.sines:
             x = w * t + ph
-            s += a * (math.sin(x) - math.sin(ph))  # starts at zero: the fade then keeps it smooth
+            s += a * (math.sin(x) - sin_ph)  # starts at zero: the fade then keeps it smooth
             ds += a * w * math.cos(x)
             dds -= a * w * w * math.sin(x)
         f, df, ddf = self._fade(t)
