@@ -145,10 +145,15 @@ class Exploding:
         return self.inner.step(reference, feedback, dt)
 
 
-def test_a_controller_bug_ends_in_enable_0_on_every_axis_and_a_core_failure():
-    import dataclasses
+def test_a_controller_bug_ends_in_enable_0_on_every_axis_and_a_core_failure(tmp_path):
+    from gateway.config import load_config
 
-    cfg = dataclasses.replace(CFG, bus=dataclasses.replace(CFG.bus, channel="safety-explode"))
+    # real time beside a threaded emulator: watchdogs with a busy host's margins (a 20 ms stall
+    # would otherwise fault the axis before its controller ever reaches the bug)
+    path = tmp_path / "machine.toml"
+    path.write_text('base = "motion-base-3dof"\n[bus]\nchannel = "safety-explode"\n'
+                    '[axis_defaults.watchdog]\nfeedback_timeout = 0.25\n[axis_defaults.drive]\ncommand_timeout = 2.0\n')
+    cfg = load_config(path)
     gw = GatewayCore(cfg, MotionCue(cfg))
     front = gw.axes["front"]
     front.controller = Exploding(front.controller, after=100)
@@ -171,7 +176,10 @@ def test_a_controller_bug_ends_in_enable_0_on_every_axis_and_a_core_failure():
                     last[msg.node] = msg
             assert set(last) == {a.node for a in gw.axes.values()}
             assert all(not c.enable and c.torque == 0.0 for c in last.values()), last
-            threading.Event().wait(0.1)
+            for _ in range(100):  # the drives take the Enable=0 within 1 s (their 2 s command watchdog has not run out)
+                if all(d.state != DriveState.ENABLED for d in emulator.drives.values()):
+                    break
+                threading.Event().wait(0.01)
             assert all(d.state != DriveState.ENABLED for d in emulator.drives.values())
     finally:
         spy.shutdown()
