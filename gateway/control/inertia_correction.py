@@ -66,7 +66,7 @@ class InertiaCorrection:
         return self.applied
 
     def _learn(self, regressors: tuple[float, ...], target: float, dt: float) -> None:
-        # unrolled over the five regressors (this runs every cycle of every axis)
+        # the Gram matrix's update written out over its 15 entries (this runs every cycle of every axis)
         k = min(1.0, dt * self.cfg.bandwidth)
         s1, s2 = self._stage1, self._stage2
         for i, x in enumerate((*regressors, target)):
@@ -90,12 +90,7 @@ class InertiaCorrection:
         g[12] = forget * g[12] + p3 * p3
         g[13] = forget * g[13] + p3 * p4
         g[14] = forget * g[14] + p4 * p4
-        m = self._moment
-        m[0] = forget * m[0] + p0 * y
-        m[1] = forget * m[1] + p1 * y
-        m[2] = forget * m[2] + p2 * y
-        m[3] = forget * m[3] + p3 * y
-        m[4] = forget * m[4] + p4 * y
+        self._moment = [forget * m + p * y for m, p in zip(self._moment, (p0, p1, p2, p3, p4))]
         self._excitation = forget * self._excitation + p0 * p0 * dt
 
     def _solve(self) -> None:
