@@ -1,0 +1,86 @@
+"""The gateway core's CPU time per axis-cycle, this checkout against another revision, in one run.
+
+    python benchmarks/gateway_cpu.py [--against REV] [--seconds 3] [--runs 5] [--rounds 2]
+
+Each side runs the default machine in lock-step with the built-in emulator; the gateway core's
+calls (on_tick, on_frame) are timed with the process clock, the best of `runs` runs of
+`seconds` simulated seconds. REV (default HEAD~1) is checked out into a temporary git worktree;
+the two sides take turns, `rounds` times, each in its own process, so both see the same machine.
+Prints µs per axis-cycle (the gateway's, and the whole lock-step's, emulator and bus included)
+and the ratio of this checkout to REV. Figures only; nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MEASURE = r"""
+import json, math, sys, time
+root = sys.argv[1]
+sys.path[:0] = [root, sys.argv[4]]  # the revision's gateway, this checkout's timing helper
+from gateway.bench.simulate import simulate
+from gateway.config import load_preset
+from gateway.core import GatewayCore
+from timing import time_spent_in
+seconds, runs = float(sys.argv[2]), int(sys.argv[3])
+cfg = load_preset("motion-base-3dof")
+simulate(cfg, 0.3)  # warm up (and load the emulator's compiled physics)
+total = gateway = math.inf
+for _ in range(runs):
+    with time_spent_in(GatewayCore, ("on_tick", "on_frame"), time.process_time) as spent:
+        t0 = time.process_time()
+        simulate(cfg, seconds)
+        total = min(total, time.process_time() - t0)
+    gateway = min(gateway, spent[0])
+axis_cycles = seconds * cfg.cycle_hz * len(cfg.axes)
+print(json.dumps({"gateway_us": gateway / axis_cycles * 1e6, "total_us": total / axis_cycles * 1e6}))
+"""
+
+
+def measure(root: Path, seconds: float, runs: int) -> dict:
+    out = subprocess.run([sys.executable, "-c", MEASURE, str(root), str(seconds), str(runs), str(ROOT / "benchmarks")],
+                         capture_output=True, text=True, check=True, cwd=root)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", default="HEAD~1", help="the revision to compare with (default HEAD~1)")
+    ap.add_argument("--seconds", type=float, default=3.0, help="simulated seconds per run")
+    ap.add_argument("--runs", type=int, default=5, help="runs per measurement (the best counts)")
+    ap.add_argument("--rounds", type=int, default=2, help="times each side is measured, in turn")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="lashgate-baseline-") as tmp:
+        base = Path(tmp) / "baseline"
+        made = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(base), args.against],
+                              capture_output=True, text=True)
+        if made.returncode != 0:
+            print(f"gateway_cpu: cannot check out {args.against!r}: {made.stderr.strip()}", file=sys.stderr)
+            return 2
+        try:
+            figures: dict[str, list[dict]] = {"baseline": [], "this": []}
+            for r in range(args.rounds):
+                for side, root in (("baseline", base), ("this", ROOT)):
+                    figures[side].append(measure(root, args.seconds, args.runs))
+                    print(f"round {r + 1}/{args.rounds}: {side:8s} gateway {figures[side][-1]['gateway_us']:6.1f} µs, "
+                          f"lock-step {figures[side][-1]['total_us']:6.1f} µs per axis-cycle", file=sys.stderr)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], capture_output=True)
+    best = {side: {k: min(f[k] for f in runs) for k in ("gateway_us", "total_us")} for side, runs in figures.items()}
+    for side, label in (("baseline", args.against), ("this", "this checkout")):
+        print(f"{label:14s} gateway core {best[side]['gateway_us']:6.1f} µs per axis-cycle, "
+              f"whole lock-step {best[side]['total_us']:6.1f} µs")
+    print(f"this / {args.against}: gateway {best['this']['gateway_us'] / best['baseline']['gateway_us']:.3f}x, "
+          f"lock-step {best['this']['total_us'] / best['baseline']['total_us']:.3f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
