@@ -66,7 +66,7 @@ class InertiaCorrection:
         return self.applied
 
     def _learn(self, regressors: tuple[float, ...], target: float, dt: float) -> None:
-        # the Gram matrix's update written out over its 15 entries (this runs every cycle of every axis)
+        # the Gram matrix's update written out over its 15 entries, in _PAIRS order (this runs every cycle of every axis)
         k = min(1.0, dt * self.cfg.bandwidth)
         s1, s2 = self._stage1, self._stage2
         for i, x in enumerate((*regressors, target)):

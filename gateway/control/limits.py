@@ -21,10 +21,10 @@ class TorqueLimiter:
         if not math.isfinite(torque):
             raise ValueError(f"torque request is not finite: {torque!r}")
         step = self.max_slew * (dt if dt > 0.0 else 0.0)
-        last, limit = self.last, self.max_torque
+        lo, hi, limit = self.last - step, self.last + step, self.max_torque
         # the slew window about the last torque, then the magnitude (conditionals, not min/max: this
         # runs every cycle of every axis, on finite values)
-        out = last + step if torque > last + step else last - step if torque < last - step else torque
+        out = hi if torque > hi else lo if torque < lo else torque
         out = limit if out > limit else -limit if out < -limit else out
         self.clipped = out != torque
         self.last = out

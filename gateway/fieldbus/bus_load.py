@@ -71,7 +71,8 @@ def bus_load(cfg: MachineConfig) -> BusLoad:
 def over_budget(cfg: MachineConfig, load: BusLoad | None = None) -> str | None:
     """Why the machine does not fit its bus (the worst case over bus.load_limit), with what would
     make it fit; None when it fits. A gateway drives one bus: every axis' frames share it."""
-    load = load or bus_load(cfg)
+    if load is None:
+        load = bus_load(cfg)
     limit = cfg.bus.load_limit
     if load.worst <= limit:
         return None
