@@ -102,6 +102,8 @@ def test_config_check_cli_exit_codes(tmp_path):
     assert "axis.front.controller.loop.kp" in bad.output
     over = runner.invoke(main, ["config", "check", "--json", str(write(tmp_path, PRESET.replace("cycle_hz = 500.0", "cycle_hz = 1000.0")))])
     assert over.exit_code == 2 and "over bus.load_limit 70 %: lower cycle_hz to 651 Hz" in over.output  # as in run
+    human = runner.invoke(main, ["config", "check", str(tmp_path / "machine.toml")])  # the same file, for people
+    assert human.exit_code == 2 and ": ok:" not in human.output and "over its bus budget" in human.output
     missing = runner.invoke(main, ["run", "--config", "no-such-machine"])
     assert missing.exit_code == 2 and "not a preset" in missing.output
 

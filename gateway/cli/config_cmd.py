@@ -108,7 +108,8 @@ def check(file: str | None, config_file: str | None, as_json: bool) -> None:
     if as_json:
         click.echo(json.dumps(report, indent=2))
     else:
-        click.echo(f"{file}: ok: {cfg.name}: {cfg.description}")
+        verdict = "ok" if problem is None else "valid, but over its bus budget (below)"
+        click.echo(f"{file}: {verdict}: {cfg.name}: {cfg.description}")
         rows = [[n, str(a["node"]), a["shaft_model"], f"{a['play_deg']:.3f}°", f"{a['locked_resonance_hz']:.1f} Hz",
                  a["shared_controller"] or f"own {a['controller']}", "" if a["compensator_play_rad"] is None
                  else f"{math.degrees(a['compensator_play_rad']):.3f}°", "yes" if a["load_encoder"] else "no",
