@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -136,7 +137,7 @@ def test_the_six_arm_machine_fits_one_bus_at_its_rate_and_controls_every_arm():
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert sorted(a["node"] for a in doc["axes"].values()) == [1, 2, 3, 4, 5, 6]
-    play = 0.25 * 3.141592653589793 / 180.0
+    play = math.radians(0.25)
     for name, a in doc["axes"].items():
         assert a["fault"] is None and a["feedback_received"] >= 0.9 * doc["cycles"], (name, a)
         assert 0.0 < a["rms_error"] < play, (name, a)  # each arm followed its own cue
