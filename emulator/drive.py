@@ -188,13 +188,17 @@ class DriveModel:
 
     # -------------------------------------------------------------- feedback
     def feedback(self, t: float) -> list:
+        """The encoders read at time t. The physics stands on its grid at or before t, up to a step
+        back: the angles are carried to t at their speeds (exact to second order in the step)."""
         p = self.plant
-        pos, vel = self.motor_encoder.sample(p.theta_m, t)
+        ahead = min(max(t - p.t, 0.0), self._h or 0.0)
+        pos, vel = self.motor_encoder.sample(p.theta_m + ahead * p.omega_m, t)
         vel = max(-self.velocity_limit, min(self.velocity_limit, vel))
         out: list = [DriveFeedback(self.node, pos, vel, self.state, self.actuator.saturated,
                                    self.watchdog_tripped, self._alive)]
         if self.load_encoder is not None:
-            out.append(LoadFeedback(self.node, self.load_encoder.quantise(p.theta_l), self._alive))
+            out.append(LoadFeedback(self.node, self.load_encoder.quantise(p.theta_l + ahead * p.omega_l),
+                                   self._alive))
         if not self.alive_frozen:
             self._alive = (self._alive + 1) % 256
         self.counters.feedback_sent += 1

@@ -243,28 +243,46 @@ def plant_step(x, p, steps, sines, h, motor_torque, brake_on, contacts, n_contac
 
 # ---------------------------------------------------------------- the drive over many steps
 @njit(cache=True)
+def _lag_factor(lag, part, h, decay):
+    """exp(−part/te), the lag's factor over `part` seconds (`decay` is the one over a whole step h)."""
+    if part == h:
+        return decay
+    return math.exp(-part / lag)
+
+
+@njit(cache=True)
 def advance(x, p, steps, sines, a, ap, pending, n_pending, enabled, brake_on, first_step, n_steps, h, decay,
             contacts):
     """The drive over `n_steps` sub-steps of h on the core's grid (the first ends at
-    (first_step + 1)·h): its torque loop takes each pending (time, reference) once its time has
-    come (pending is sorted), then the plant steps (braked if brake_on). Returns (references
-    taken, contacts written)."""
+    (first_step + 1)·h): its torque loop takes each pending (time, reference) at its time (pending
+    is sorted): a reference whose time falls inside a step splits the step there, the old reference
+    acting before it and the new one after; then the plant steps (braked if brake_on). Returns
+    (references taken, contacts written)."""
     taken = 0
     n_contacts = 0
     lag, peak = ap[ACT_LAG], ap[ACT_PEAK]
     for i in range(n_steps):
-        tm = 0.0
-        if enabled:
-            t_end = (first_step + i + 1) * h
-            while taken < n_pending and pending[taken, 0] <= t_end + 1e-12:
-                ref = pending[taken, 1]
-                a[ACT_SATURATED] = 1.0 if abs(ref) > peak else 0.0
-                a[ACT_REFERENCE] = max(-peak, min(peak, ref))
-                taken += 1
-            if lag <= 0.0:
-                a[ACT_TORQUE] = a[ACT_REFERENCE]
-            else:
-                a[ACT_TORQUE] = a[ACT_REFERENCE] + (a[ACT_TORQUE] - a[ACT_REFERENCE]) * decay
-            tm = a[ACT_TORQUE]
-        n_contacts = plant_step(x, p, steps, sines, h, tm, brake_on, contacts, n_contacts)
+        if not enabled:
+            n_contacts = plant_step(x, p, steps, sines, h, 0.0, brake_on, contacts, n_contacts)
+            continue
+        t_end = (first_step + i + 1) * h
+        t_now = t_end - h
+        while True:
+            due = taken < n_pending and pending[taken, 0] <= t_end + 1e-12
+            # the part of the step the present reference still acts on: up to the next one's time
+            until = min(pending[taken, 0], t_end) if due else t_end
+            part = until - t_now
+            if part > 1e-12 * h:  # (a reference due at or before t_now acts at once)
+                if lag <= 0.0:
+                    a[ACT_TORQUE] = a[ACT_REFERENCE]
+                else:
+                    a[ACT_TORQUE] = a[ACT_REFERENCE] + (a[ACT_TORQUE] - a[ACT_REFERENCE]) * _lag_factor(lag, part, h, decay)
+                n_contacts = plant_step(x, p, steps, sines, part, a[ACT_TORQUE], brake_on, contacts, n_contacts)
+                t_now = until
+            if not due:
+                break
+            ref = pending[taken, 1]
+            a[ACT_SATURATED] = 1.0 if abs(ref) > peak else 0.0
+            a[ACT_REFERENCE] = max(-peak, min(peak, ref))
+            taken += 1
     return taken, n_contacts

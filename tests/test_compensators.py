@@ -190,7 +190,7 @@ def test_factory_builds_every_type_in_the_presets():
             assert math.isfinite(u)
 
 
-@pytest.mark.parametrize("load, applied, offset", [(600.0, False, 0.0), (-800.0, False, -200.0),
+@pytest.mark.parametrize("load, applied, offset", [(800.0, False, 200.0), (-800.0, False, -200.0),
                                                    (200.0, True, 200.0), (-100.0, True, -400.0)])
 def test_soft_switching_with_one_shared_integral_settles_where_separate_integrals_limit_cycle(load, applied, offset):
     """The TU/e rig at 10 rad/s, the tuned blend (100/300 N·m), a load step and a controller started

@@ -260,3 +260,43 @@ def test_the_step_bound_the_config_enforces_is_where_the_physics_stays_faithful(
             p.step(h, 0.0)
     back = math.isfinite(p.omega_l) and p.omega_l == pytest.approx(-1.0, rel=0.02)
     assert back == faithful and (rate_step <= MAX_RATE_STEP) == faithful
+
+
+def _free_motor_speed_after(references, delay, h=1e-4, steps=10):
+    """The motor alone in a wide gap, no friction: the speed after `steps` sub-steps of h, driven
+    by an actuator without lag that got these (arrival time, torque) references."""
+    from emulator import physics as ph
+
+    act = TorqueActuator(delay=delay, lag=0.0, peak_torque=1000.0)
+    for t, torque in references:
+        act.command(t, torque)
+    p = plant("dead_zone", play=10.0)
+    taken, _ = ph.advance(p.x, p.p, p.steps, p.sines, act.x, act.p, act.queue, act.waiting, True, False, 0, steps, h,
+                          act.decay(h), np.zeros((4, 2)))
+    assert taken == len(references) and p.t == pytest.approx(steps * h)
+    return p.omega_m
+
+
+def test_a_torque_reference_acts_from_its_exact_time_even_within_a_step():
+    """Effect times off the grid (2.5 and 2.7 sub-steps): each torque acts from its own time, so
+    the speed is the closed form ∫T/Jm dt, not the one of a reference moved to a step's start."""
+    jm, end = 0.4, 10 * 1e-4
+    assert _free_motor_speed_after([(0.0, 100.0)], delay=2.5e-4) == pytest.approx(100.0 / jm * (end - 2.5e-4),
+                                                                                  rel=1e-9)
+    both = _free_motor_speed_after([(0.0, 100.0), (0.2e-4, -100.0)], delay=2.5e-4)  # two in one step
+    assert both == pytest.approx((100.0 * 0.2e-4 - 100.0 * (end - 2.7e-4)) / jm, rel=1e-9)
+
+
+def test_the_encoders_read_the_angles_at_the_frame_s_time_between_grid_points(default_cfg):
+    from emulator.drive import DriveModel
+
+    d = DriveModel("front", default_cfg.axes["front"])
+    h = 1e-4
+    d.advance(0, 1, h)
+    p = d.plant
+    p.theta_m, p.theta_l, p.omega_m, p.omega_l = 0.0, 0.0, 2.0, 2.0
+    motor, load = d.feedback(p.t + 0.6 * h)
+    assert motor.position == pytest.approx(2.0 * 0.6 * h, abs=2 * d.motor_encoder.q)
+    assert load.position == pytest.approx(2.0 * 0.6 * h, abs=2 * d.load_encoder.q)
+    motor, _ = d.feedback(p.t + 5 * h)  # never carried further than one step
+    assert motor.position == pytest.approx(2.0 * h, abs=2 * d.motor_encoder.q)
