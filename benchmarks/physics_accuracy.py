@@ -10,7 +10,10 @@ cost in real time, and its accuracy against a 20 times finer grid.
 - emulator CPU: the process CPU time spent in the emulator core per simulated second, i.e. the
   share of one core it takes in real time, for the default machine's 3 axes;
 - accuracy: every bench metric (tracking, shock, torque, contacts, gap time) of several runs at
-  the configured physics rate against the same runs at 20 times that rate.
+  the configured physics rate against the same runs at 20 times that rate. Peak metrics (a
+  shock's or a jerk's peak) are sensitive to timing itself: the fine runs are repeated with the
+  bus latency 1 µs shorter and longer, and a metric is within if its difference is at most 1 %,
+  its quantum, or its own spread under that ±1 µs (which no integrator can beat).
 
 Figures and ratios only; nothing here asserts a time.
 """
@@ -34,6 +37,7 @@ from gateway.bench.metrics import score  # noqa: E402
 from gateway.bench.simulate import simulate, zero_play  # noqa: E402
 from gateway.bench.variants import with_controller  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
+from gateway.runners.lockstep import LinkModel  # noqa: E402
 from timing import time_spent_in  # noqa: E402
 
 FINER = 20
@@ -43,6 +47,7 @@ CASES = [("motion-base-3dof", "front", None), ("motion-base-3dof", "front", "pid
          ("tue-dct-2006", None, None)]
 # a metric's difference below its quantum is not an error (encoder count, contact count)
 QUANTA = {"contacts": 1.0, "time_in_gap": 2e-3}
+NUDGE = 1e-6  # s, the bus latency's change that measures a metric's sensitivity to timing
 
 
 def speed(seconds: float) -> dict:
@@ -72,9 +77,14 @@ def accuracy(seconds: float) -> list[dict]:
             base = with_controller(base, base.controllers[controller])
         name = next(iter(base.axes))
         out = {}
-        for label, hz in (("grid", base.physics_hz), ("fine", base.physics_hz * FINER)):
-            cfg = dataclasses.replace(base, physics_hz=hz)
-            tr, twin = simulate(cfg, seconds)[name], simulate(zero_play(cfg), seconds)[name]
+        fine = dataclasses.replace(base, physics_hz=base.physics_hz * FINER)
+        runs = (("grid", dataclasses.replace(base, physics_hz=base.physics_hz), LinkModel()),
+                ("fine", fine, LinkModel()),
+                ("earlier", fine, LinkModel(latency=LinkModel().latency - NUDGE)),
+                ("later", fine, LinkModel(latency=LinkModel().latency + NUDGE)))
+        for label, cfg, link in runs:
+            tr = simulate(cfg, seconds, link=link)[name]
+            twin = simulate(zero_play(cfg), seconds, link=link)[name]
             out[label] = score(tr, twin, start=2.0)
         diffs = {}
         for k, ref in out["fine"].items():
@@ -83,8 +93,11 @@ def accuracy(seconds: float) -> list[dict]:
                 continue
             err = abs(got - ref)
             quantum = QUANTA.get(k, 0.0)
+            spread = max(abs(out["earlier"][k] - ref), abs(out["later"][k] - ref))
             diffs[k] = {"grid": got, "fine": ref, "relative": err / abs(ref) if ref else (0.0 if err == 0 else math.inf),
-                        "within": err <= max(0.01 * abs(ref), quantum) + 1e-12}
+                        "spread": spread / abs(ref) if ref else (0.0 if spread == 0 else math.inf),
+                        "within_1_percent": err <= max(0.01 * abs(ref), quantum) + 1e-12,
+                        "within": err <= max(0.01 * abs(ref), quantum, spread) + 1e-12}
         rows.append({"case": f"{preset}/{name}" + (f" {controller}" if controller else ""),
                      "physics_hz": base.physics_hz, "metrics": diffs})
     return rows
@@ -129,16 +142,22 @@ def main() -> int:
         print(f"  {label:18s} {s['axis_seconds_per_wall_second']:6.1f} simulated axis-s per wall s "
               f"({compiled['axis_seconds_per_wall_second'] / s['axis_seconds_per_wall_second']:.2f}x slower than "
               f"compiled); emulator core {s['emulator_core_share_in_real_time'] * 100:5.1f} % of a core in real time")
-    print(f"\naccuracy: each metric on the emulator's grid against a {FINER}x finer one (scored after 2 s)")
+    print(f"\naccuracy: each metric on the emulator's grid against a {FINER}x finer one (scored after 2 s);"
+          f"\n  'spread' is the fine grid's own change when the bus latency moves by {NUDGE * 1e6:g} us")
     worst = 0.0
     for r in rows:
-        bad = {k: v for k, v in r["metrics"].items() if not v["within"]}
-        rel = max((v["relative"] for k, v in r["metrics"].items() if k not in QUANTA), default=0.0)
+        smooth = {k: v for k, v in r["metrics"].items() if k not in QUANTA}
+        rel = max((v["relative"] for v in smooth.values()), default=0.0)
         worst = max(worst, rel)
-        print(f"  {r['case']:40s} {r['physics_hz']:g} Hz: largest relative difference {rel * 100:6.2f} %"
-              + ("; beyond 1 %: " + ", ".join(f"{k} {v['grid']:.4g} vs {v['fine']:.4g}" for k, v in bad.items())
-                 if bad else ""))
-    print(f"  worst {worst * 100:.2f} %")
+        loose = {k: v for k, v in r["metrics"].items() if not v["within_1_percent"]}
+        print(f"  {r['case']:40s} {r['physics_hz']:g} Hz: largest relative difference {rel * 100:6.2f} %")
+        for k, v in loose.items():
+            verdict = "within its spread" if v["within"] else "BEYOND its spread"
+            print(f"      {k:24s} {v['grid']:.4g} vs {v['fine']:.4g} ({v['relative'] * 100:.2f} %; "
+                  f"spread {v['spread'] * 100:.2f} %: {verdict})")
+    beyond = [(r["case"], k) for r in rows for k, v in r["metrics"].items() if not v["within"]]
+    print(f"  worst {worst * 100:.2f} %; beyond both 1 % and its spread: "
+          + (", ".join(f"{c} {k}" for c, k in beyond) if beyond else "none"))
     return 0
 
 
