@@ -11,9 +11,10 @@ cost in real time, and its accuracy against a 20 times finer grid.
   share of one core it takes in real time, for the default machine's 3 axes;
 - accuracy: every bench metric (tracking, shock, torque, contacts, gap time) of several runs at
   the configured physics rate against the same runs at 20 times that rate. Peak metrics (a
-  shock's or a jerk's peak) are sensitive to timing itself: the fine runs are repeated with the
-  bus latency 1 µs shorter and longer, and a metric is within if its difference is at most 1 %,
-  its quantum, or its own spread under that ±1 µs (which no integrator can beat).
+  shock's or a jerk's peak, a count of contacts) are sensitive to timing itself: the fine runs
+  are repeated with the bus latency 1 µs shorter and longer and on a grid twice finer still, and
+  a metric is within if its difference is at most 1 %, its quantum, or the reference's own
+  spread over those three (which no integrator on the coarser grid can be asked to beat).
 
 Figures and ratios only; nothing here asserts a time.
 """
@@ -81,7 +82,8 @@ def accuracy(seconds: float) -> list[dict]:
         runs = (("grid", dataclasses.replace(base, physics_hz=base.physics_hz), LinkModel()),
                 ("fine", fine, LinkModel()),
                 ("earlier", fine, LinkModel(latency=LinkModel().latency - NUDGE)),
-                ("later", fine, LinkModel(latency=LinkModel().latency + NUDGE)))
+                ("later", fine, LinkModel(latency=LinkModel().latency + NUDGE)),
+                ("finer", dataclasses.replace(base, physics_hz=base.physics_hz * FINER * 2), LinkModel()))
         for label, cfg, link in runs:
             tr = simulate(cfg, seconds, link=link)[name]
             twin = simulate(zero_play(cfg), seconds, link=link)[name]
@@ -93,7 +95,7 @@ def accuracy(seconds: float) -> list[dict]:
                 continue
             err = abs(got - ref)
             quantum = QUANTA.get(k, 0.0)
-            spread = max(abs(out["earlier"][k] - ref), abs(out["later"][k] - ref))
+            spread = max(abs(out[other][k] - ref) for other in ("earlier", "later", "finer"))
             diffs[k] = {"grid": got, "fine": ref, "relative": err / abs(ref) if ref else (0.0 if err == 0 else math.inf),
                         "spread": spread / abs(ref) if ref else (0.0 if spread == 0 else math.inf),
                         "within_1_percent": err <= max(0.01 * abs(ref), quantum) + 1e-12,
@@ -143,7 +145,8 @@ def main() -> int:
               f"({compiled['axis_seconds_per_wall_second'] / s['axis_seconds_per_wall_second']:.2f}x slower than "
               f"compiled); emulator core {s['emulator_core_share_in_real_time'] * 100:5.1f} % of a core in real time")
     print(f"\naccuracy: each metric on the emulator's grid against a {FINER}x finer one (scored after 2 s);"
-          f"\n  'spread' is the fine grid's own change when the bus latency moves by {NUDGE * 1e6:g} us")
+          f"\n  'spread' is the reference's own change when the bus latency moves by {NUDGE * 1e6:g} us"
+          f" and on a grid {2 * FINER}x finer")
     worst = 0.0
     for r in rows:
         smooth = {k: v for k, v in r["metrics"].items() if k not in QUANTA}
