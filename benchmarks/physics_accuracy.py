@@ -79,11 +79,11 @@ def accuracy(seconds: float) -> list[dict]:
         name = next(iter(base.axes))
         out = {}
         fine = dataclasses.replace(base, physics_hz=base.physics_hz * FINER)
-        runs = (("grid", dataclasses.replace(base, physics_hz=base.physics_hz), LinkModel()),
-                ("fine", fine, LinkModel()),
-                ("earlier", fine, LinkModel(latency=LinkModel().latency - NUDGE)),
-                ("later", fine, LinkModel(latency=LinkModel().latency + NUDGE)),
-                ("finer", dataclasses.replace(base, physics_hz=base.physics_hz * FINER * 2), LinkModel()))
+        nominal = LinkModel()
+        runs = (("grid", base, nominal), ("fine", fine, nominal),
+                ("earlier", fine, dataclasses.replace(nominal, latency=nominal.latency - NUDGE)),
+                ("later", fine, dataclasses.replace(nominal, latency=nominal.latency + NUDGE)),
+                ("finer", dataclasses.replace(base, physics_hz=base.physics_hz * FINER * 2), nominal))
         for label, cfg, link in runs:
             tr = simulate(cfg, seconds, link=link)[name]
             twin = simulate(zero_play(cfg), seconds, link=link)[name]
@@ -149,8 +149,7 @@ def main() -> int:
           f" and on a grid {2 * FINER}x finer")
     worst = 0.0
     for r in rows:
-        smooth = {k: v for k, v in r["metrics"].items() if k not in QUANTA}
-        rel = max((v["relative"] for v in smooth.values()), default=0.0)
+        rel = max((v["relative"] for k, v in r["metrics"].items() if k not in QUANTA), default=0.0)
         worst = max(worst, rel)
         loose = {k: v for k, v in r["metrics"].items() if not v["within_1_percent"]}
         print(f"  {r['case']:40s} {r['physics_hz']:g} Hz: largest relative difference {rel * 100:6.2f} %")
