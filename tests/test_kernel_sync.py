@@ -100,6 +100,7 @@ class _Broadcaster(threading.Thread):
         self.frames, self.period = frames, period
         self.bus = can.Bus(interface="virtual", channel="kernel-sync-test")
         self.halt = threading.Event()
+        self.paused_until = 0.0  # monotonic time before which the timer does not fire (a stalled guest)
 
     def run(self) -> None:
         t0, k, n, last = time.monotonic(), 0, 0, -1.0
@@ -113,6 +114,9 @@ class _Broadcaster(threading.Thread):
                 k = int((time.monotonic() - t0) / self.period)  # missed expiries are skipped
             if self.halt.is_set():
                 break
+            if time.monotonic() < self.paused_until:  # held up with the guest: it fires when that ends
+                time.sleep(max(0.0, self.paused_until - time.monotonic()))
+                t0, k = time.monotonic(), 0  # the expiries missed meanwhile are gone
             if time.monotonic() - last < 0.75 * self.period:  # fired late, the next expiry came early
                 continue
             self.bus.send(self.frames[n % len(self.frames)])
@@ -125,11 +129,13 @@ class _Broadcaster(threading.Thread):
         self.bus.shutdown()
 
 
-def _kernel_session(bus, stall: float, silence_after: float | None = None):
+def _kernel_session(bus, stall: float, silence_after: float | None = None, kernel_wakes_after: float | None = None):
     """The gateway ticked by SYNCs a broadcaster puts on the bus every PERIOD (loss_timeout 0.4 s:
     the broadcaster is a thread of this process, and a busy host can hold it up too).
     The job's work holds the loop up for `stall` s once, at 0.1 s; the broadcaster stops at
-    `silence_after` s (None: never). Returns (stats, the exception that ended the run or None)."""
+    `silence_after` s (None: never); with `kernel_wakes_after` it is held up with the loop and
+    fires again that long after the loop woke. Returns (stats, the exception that ended the run
+    or None)."""
     cfg = load_preset("motion-base-3dof")
     gw = GatewayCore(cfg, MotionCue(cfg))
     frames = gw.sync_sequence()
@@ -141,6 +147,8 @@ def _kernel_session(bus, stall: float, silence_after: float | None = None):
     def job(now):
         if now > 0.1 and not held:
             held.append(now)
+            if kernel_wakes_after is not None:
+                kernel.paused_until = time.monotonic() + stall + kernel_wakes_after
             time.sleep(stall)
         if silence_after is not None and now > silence_after:
             kernel.halt.set()
@@ -161,6 +169,15 @@ def test_a_loop_held_up_longer_than_the_loss_timeout_takes_the_syncs_that_came_m
     stats, failure = _kernel_session(bus, stall=2 * LOSS)
     assert failure is None, failure
     assert stats.ticks > 100  # the cycles before, the piled-up ones and those after
+
+
+def test_a_kernel_timer_held_up_with_the_loop_is_not_judged_silent_for_the_loop_s_own_stall(bus):
+    """A virtual machine's host stalls the guest whole for twice the loss timeout: the kernel's
+    timer fires again 0.1 s after the loop woke (a quarter of the loss timeout). Only the time the
+    loop was listening counts as the kernel's silence, so the run goes on."""
+    stats, failure = _kernel_session(bus, stall=2 * LOSS, kernel_wakes_after=LOSS / 4)
+    assert failure is None, failure
+    assert stats.ticks > 100
 
 
 def test_a_kernel_that_stops_sending_still_stops_the_runner_at_zero_torque(bus):

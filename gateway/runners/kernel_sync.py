@@ -13,7 +13,9 @@ cycle (commands, watchdogs) is unchanged.
 - No SYNC for `loss_timeout` (the machine's shortest feedback timeout, at least LOSS_PERIODS
   periods) stops the runner with the failsafe (zero torque, Enable=0): without SYNC no drive
   samples, and no cycle runs. Before it judges so, the runner takes what waits in its socket: a
-  loop its host held up finds the kernel's SYNCs of meanwhile there, and that is not a silence.
+  loop its host held up finds the kernel's SYNCs of meanwhile there, and that is not a silence;
+  and the time it was held up does not count (a host that stalls a virtual machine stalls the
+  guest kernel's timer too, which then fires after the loop woke).
   But the drives sampled at those SYNCs: a cycle ticked more than an axis' feedback timeout
   after its SYNC faults that axis (zero torque), as a late feedback would.
 - The task ends with the bus (python-can stops it at shutdown) or with the process (the kernel
@@ -41,7 +43,7 @@ class KernelSync:
         self.id = sequence[0].arbitration_id
         self._payloads = [bytes(f.data) for f in sequence]
         self._next = 0
-        self._last_t: float | None = None  # core time the last kernel SYNC was taken
+        self._last_t: float | None = None  # core time the last kernel SYNC was taken (+ the loop's excused stalls)
         self._last_stamp: float | None = None  # its receive timestamp
         self.task = None
         self.seen = 0  # kernel SYNCs taken
@@ -81,6 +83,12 @@ class KernelSync:
                 self.seen += 1
                 return True
         return False
+
+    def excuse(self, held: float) -> None:
+        """The runner's loop was held up for `held` s: that time does not count as the kernel's
+        silence (its SYNCs of meanwhile wait in the socket; a timer held up with the loop comes late)."""
+        if self._last_t is not None:
+            self._last_t += held
 
     def lost(self, now: float, since: float) -> str | None:
         """Why the kernel's SYNC counts as stopped at `now`, or None (`since`: when waiting began)."""

@@ -271,13 +271,20 @@ class RealTimeRunner:
 
     def _loop_on_kernel_sync(self, until: float | None, stop: threading.Event | None,
                              on_tick: Callable[[float], None] | None) -> None:
-        """The kernel sends SYNC: wait for frames; each kernel SYNC ticks the core (_tick_on)."""
+        """The kernel sends SYNC: wait for frames; each kernel SYNC ticks the core (_tick_on). The
+        kernel's silence is judged on the time the loop was listening: a loop held up beyond the
+        wait it asked for (its host, a slow tick) excuses that time (KernelSync.excuse), since a
+        host that holds up this process may hold up the kernel's timer with it (a virtual machine)."""
         self._on_tick = on_tick
-        waiting_since = self.now()
+        waiting_since = listen_until = self.now()
         while True:
             now = self.now()
             if self._done(now, until, stop):
                 break
+            held = now - listen_until
+            if held > self.late_threshold:
+                self.kernel_sync.excuse(held)
+                waiting_since += held
             if self.kernel_sync.lost(now, waiting_since) is not None:
                 # the loop itself may have been held up (the host): the SYNCs that came meanwhile
                 # wait in the socket and are taken first, so our own delay is not the kernel's silence
@@ -285,7 +292,9 @@ class RealTimeRunner:
                 lost = self.kernel_sync.lost(self.now(), waiting_since)
                 if lost is not None:
                     raise KernelSyncLost(lost)
-            self._receive(self.period if until is None else max(0.0, min(self.period, until - now)))
+            wait = self.period if until is None else max(0.0, min(self.period, until - now))
+            listen_until = self.now() + wait
+            self._receive(wait)
 
     def _tick_on(self, now: float, stamp: float) -> None:
         """A kernel SYNC came: tick the core now, without its own SYNC (the kernel sent it). Its
