@@ -57,7 +57,7 @@ class DriveModel:
         self.alive_frozen = False  # a fault injection: the counter stops advancing (a hung firmware task)
         self.commands_ignored = False  # a fault injection: frames still arrive (and feed the watchdog), the
         # torque setpoint no longer changes (a mode changed behind the gateway's back)
-        self.motor_torque = 0.0  # Tm applied in the last physics step
+        self.motor_torque = 0.0  # Tm at the plant's time (the lag's value at the end of the last step)
         self.counters = DriveCounters()
         self.brake_on = False  # the holding brake is applied
         self.brake_engages_at: float | None = 0.0  # when it will hold (None: released); at rest from the start

@@ -256,8 +256,9 @@ def advance(x, p, steps, sines, a, ap, pending, n_pending, enabled, brake_on, fi
     """The drive over `n_steps` sub-steps of h on the core's grid (the first ends at
     (first_step + 1)·h): its torque loop takes each pending (time, reference) at its time (pending
     is sorted): a reference whose time falls inside a step splits the step there, the old reference
-    acting before it and the new one after; then the plant steps (braked if brake_on). Returns
-    (references taken, contacts written)."""
+    acting before it and the new one after; the plant steps (braked if brake_on) with the lag's
+    exact mean torque over each part, so the torque's impulse is exact. Returns (references
+    taken, contacts written)."""
     taken = 0
     n_contacts = 0
     lag, peak = ap[ACT_LAG], ap[ACT_PEAK]
@@ -274,10 +275,13 @@ def advance(x, p, steps, sines, a, ap, pending, n_pending, enabled, brake_on, fi
             part = until - t_now
             if part > 1e-12 * h:  # (a reference due at or before t_now acts at once)
                 if lag <= 0.0:
-                    a[ACT_TORQUE] = a[ACT_REFERENCE]
-                else:
-                    a[ACT_TORQUE] = a[ACT_REFERENCE] + (a[ACT_TORQUE] - a[ACT_REFERENCE]) * _lag_factor(lag, part, h, decay)
-                n_contacts = plant_step(x, p, steps, sines, part, a[ACT_TORQUE], brake_on, contacts, n_contacts)
+                    a[ACT_TORQUE] = tm = a[ACT_REFERENCE]
+                else:  # the lag's exact course over the part: its end value, and its mean for the plant
+                    f = _lag_factor(lag, part, h, decay)
+                    gap = a[ACT_TORQUE] - a[ACT_REFERENCE]
+                    a[ACT_TORQUE] = a[ACT_REFERENCE] + gap * f
+                    tm = a[ACT_REFERENCE] + gap * (1.0 - f) * lag / part
+                n_contacts = plant_step(x, p, steps, sines, part, tm, brake_on, contacts, n_contacts)
                 t_now = until
             if not due:
                 break

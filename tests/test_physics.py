@@ -262,12 +262,12 @@ def test_the_step_bound_the_config_enforces_is_where_the_physics_stays_faithful(
     assert back == faithful and (rate_step <= MAX_RATE_STEP) == faithful
 
 
-def _free_motor_speed_after(references, delay, h=1e-4, steps=10):
+def _free_motor_speed_after(references, delay, h=1e-4, steps=10, lag=0.0):
     """The motor alone in a wide gap, no friction: the speed after `steps` sub-steps of h, driven
-    by an actuator without lag that got these (arrival time, torque) references."""
+    by an actuator (lag te) that got these (arrival time, torque) references."""
     from emulator import physics as ph
 
-    act = TorqueActuator(delay=delay, lag=0.0, peak_torque=1000.0)
+    act = TorqueActuator(delay=delay, lag=lag, peak_torque=1000.0)
     for t, torque in references:
         act.command(t, torque)
     p = plant("dead_zone", play=10.0)
@@ -285,6 +285,17 @@ def test_a_torque_reference_acts_from_its_exact_time_even_within_a_step():
                                                                                   rel=1e-9)
     both = _free_motor_speed_after([(0.0, 100.0), (0.2e-4, -100.0)], delay=2.5e-4)  # two in one step
     assert both == pytest.approx((100.0 * 0.2e-4 - 100.0 * (end - 2.7e-4)) / jm, rel=1e-9)
+
+
+def test_the_lag_s_torque_impulse_is_exact_on_a_coarse_grid():
+    """Through the first-order lag the motor's speed is the closed form
+    T/Jm·(t − t0 − te·(1 − e^(−(t − t0)/te))) at every step, however coarse the grid (0.4 te)."""
+    jm, te, t0 = 0.4, 1e-3, 2.5e-4
+    for steps in (3, 5, 10, 30):
+        t = steps * 4e-4
+        want = 100.0 / jm * (t - t0 - te * (1 - math.exp(-(t - t0) / te)))
+        assert _free_motor_speed_after([(0.0, 100.0)], delay=t0, h=4e-4, steps=steps, lag=te) == pytest.approx(
+            want, rel=1e-9)
 
 
 def test_the_encoders_read_the_angles_at_the_frame_s_time_between_grid_points(default_cfg):
