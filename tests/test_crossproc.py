@@ -97,11 +97,13 @@ def _cycles_behind(doc) -> int:
     doc: the most cycles a feedback came behind its SYNC, its cycles' lateness at p99 (with the
     kernel sending SYNC, from the SYNC to the cycle run: answers processed in order look on time
     to the first count, however late the whole queue is), and the most its cycles ran late in
-    the second before a fault (a stall too short to move the p99 of a whole session)."""
+    the second before a fault (a stall too short to move the p99 of a whole session), and the
+    silence it stopped on when the kernel's SYNC, flowing before, came too late (kernel_sync)."""
     if isinstance(doc, dict):
         own = [v for k, v in doc.items() if k in ("feedback_lag_max", "feedback_lag_max_cycles") and isinstance(v, int)]
         own += [int(v / LANE_PERIOD) for k, v in doc.items()
-                if k in ("lateness_p99_s", "lateness_before_fault_s") and isinstance(v, float)]
+                if k in ("lateness_p99_s", "lateness_before_fault_s", "kernel_sync_silence_s")
+                and isinstance(v, float)]
         return max(own + [_cycles_behind(v) for v in doc.values()] + [0])
     if isinstance(doc, list):
         return max([_cycles_behind(v) for v in doc] + [0])
@@ -241,6 +243,7 @@ def test_with_kernel_sync_the_broadcast_manager_paces_the_machine_and_dies_with_
     its counter in order (native 0..255, CANopen 1..240); the gateway follows it (parks, runs the
     motion, no fault); killed -9, the kernel's SYNC stops with its socket."""
     d = drive("kernel_sync", tmp_path, "socketcan", "--profile", profile)
+    assert "gateway_failed" not in d, d.get("gateway_failed")
     # first what the kernel does, whatever the guest's load: SYNC at the period, in order, ended by the kill
     syncs = [(t, c) for t, c in d["syncs"] if t < d["killed_at"]]
     assert len(syncs) > 200

@@ -220,7 +220,8 @@ def _held_up_with_drives(bus, tmp_path, stall: float) -> dict:
     """The service's core and the built-in emulator in real time at 200 Hz, SYNC from a broadcaster;
     the axes enable and park; the job then holds the loop up for `stall` s once. Feedback timeout
     0.25 s (margins for a busy host), the drives' command timeout 2 s (they keep answering through
-    the stall). Returns each axis' (state, fault reason) at 1.6 s."""
+    the stall). Returns each axis' (state, fault reason) at 1.6 s; skips, with the reason, where the
+    host itself held the loop up beyond the feedback timeout before that stall."""
     from gateway.config import load_config
     from gateway.machine import SupervisedGateway
     from gateway.runners.session import emulated
@@ -243,14 +244,18 @@ def _held_up_with_drives(bus, tmp_path, stall: float) -> dict:
 
         def job(now):
             if now > 0.6 and not held:
-                held.append(now)
-                assert all(a.state.name == "ENABLED" for a in gw.axes.values()), {n: (a.state, a.fault_reason) for n, a in gw.axes.items()}
+                held.append({n: (a.state.name, a.fault_reason) for n, a in gw.axes.items()})
                 time.sleep(stall)
 
         try:
             runner.run(1.6, on_tick=job)
         finally:
             kernel.stop()
+    before = held[0] if held else {}
+    late = [reason for state, reason in before.values() if state != "ENABLED"]
+    if late and all("the host did not keep the cycle" in r for r in late):
+        pytest.skip(f"the host held this process up before the test's own stall: {late[0]}")
+    assert before and all(state == "ENABLED" for state, _ in before.values()), before
     return {n: (a.state.name, a.fault_reason) for n, a in gw.axes.items()}
 
 

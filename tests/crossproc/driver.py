@@ -15,6 +15,7 @@ import argparse
 import json
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -340,15 +341,33 @@ class SyncListener(threading.Thread):
         return self.syncs
 
 
+KERNEL_SYNC_LOST = re.compile(r"no SYNC from the kernel's broadcast manager for ([0-9.]+) s")
+
+
 def kernel_sync(s: Session, args) -> dict:
     """SocketCAN only, [bus] sync = "kernel": the broadcast manager sends SYNC; park, follow UDP
-    motion, then kill -9 the gateway: the kernel's SYNC ends with its socket."""
+    motion, then kill -9 the gateway: the kernel's SYNC ends with its socket. A gateway that
+    stopped by itself is reported (gateway_failed), with the silence it judged the kernel by
+    (kernel_sync_silence_s) where the kernel had been sending for a second (200 SYNCs) before."""
     listener = SyncListener()
     listener.start()
-    doc, sender = armed(s, args)
-    time.sleep(2.0)
-    doc["running"] = s.status()
-    sender.stop()
+    try:
+        doc, sender = armed(s, args)
+        time.sleep(2.0)
+        doc["running"] = s.status()
+        sender.stop()
+        if s.gateway.poll() is not None:
+            raise RuntimeError(f"the gateway exited {s.gateway.returncode}: {s.gateway.communicate()[1][-3000:]}")
+    except RuntimeError as exc:
+        failed_at = time.time()
+        time.sleep(1.0)
+        syncs = listener.stop()
+        out = {"killed_at": failed_at, "syncs": syncs, "gateway_failed": str(exc)[-1500:]}
+        silence = KERNEL_SYNC_LOST.search(str(exc))
+        if silence and len(syncs) >= 200:
+            out["kernel_sync_silence_s"] = float(silence.group(1))
+        out["emulator"] = s.stop_emulator()
+        return out
     killed = time.time()
     s.gateway.kill()
     s.gateway.wait()
