@@ -94,6 +94,6 @@ class KernelSync:
         """Why the kernel's SYNC counts as stopped at `now`, or None (`since`: when waiting began)."""
         last = self._last_t if self._last_t is not None else since
         if now - last > self.loss_timeout:
-            return (f"no SYNC from the kernel's broadcast manager for {now - last:.3f} s "
+            return (f"no SYNC from the kernel's broadcast manager for {now - last:.3f} s of listening "
                     f"(limit {self.loss_timeout:g} s): no drive samples without it")
         return None
