@@ -28,6 +28,7 @@ import can
 
 LOSS_PERIODS = 3  # at least this many periods without a kernel SYNC before the runner stops
 RESYNC_WINDOW = 4  # a SYNC this many places ahead in the sequence is still the kernel's (missed ones)
+LOST = "no SYNC from the kernel's broadcast manager for "  # the loss message's start, then its silence in s
 
 
 class KernelSyncLost(RuntimeError):
@@ -94,6 +95,6 @@ class KernelSync:
         """Why the kernel's SYNC counts as stopped at `now`, or None (`since`: when waiting began)."""
         last = self._last_t if self._last_t is not None else since
         if now - last > self.loss_timeout:
-            return (f"no SYNC from the kernel's broadcast manager for {now - last:.3f} s of listening "
+            return (f"{LOST}{now - last:.3f} s of listening "
                     f"(limit {self.loss_timeout:g} s): no drive samples without it")
         return None

@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 from gateway.motion.setpoints import encode_native  # noqa: E402
 from gateway.runners.control_socket import ControlSocketError, request  # noqa: E402
 from gateway.runners.netns import prepare_loopback  # noqa: E402
+from gateway.runners import kernel_sync as kernel_sync_runner  # noqa: E402
 
 CHANNELS = {"udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
 UDP_PORT = 47310
@@ -341,7 +342,7 @@ class SyncListener(threading.Thread):
         return self.syncs
 
 
-KERNEL_SYNC_LOST = re.compile(r"no SYNC from the kernel's broadcast manager for ([0-9.]+) s")
+KERNEL_SYNC_LOST = re.compile(re.escape(kernel_sync_runner.LOST) + r"([0-9.]+) s")
 
 
 def kernel_sync(s: Session, args) -> dict:
