@@ -1,15 +1,19 @@
-"""Cycle lateness and frame-in to frame-out latency of the service across processes, beside a bare
-python-can echo on the same transport in the same run.
+"""Cycle lateness, frame-in to frame-out latency and CPU of the service across processes, beside a
+bare python-can twin of its loop on the same transport and frames in the same run.
 
     unshare --net python benchmarks/cycle_latency.py --interface udp_multicast --netns
     tests/crossproc/uml-lane python benchmarks/cycle_latency.py --interface socketcan --slow
 
-Bare: a "pinger" process keeps a deadline loop at the cycle rate and sends 3 frames a cycle;
-an "echo" process answers each frame at once. The echo's in-to-out latency (its send time minus
-the received frame's timestamp) and the pinger's lateness are measured exactly as the gateway
-measures its own. Then `lashgate emulate` and the service (3 axes, motion over UDP, armed) run
-for the same time; their figures come from the service's own summary. Prints p50/p99/max and
-the gateway-minus-echo difference. Figures only: nothing here asserts a time.
+Bare: a twin of the gateway's loop with nothing of the gateway in it. A "drives" process
+answers each SYNC with the frames the machine's drives send (FEEDBACK, and LOAD_FEEDBACK where
+the configuration has load encoders); a "loop" process keeps a deadline loop at the cycle rate,
+sends the SYNC at each deadline and answers each axis's frames with a COMMAND at once. Its
+in-to-out latency (the send time minus the timestamp of the frame that completed the axis), its
+lateness and its CPU time are measured exactly as the gateway measures its own, on the same frames
+per cycle. Then `lashgate emulate` and the service (motion over UDP, armed) run for the same time;
+their figures come from the service's own summary. Prints p50/p99/max, the gateway-minus-twin
+difference, and the CPU the gateway spends beyond the twin per axis-cycle (its own work: the
+transport's cost is in both). Figures only: nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -29,55 +33,90 @@ import can  # noqa: E402
 
 from gateway.runners.realtime import percentiles  # noqa: E402
 
-PING_ID, ECHO_ID = 0x181, 0x201
+SYNC_ID, FEEDBACK_ID, LOAD_FEEDBACK_ID, COMMAND_ID = 0x080, 0x180, 0x280, 0x200  # the native protocol's
 
 
-def role_echo(args) -> dict:
+def role_drives(args) -> dict:
+    """The drives' side: each SYNC answered at once with every axis's frames."""
     bus = can.Bus(interface=args.interface, channel=args.channel)
-    latency, end = [], time.monotonic() + args.seconds + 2.0
+    replies = []
+    for node in range(1, args.axes + 1):
+        replies.append(can.Message(arbitration_id=FEEDBACK_ID + node, data=bytes([node]) * 8, is_extended_id=False))
+        if args.frames_per_axis > 1:
+            replies.append(can.Message(arbitration_id=LOAD_FEEDBACK_ID + node, data=bytes([node]) * 5,
+                                       is_extended_id=False))
+    end = time.monotonic() + args.seconds + 2.0
     try:
         while time.monotonic() < end:
             msg = bus.recv(timeout=0.1)
-            if msg is None or msg.arbitration_id != PING_ID:
-                continue
-            bus.send(can.Message(arbitration_id=ECHO_ID, data=msg.data, is_extended_id=False))
-            if msg.timestamp:
-                latency.append(time.time() - msg.timestamp)
+            if msg is not None and msg.arbitration_id == SYNC_ID:
+                for reply in replies:
+                    bus.send(reply)
     finally:
         bus.shutdown()
-    return {"latency": latency}
+    return {}
 
 
-def role_pinger(args) -> dict:
+def role_loop(args) -> dict:
+    """The gateway's side: SYNC at each deadline, each axis answered with a COMMAND once its frames
+    of the cycle are in; latency, lateness and CPU as the gateway measures them."""
     bus = can.Bus(interface=args.interface, channel=args.channel)
     period = 1.0 / args.hz
-    lateness = []
+    lateness, latency = [], []
+    sync = can.Message(arbitration_id=SYNC_ID, data=b"\x00", is_extended_id=False)
+    commands = {node: can.Message(arbitration_id=COMMAND_ID + node, data=bytes(4), is_extended_id=False)
+                for node in range(1, args.axes + 1)}
+    heard = dict.fromkeys(commands, 0)
+    axis_of = {FEEDBACK_ID + n: n for n in commands} | {LOAD_FEEDBACK_ID + n: n for n in commands}
     t0 = time.monotonic()
-    next_tick = t0 + 0.5  # let the echo start listening
+    next_tick = t0 + 0.5  # let the drives start listening
+    cpu0 = cycles = None
     try:
         while next_tick < t0 + 0.5 + args.seconds:
             while True:
                 now = time.monotonic()
                 if now >= next_tick:
                     break
-                bus.recv(timeout=next_tick - now)  # replies drained while waiting, as the gateway does
+                msg = bus.recv(timeout=next_tick - now)  # frames taken while waiting, as the gateway does
+                node = axis_of.get(msg.arbitration_id) if msg is not None else None
+                if node is not None:
+                    heard[node] += 1
+                    if heard[node] == args.frames_per_axis:
+                        bus.send(commands[node])
+                        if msg.timestamp:
+                            latency.append(time.time() - msg.timestamp)
+            if cpu0 is None:
+                cpu0, cycles = time.process_time(), 0
             lateness.append(now - next_tick)
-            for node in range(args.axes):
-                bus.send(can.Message(arbitration_id=PING_ID, data=bytes([node]) * 8, is_extended_id=False))
+            bus.send(sync)
+            heard = dict.fromkeys(commands, 0)
+            cycles += 1
             next_tick += period
+        cpu = time.process_time() - cpu0
     finally:
         bus.shutdown()
-    return {"lateness": lateness}
+    return {"lateness": lateness, "latency": latency, "cpu_per_cycle": cpu / max(1, cycles - 1)}
+
+
+def frames_per_axis(args) -> int:
+    """1, or 2 where the service's configuration (the one Session writes) has load encoders."""
+    from gateway.config import load_config
+    from tests.crossproc.driver import write_config
+
+    with tempfile.TemporaryDirectory() as work:
+        cfg = load_config(write_config(Path(work), args.interface, args.slow, args.axes, args.hz))
+    return 2 if all(a.encoder.load_counts_per_rev > 0 for a in cfg.axes.values()) else 1
 
 
 def bare(args) -> dict:
     me = [sys.executable, __file__, "--interface", args.interface, "--seconds", str(args.seconds),
-          "--hz", str(args.hz), "--channel", args.channel, "--axes", str(args.axes)]
-    echo = subprocess.Popen(me + ["--role", "echo"], stdout=subprocess.PIPE, text=True)
+          "--hz", str(args.hz), "--channel", args.channel, "--axes", str(args.axes),
+          "--frames-per-axis", str(args.frames_per_axis)]
+    drives = subprocess.Popen(me + ["--role", "drives"], stdout=subprocess.PIPE, text=True)
     time.sleep(0.3 if not args.slow else 3.0)
-    pinger = subprocess.run(me + ["--role", "pinger"], stdout=subprocess.PIPE, text=True, check=True)
-    out, _ = echo.communicate(timeout=args.seconds + 30)
-    return {"latency": json.loads(out)["latency"], "lateness": json.loads(pinger.stdout)["lateness"]}
+    loop = subprocess.run(me + ["--role", "loop"], stdout=subprocess.PIPE, text=True, check=True)
+    drives.communicate(timeout=args.seconds + 30)
+    return json.loads(loop.stdout)
 
 
 def service(args, work: Path) -> dict:
@@ -112,7 +151,8 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--hz", type=float, default=None)
     ap.add_argument("--axes", type=int, default=3, help="axes (copies of the front axis beyond 3)")
-    ap.add_argument("--role", choices=("echo", "pinger"), default=None)
+    ap.add_argument("--role", choices=("drives", "loop"), default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--frames-per-axis", type=int, default=1, help=argparse.SUPPRESS)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     from tests.crossproc.driver import CHANNELS
@@ -120,40 +160,47 @@ def main() -> int:
     args.channel = args.channel or CHANNELS[args.interface]
     args.hz = args.hz or (200.0 if args.slow else 500.0)
     if args.role:
-        print(json.dumps((role_echo if args.role == "echo" else role_pinger)(args)))
+        print(json.dumps((role_drives if args.role == "drives" else role_loop)(args)))
         return 0
     if args.netns:
         from gateway.runners.netns import prepare_loopback
 
         prepare_loopback()
+    args.frames_per_axis = frames_per_axis(args)
     b = bare(args)
     with tempfile.TemporaryDirectory() as work:
         g = service(args, Path(work))
-    echo50, echo99 = percentiles(b["latency"], 50, 99)
+    bare50, bare99 = percentiles(b["latency"], 50, 99)
     late50, late99 = percentiles(b["lateness"], 50, 99)
+    cpu_beyond = g["cpu_per_cycle_s"] - b["cpu_per_cycle"]
     doc = {"transport": args.interface, "cycle_hz": args.hz, "seconds": args.seconds, "axes": args.axes,
-           "bare_echo_latency": {"p50": echo50, "p99": echo99, "max": max(b["latency"], default=0.0),
-                                 "samples": len(b["latency"])},
-           "bare_loop_lateness": {"p50": late50, "p99": late99, "max": max(b["lateness"], default=0.0)},
+           "frames_per_axis": args.frames_per_axis,
+           "bare_latency": {"p50": bare50, "p99": bare99, "max": max(b["latency"], default=0.0),
+                            "samples": len(b["latency"])},
+           "bare_lateness": {"p50": late50, "p99": late99, "max": max(b["lateness"], default=0.0)},
+           "bare_cpu_per_cycle_s": b["cpu_per_cycle"],
            "gateway_latency": {"p50": g["latency_p50_s"], "p99": g["latency_p99_s"], "max": g["latency_max_s"]},
            "gateway_lateness": {"p50": g["lateness_p50_s"], "p99": g["lateness_p99_s"], "max": g["lateness_max_s"]},
            "gateway_late_cycles": g["late_cycles"], "gateway_cycles": g["cycles"],
            "gateway_cpu_per_cycle_s": g["cpu_per_cycle_s"], "gateway_cpu_share": g["cpu_per_cycle_s"] * args.hz,
+           "gateway_cpu_beyond_bare_per_axis_cycle_s": cpu_beyond / args.axes,
            "machine_state": g["machine_state"]}
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
     print(f"{args.interface}, {args.axes} axes at {args.hz:g} Hz, {args.seconds:g} s each")
-    for key, label in (("bare_echo_latency", "bare python-can echo: frame in to out"),
+    for key, label in (("bare_latency", "bare python-can twin: frame in to out"),
                        ("gateway_latency", "gateway: FEEDBACK in to COMMAND out"),
-                       ("bare_loop_lateness", "bare python-can loop: cycle lateness"),
+                       ("bare_lateness", "bare python-can twin: cycle lateness"),
                        ("gateway_lateness", "gateway: cycle lateness")):
         d = doc[key]
         print(row(label, d["p50"], d["p99"], d["max"]))
-    ge, be = doc["gateway_latency"], doc["bare_echo_latency"]
+    ge, be = doc["gateway_latency"], doc["bare_latency"]
     print(f"the gateway adds {(ge['p50'] - be['p50']) * 1e6:.0f} µs at p50 and {(ge['p99'] - be['p99']) * 1e6:.0f} µs "
-          f"at p99 over the bare echo; {doc['gateway_late_cycles']} of {doc['gateway_cycles']} cycles late; "
-          f"CPU {doc['gateway_cpu_per_cycle_s'] * 1e6:.0f} µs per cycle = {doc['gateway_cpu_share']:.0%} of the period")
+          f"at p99 over the bare twin; {doc['gateway_late_cycles']} of {doc['gateway_cycles']} cycles late")
+    print(f"CPU per cycle: gateway {doc['gateway_cpu_per_cycle_s'] * 1e6:.0f} µs ({doc['gateway_cpu_share']:.0%} of "
+          f"the period), bare twin {doc['bare_cpu_per_cycle_s'] * 1e6:.0f} µs on the same frames; the gateway's own "
+          f"work {doc['gateway_cpu_beyond_bare_per_axis_cycle_s'] * 1e6:.0f} µs per axis-cycle")
     return 0
 
 
