@@ -1,7 +1,7 @@
 """Cycle lateness, frame-in to frame-out latency and CPU of the service across processes, beside a
 bare python-can twin of its loop on the same transport and frames in the same run.
 
-    unshare --net python benchmarks/cycle_latency.py --interface udp_multicast --netns
+    unshare --net python benchmarks/cycle_latency.py --interface udp_multicast --netns [--realtime]
     tests/crossproc/uml-lane python benchmarks/cycle_latency.py --interface socketcan --slow
 
 Bare: a twin of the gateway's loop with nothing of the gateway in it. A "drives" process
@@ -13,7 +13,10 @@ lateness and its CPU time are measured exactly as the gateway measures its own, 
 per cycle. Then `lashgate emulate` and the service (motion over UDP, armed) run for the same time;
 their figures come from the service's own summary. Prints p50/p99/max, the gateway-minus-twin
 difference, and the CPU the gateway spends beyond the twin per axis-cycle (its own work: the
-transport's cost is in both). Figures only: nothing here asserts a time.
+transport's cost is in both). --realtime runs both with the real-time set-up: the service and
+the emulator with `[realtime]` (SCHED_FIFO 80, memory locked, the garbage collector quiet),
+the twin's two processes with the same scheduler, lock and collector off (root or CAP_SYS_NICE
+and CAP_IPC_LOCK). Figures only: nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -32,6 +35,23 @@ sys.path.insert(0, str(ROOT))
 import can  # noqa: E402
 
 from gateway.runners.realtime import percentiles  # noqa: E402
+
+REALTIME = 'priority = 80\nlock_memory = true\ngc = "quiet"\n'  # the [realtime] table of --realtime
+
+
+def realtime_setup() -> None:
+    """The twin's side of --realtime: what `[realtime]` REALTIME gives the service, by hand."""
+    import ctypes
+    import gc
+    import os
+
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(80))
+    if ctypes.CDLL(None, use_errno=True).mlockall(3) != 0:  # MCL_CURRENT | MCL_FUTURE
+        raise OSError(ctypes.get_errno(), "mlockall")
+    gc.collect()
+    gc.freeze()
+    gc.disable()  # the twin makes no reference cycles: reference counting frees all it drops
+
 
 SYNC_ID, FEEDBACK_ID, LOAD_FEEDBACK_ID, COMMAND_ID = 0x080, 0x180, 0x280, 0x200  # the native protocol's
 
@@ -111,7 +131,7 @@ def frames_per_axis(args) -> int:
 def bare(args) -> dict:
     me = [sys.executable, __file__, "--interface", args.interface, "--seconds", str(args.seconds),
           "--hz", str(args.hz), "--channel", args.channel, "--axes", str(args.axes),
-          "--frames-per-axis", str(args.frames_per_axis)]
+          "--frames-per-axis", str(args.frames_per_axis)] + (["--realtime"] if args.realtime else [])
     drives = subprocess.Popen(me + ["--role", "drives"], stdout=subprocess.PIPE, text=True)
     time.sleep(0.3 if not args.slow else 3.0)
     loop = subprocess.run(me + ["--role", "loop"], stdout=subprocess.PIPE, text=True, check=True)
@@ -122,7 +142,8 @@ def bare(args) -> dict:
 def service(args, work: Path) -> dict:
     from tests.crossproc.driver import Sender, Session
 
-    s = Session(work, args.interface, args.slow, log=False, axes=args.axes, cycle_hz=args.hz)
+    s = Session(work, args.interface, args.slow, log=False, axes=args.axes, cycle_hz=args.hz,
+                realtime=REALTIME if args.realtime else "")
     try:
         s.wait_state({"parked"}, 60.0)
         sender = Sender(axes=args.axes)
@@ -153,6 +174,8 @@ def main() -> int:
     ap.add_argument("--axes", type=int, default=3, help="axes (copies of the front axis beyond 3)")
     ap.add_argument("--role", choices=("drives", "loop"), default=None, help=argparse.SUPPRESS)
     ap.add_argument("--frames-per-axis", type=int, default=1, help=argparse.SUPPRESS)
+    ap.add_argument("--realtime", action="store_true",
+                    help="both sides with the real-time set-up (SCHED_FIFO 80, memory locked, collector quiet)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     from tests.crossproc.driver import CHANNELS
@@ -160,6 +183,8 @@ def main() -> int:
     args.channel = args.channel or CHANNELS[args.interface]
     args.hz = args.hz or (200.0 if args.slow else 500.0)
     if args.role:
+        if args.realtime:
+            realtime_setup()
         print(json.dumps((role_drives if args.role == "drives" else role_loop)(args)))
         return 0
     if args.netns:
@@ -174,6 +199,7 @@ def main() -> int:
     late50, late99 = percentiles(b["lateness"], 50, 99)
     cpu_beyond = g["cpu_per_cycle_s"] - b["cpu_per_cycle"]
     doc = {"transport": args.interface, "cycle_hz": args.hz, "seconds": args.seconds, "axes": args.axes,
+           "realtime": g.get("realtime") if args.realtime else None,
            "frames_per_axis": args.frames_per_axis,
            "bare_latency": {"p50": bare50, "p99": bare99, "max": max(b["latency"], default=0.0),
                             "samples": len(b["latency"])},
@@ -188,7 +214,8 @@ def main() -> int:
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
-    print(f"{args.interface}, {args.axes} axes at {args.hz:g} Hz, {args.seconds:g} s each")
+    print(f"{args.interface}, {args.axes} axes at {args.hz:g} Hz, {args.seconds:g} s each"
+          + (f"; real-time set-up: {doc['realtime']}" if args.realtime else ""))
     for key, label in (("bare_latency", "bare python-can twin: frame in to out"),
                        ("gateway_latency", "gateway: FEEDBACK in to COMMAND out"),
                        ("bare_lateness", "bare python-can twin: cycle lateness"),

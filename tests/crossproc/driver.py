@@ -37,11 +37,12 @@ UDP_PORT = 47310
 
 
 def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz: float | None = None,
-                 sync: str = "gateway", profile: str = "native", input_extra: str = "") -> Path:
+                 sync: str = "gateway", profile: str = "native", input_extra: str = "", realtime: str = "") -> Path:
     """The default machine on this transport, its drives on `profile`. axes > 3 adds copies of
     the front axis (nodes 4..); with more than 3 axes or a faster cycle than 500 Hz the load
     encoders are left out and the bus budget raised to 0.9, or the frames would not fit a
-    1 Mbit/s bus (lashgate busload)."""
+    1 Mbit/s bus (lashgate busload). `realtime`: the body of a [realtime] table (the real-time
+    set-up, which `lashgate emulate` applies too)."""
     text = (ROOT / "config" / "motion-base-3dof.toml").read_text()
     if axes > 3 or (cycle_hz or 500.0) > 500.0:
         text = text.replace("load_counts_per_rev = 131072", "load_counts_per_rev = 0").replace(
@@ -80,6 +81,8 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         text = text.replace(DEFAULT_GAINS, loop_gains(*SLOW_LOOP))
     port = "" if 'source = "can"' in input_extra else f"port = {UDP_PORT}\n"  # SETPOINT frames: no UDP listener
     text += f'\n[input]\n{port}status_socket = "{work / "lashgate.sock"}"\ntimeout = 0.5\n' + input_extra
+    if realtime:
+        text += f"\n[realtime]\n{realtime}"
     path = work / "machine.toml"
     path.write_text(text)
     return path
@@ -126,9 +129,9 @@ class Sender(threading.Thread):
 
 class Session:
     def __init__(self, work: Path, interface: str, slow: bool, emulate_args=(), log=True, axes=3, cycle_hz=None,
-                 sync="gateway", profile="native", input_extra=""):
+                 sync="gateway", profile="native", input_extra="", realtime=""):
         self.work = work
-        self.cfg = write_config(work, interface, slow, axes, cycle_hz, sync, profile, input_extra)
+        self.cfg = write_config(work, interface, slow, axes, cycle_hz, sync, profile, input_extra, realtime)
         self.sock = work / "lashgate.sock"
         self.log = work / "session.log" if log else None
         env = dict(os.environ, PYTHONUNBUFFERED="1")
