@@ -13,10 +13,9 @@ lateness and its CPU time are measured exactly as the gateway measures its own, 
 per cycle. Then `lashgate emulate` and the service (motion over UDP, armed) run for the same time;
 their figures come from the service's own summary. Prints p50/p99/max, the gateway-minus-twin
 difference, and the CPU the gateway spends beyond the twin per axis-cycle (its own work: the
-transport's cost is in both). --realtime runs both with the real-time set-up: the service and
-the emulator with `[realtime]` (SCHED_FIFO 80, memory locked, the garbage collector quiet),
-the twin's two processes with the same scheduler, lock and collector off (root or CAP_SYS_NICE
-and CAP_IPC_LOCK). Figures only: nothing here asserts a time.
+transport's cost is in both). --realtime runs both with the same real-time set-up, `[realtime]`
+(SCHED_FIFO 80, memory locked, the garbage collector quiet), which the service, the emulator and
+the twin's two processes apply (root or CAP_SYS_NICE and CAP_IPC_LOCK). Figures only: nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -39,55 +38,62 @@ from gateway.runners.realtime import percentiles  # noqa: E402
 REALTIME = 'priority = 80\nlock_memory = true\ngc = "quiet"\n'  # the [realtime] table of --realtime
 
 
-def realtime_setup() -> None:
-    """The twin's side of --realtime: what `[realtime]` REALTIME gives the service, by hand."""
-    import ctypes
-    import gc
-    import os
+def machine(args):
+    """The service's configuration, as Session writes it: the twin takes from it its frames (IDs and
+    lengths from the codec of its drives) and, with --realtime, its real-time set-up."""
+    from gateway.config import load_config
+    from tests.crossproc.driver import write_config
 
-    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(80))
-    if ctypes.CDLL(None, use_errno=True).mlockall(3) != 0:  # MCL_CURRENT | MCL_FUTURE
-        raise OSError(ctypes.get_errno(), "mlockall")
-    gc.collect()
-    gc.freeze()
-    gc.disable()  # the twin makes no reference cycles: reference counting frees all it drops
+    with tempfile.TemporaryDirectory() as work:
+        return load_config(write_config(Path(work), args.interface, args.slow, args.axes, args.hz,
+                                        realtime=REALTIME if args.realtime else ""))
 
 
-SYNC_ID, FEEDBACK_ID, LOAD_FEEDBACK_ID, COMMAND_ID = 0x080, 0x180, 0x280, 0x200  # the native protocol's
+def frame(cfg, kind: str, node: int = 0) -> can.Message:
+    """A frame of this kind for this node, of the protocol's ID and length (its payload does not matter)."""
+    from gateway.fieldbus.codec import codec_for
+
+    codec = codec_for(cfg)
+    frame_id = codec.frame_id(kind, node)
+    return can.Message(arbitration_id=frame_id, data=bytes(codec.frame_lengths()[frame_id]), is_extended_id=False)
 
 
-def role_drives(args) -> dict:
+def feedback_kinds(cfg) -> tuple[str, ...]:
+    """The frames each drive answers a SYNC with."""
+    has_load = all(a.encoder.load_counts_per_rev > 0 for a in cfg.axes.values())
+    return ("FEEDBACK", "LOAD_FEEDBACK") if has_load else ("FEEDBACK",)
+
+
+def role_drives(args, cfg, pacer) -> dict:
     """The drives' side: each SYNC answered at once with every axis's frames."""
     bus = can.Bus(interface=args.interface, channel=args.channel)
-    replies = []
-    for node in range(1, args.axes + 1):
-        replies.append(can.Message(arbitration_id=FEEDBACK_ID + node, data=bytes([node]) * 8, is_extended_id=False))
-        if args.frames_per_axis > 1:
-            replies.append(can.Message(arbitration_id=LOAD_FEEDBACK_ID + node, data=bytes([node]) * 5,
-                                       is_extended_id=False))
+    sync_id = frame(cfg, "SYNC").arbitration_id
+    replies = [frame(cfg, kind, a.node) for a in cfg.axes.values() for kind in feedback_kinds(cfg)]
     end = time.monotonic() + args.seconds + 2.0
     try:
         while time.monotonic() < end:
             msg = bus.recv(timeout=0.1)
-            if msg is not None and msg.arbitration_id == SYNC_ID:
+            if msg is not None and msg.arbitration_id == sync_id:
                 for reply in replies:
                     bus.send(reply)
+                if pacer is not None:
+                    pacer.after_cycle()
     finally:
         bus.shutdown()
     return {}
 
 
-def role_loop(args) -> dict:
+def role_loop(args, cfg, pacer) -> dict:
     """The gateway's side: SYNC at each deadline, each axis answered with a COMMAND once its frames
     of the cycle are in; latency, lateness and CPU as the gateway measures them."""
     bus = can.Bus(interface=args.interface, channel=args.channel)
     period = 1.0 / args.hz
     lateness, latency = [], []
-    sync = can.Message(arbitration_id=SYNC_ID, data=b"\x00", is_extended_id=False)
-    commands = {node: can.Message(arbitration_id=COMMAND_ID + node, data=bytes(4), is_extended_id=False)
-                for node in range(1, args.axes + 1)}
+    sync = frame(cfg, "SYNC")
+    kinds = feedback_kinds(cfg)
+    commands = {a.node: frame(cfg, "COMMAND", a.node) for a in cfg.axes.values()}
+    axis_of = {frame(cfg, kind, node).arbitration_id: node for node in commands for kind in kinds}
     heard = dict.fromkeys(commands, 0)
-    axis_of = {FEEDBACK_ID + n: n for n in commands} | {LOAD_FEEDBACK_ID + n: n for n in commands}
     t0 = time.monotonic()
     next_tick = t0 + 0.5  # let the drives start listening
     cpu0 = cycles = None
@@ -101,7 +107,7 @@ def role_loop(args) -> dict:
                 node = axis_of.get(msg.arbitration_id) if msg is not None else None
                 if node is not None:
                     heard[node] += 1
-                    if heard[node] == args.frames_per_axis:
+                    if heard[node] == len(kinds):
                         bus.send(commands[node])
                         if msg.timestamp:
                             latency.append(time.time() - msg.timestamp)
@@ -111,6 +117,8 @@ def role_loop(args) -> dict:
             bus.send(sync)
             heard = dict.fromkeys(commands, 0)
             cycles += 1
+            if pacer is not None:  # as the service's lifecycle does after each cycle's frames
+                pacer.after_cycle()
             next_tick += period
         cpu = time.process_time() - cpu0
     finally:
@@ -118,20 +126,10 @@ def role_loop(args) -> dict:
     return {"lateness": lateness, "latency": latency, "cpu_per_cycle": cpu / max(1, cycles - 1)}
 
 
-def frames_per_axis(args) -> int:
-    """1, or 2 where the service's configuration (the one Session writes) has load encoders."""
-    from gateway.config import load_config
-    from tests.crossproc.driver import write_config
-
-    with tempfile.TemporaryDirectory() as work:
-        cfg = load_config(write_config(Path(work), args.interface, args.slow, args.axes, args.hz))
-    return 2 if all(a.encoder.load_counts_per_rev > 0 for a in cfg.axes.values()) else 1
-
-
 def bare(args) -> dict:
     me = [sys.executable, __file__, "--interface", args.interface, "--seconds", str(args.seconds),
-          "--hz", str(args.hz), "--channel", args.channel, "--axes", str(args.axes),
-          "--frames-per-axis", str(args.frames_per_axis)] + (["--realtime"] if args.realtime else [])
+          "--hz", str(args.hz), "--channel", args.channel, "--axes", str(args.axes)] + (
+              ["--realtime"] if args.realtime else [])
     drives = subprocess.Popen(me + ["--role", "drives"], stdout=subprocess.PIPE, text=True)
     time.sleep(0.3 if not args.slow else 3.0)
     loop = subprocess.run(me + ["--role", "loop"], stdout=subprocess.PIPE, text=True, check=True)
@@ -173,7 +171,6 @@ def main() -> int:
     ap.add_argument("--hz", type=float, default=None)
     ap.add_argument("--axes", type=int, default=3, help="axes (copies of the front axis beyond 3)")
     ap.add_argument("--role", choices=("drives", "loop"), default=None, help=argparse.SUPPRESS)
-    ap.add_argument("--frames-per-axis", type=int, default=1, help=argparse.SUPPRESS)
     ap.add_argument("--realtime", action="store_true",
                     help="both sides with the real-time set-up (SCHED_FIFO 80, memory locked, collector quiet)")
     ap.add_argument("--json", action="store_true")
@@ -183,15 +180,16 @@ def main() -> int:
     args.channel = args.channel or CHANNELS[args.interface]
     args.hz = args.hz or (200.0 if args.slow else 500.0)
     if args.role:
-        if args.realtime:
-            realtime_setup()
-        print(json.dumps((role_drives if args.role == "drives" else role_loop)(args)))
+        from gateway.runners.rt_setup import realtime_setup
+
+        cfg = machine(args)
+        with realtime_setup(cfg) as (_, pacer):  # the service's own set-up ([realtime]), or none
+            print(json.dumps((role_drives if args.role == "drives" else role_loop)(args, cfg, pacer)))
         return 0
     if args.netns:
         from gateway.runners.netns import prepare_loopback
 
         prepare_loopback()
-    args.frames_per_axis = frames_per_axis(args)
     b = bare(args)
     with tempfile.TemporaryDirectory() as work:
         g = service(args, Path(work))
@@ -200,7 +198,7 @@ def main() -> int:
     cpu_beyond = g["cpu_per_cycle_s"] - b["cpu_per_cycle"]
     doc = {"transport": args.interface, "cycle_hz": args.hz, "seconds": args.seconds, "axes": args.axes,
            "realtime": g.get("realtime") if args.realtime else None,
-           "frames_per_axis": args.frames_per_axis,
+           "frames_per_axis": len(feedback_kinds(machine(args))),
            "bare_latency": {"p50": bare50, "p99": bare99, "max": max(b["latency"], default=0.0),
                             "samples": len(b["latency"])},
            "bare_lateness": {"p50": late50, "p99": late99, "max": max(b["lateness"], default=0.0)},
