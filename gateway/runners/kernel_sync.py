@@ -44,7 +44,9 @@ class KernelSync:
         self.id = sequence[0].arbitration_id
         self._payloads = [bytes(f.data) for f in sequence]
         self._next = 0
-        self._last_t: float | None = None  # core time the last kernel SYNC was taken (+ the loop's excused stalls)
+        # core time the kernel's silence counts from: the last kernel SYNC taken, or when listening
+        # began (listen), moved on by the loop's excused stalls (excuse)
+        self._heard_t: float | None = None
         self._last_stamp: float | None = None  # its receive timestamp
         self.task = None
         self.seen = 0  # kernel SYNCs taken
@@ -80,20 +82,25 @@ class KernelSync:
             if self._payloads[(self._next + ahead) % n] == data:
                 self.missed += ahead
                 self._next = (self._next + ahead + 1) % n
-                self._last_t, self._last_stamp = t, on_bus
+                self._heard_t, self._last_stamp = t, on_bus
                 self.seen += 1
                 return True
         return False
 
+    def listen(self, now: float) -> None:
+        """The runner's loop starts listening at `now`: while no SYNC has come, the silence counts from here."""
+        if not self.seen:
+            self._heard_t = now
+
     def excuse(self, held: float) -> None:
         """The runner's loop was held up for `held` s: that time does not count as the kernel's
         silence (its SYNCs of meanwhile wait in the socket; a timer held up with the loop comes late)."""
-        if self._last_t is not None:
-            self._last_t += held
+        if self._heard_t is not None:
+            self._heard_t += held
 
-    def lost(self, now: float, since: float) -> str | None:
-        """Why the kernel's SYNC counts as stopped at `now`, or None (`since`: when waiting began)."""
-        last = self._last_t if self._last_t is not None else since
+    def lost(self, now: float) -> str | None:
+        """Why the kernel's SYNC counts as stopped at `now`, or None."""
+        last = self._heard_t if self._heard_t is not None else now
         if now - last > self.loss_timeout:
             return (f"{LOST}{now - last:.3f} s of listening "
                     f"(limit {self.loss_timeout:g} s): no drive samples without it")

@@ -276,7 +276,8 @@ class RealTimeRunner:
         wait it asked for (its host, a slow tick) excuses that time (KernelSync.excuse), since a
         host that holds up this process may hold up the kernel's timer with it (a virtual machine)."""
         self._on_tick = on_tick
-        waiting_since = listen_until = self.now()
+        listen_until = self.now()
+        self.kernel_sync.listen(listen_until)
         while True:
             now = self.now()
             if self._done(now, until, stop):
@@ -284,12 +285,11 @@ class RealTimeRunner:
             held = now - listen_until
             if held > self.late_threshold:
                 self.kernel_sync.excuse(held)
-                waiting_since += held
-            if self.kernel_sync.lost(now, waiting_since) is not None:
+            if self.kernel_sync.lost(now) is not None:
                 # the loop itself may have been held up (the host): the SYNCs that came meanwhile
                 # wait in the socket and are taken first, so our own delay is not the kernel's silence
                 self._drain()
-                lost = self.kernel_sync.lost(self.now(), waiting_since)
+                lost = self.kernel_sync.lost(self.now())
                 if lost is not None:
                     raise KernelSyncLost(lost)
             wait = self.period if until is None else max(0.0, min(self.period, until - now))
