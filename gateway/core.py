@@ -66,7 +66,6 @@ class GatewayCore:
         self.cycle_t = 0.0
         self.cycles = 0
         self._next_heartbeat = 0.0
-        self.port = Port(self.codec)
         self.link = link_for(cfg)  # the drive profile's frames to and from the axes' messages
         self.drive_heartbeats: dict[int, NmtState] = {}
         self.on_setpoint: Callable[[str, AxisSetpoint, float], None] | None = None  # CAN setpoints go here
@@ -77,12 +76,12 @@ class GatewayCore:
         self.foreign_master_frames = 0  # SYNC or COMMAND frames on our IDs that we did not send
         self.last_foreign_master: str | None = None
         # our SYNC and COMMAND frames of the last 64 cycles, so that an echo of one, even taken late
-        # on a busy host, is not taken for another master
+        # on a busy host, is not taken for another master (the port drops such echoes undecoded)
         kinds = {m.name for m in self.codec.protocol.messages}
         master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
                                ([("SYNC", 0)] if "SYNC" in kinds else [])
                                + [(self.link.command_kind, a.node) for a in self.axes.values()])
-        self._own = OwnFrames(master_ids, 64 * (len(self.axes) + 1))
+        self.port = Port(self.codec, OwnFrames(master_ids, 64 * (len(self.axes) + 1)))
 
     # -------------------------------------------------------------- requests
     def enable(self, t: float) -> None:
@@ -177,11 +176,9 @@ class GatewayCore:
         self.records.append((self.cycle_t, frames))
 
     def _send(self, msgs: list, t: float) -> list[can.Message]:
-        return self._own.remember(self.port.send(self.link.outgoing(msgs), t))
+        return self.port.send(self.link.outgoing(msgs), t)
 
     def _another_master(self, frame: can.Message, msg) -> None:
-        if self._own.is_echo(frame):  # our own frame, echoed by the transport
-            return
         self.foreign_master_frames += 1
         what = "SYNC" if isinstance(msg, Sync) else f"COMMAND to node {msg.node}"
         self.last_foreign_master = f"{what} (ID 0x{frame.arbitration_id:03X}) that this gateway did not send"

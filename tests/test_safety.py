@@ -238,6 +238,7 @@ def test_the_gateways_own_echo_is_not_another_master():
     m.gateway.enable(0.0)
     m.run(2.0)
     assert m.gateway.foreign_master_frames == 0
+    assert m.gateway.port.echoes > 0  # known by their bytes and dropped before decoding
     assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
 
 
