@@ -166,6 +166,14 @@ class GatewayCore:
             self._next_heartbeat = t + self.cfg.heartbeat_period
         return self._send(out, t)
 
+    def after_tick(self) -> None:
+        """Call once the tick's frames are out: each enabled axis' controller does the part of its
+        work that needs only this cycle's reference (Axis.prepare), so that the drives' feedback is
+        answered with less work between the frame in and the command out."""
+        for a in self.axes.values():
+            if a.state == AxisState.ENABLED:
+                a.prepare(self.references.reference(a.name, self.cycle_t), self.cycle_t, self.period)
+
     def _note_cycle(self) -> None:
         """What the last cycle was asked (gateway.protocol.recording), stamped with its time."""
         state = getattr(self.references, "state", None)

@@ -206,6 +206,9 @@ class SupervisedGateway:
         self.gateway.setpoint_session = self.input.session
         return self.gateway.on_tick(t)
 
+    def after_tick(self) -> None:
+        self.gateway.after_tick()
+
     def on_frame(self, frame, t: float):
         return self.gateway.on_frame(frame, t)
 

@@ -18,6 +18,11 @@ class Silenced:
         out = self.core.on_tick(t)
         return [] if t >= self.after else out
 
+    def after_tick(self):
+        after = getattr(self.core, "after_tick", None)
+        if after is not None:
+            after()
+
 
 class Machine:
     """Gateway and emulator cores of one config in lock-step, with a frame trace."""

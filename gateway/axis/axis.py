@@ -97,6 +97,7 @@ class Axis:
         self._reset_pending = False
         self._alive = 0
         self._last_control_cycle: float | None = None
+        self._prepared: tuple[float, Reference] | None = None  # (cycle, reference) prepare() was given
         self.commanded = False  # COMMAND sent since the last SYNC
 
     # ----------------------------------------------------------- what it knows
@@ -224,11 +225,27 @@ class Axis:
                 self.fault(reason)
 
     # ------------------------------------------------------------ output
+    def _control_dt(self, cycle_t: float, nominal_dt: float) -> float:
+        # a late cycle must not widen the slew limit or the integrators' step: two cycles at most
+        return nominal_dt if self._last_control_cycle is None else min(max(cycle_t - self._last_control_cycle, 0.0),
+                                                                        2.0 * nominal_dt)
+
+    def prepare(self, reference: Reference, cycle_t: float, nominal_dt: float) -> None:
+        """This cycle's reference, known once its SYNC is out: an enabled axis' controller does now
+        what needs no feedback (where it can: a `prepare` method), and control() of this cycle
+        follows this reference, also if it comes late, at the next tick."""
+        prepare = getattr(self.controller, "prepare", None)
+        if prepare is None or self.state is not AxisState.ENABLED or self.approach:
+            return
+        self._prepared = (cycle_t, reference)
+        prepare(reference, self._control_dt(cycle_t, nominal_dt))
+
     def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
         """The command for this cycle (call after this cycle's feedback, or when it is missing)."""
-        # a late cycle must not widen the slew limit or the integrators' step: two cycles at most
-        dt = nominal_dt if self._last_control_cycle is None else min(max(cycle_t - self._last_control_cycle, 0.0),
-                                                                      2.0 * nominal_dt)
+        prepared, self._prepared = self._prepared, None
+        if prepared is not None and prepared[0] == cycle_t:
+            reference = prepared[1]  # what the controller prepared for
+        dt = self._control_dt(cycle_t, nominal_dt)
         self._last_control_cycle = cycle_t
         self.reference = reference
         self.commanded = True

@@ -69,6 +69,7 @@ class TorqueInverse(CompensatedPosition):
         self.reset_shaper()
 
     def reset_shaper(self) -> None:
+        self._planned: tuple[Reference, float, tuple[Reference, float, int]] | None = None  # prepare()'s
         self.observer.reset()
         self._last_ts: float | None = None
         self._rate = 0.0  # dT̂s/dt, N·m/s, through rate_filter_time
@@ -122,7 +123,24 @@ class TorqueInverse(CompensatedPosition):
     def predicted_shaft_torque(self, ref: Reference) -> float:
         return load_torque(self.m, self.gravity, ref.position, ref.velocity, ref.acceleration)
 
+    def prepare(self, reference: Reference, dt: float) -> None:
+        """This cycle's reference is known before its feedback: the part of shape() that needs
+        nothing else (the predicted torque, the fades, the crossing, the offset's ramp, the
+        feed-forward) is done now, off the path from a FEEDBACK to its COMMAND."""
+        self._planned = (reference, dt, self._plan(reference, dt))
+
     def shape(self, reference: Reference, feedback: AxisFeedback, dt: float) -> tuple[Reference, float]:
+        planned, self._planned = self._planned, None
+        if planned is not None and planned[0] == reference and planned[1] == dt:
+            motor, feedforward, side = planned[2]
+        else:
+            motor, feedforward, side = self._plan(reference, dt)
+        self._learn(reference, feedback, side, dt)
+        return motor, feedforward
+
+    def _plan(self, reference: Reference, dt: float) -> tuple[Reference, float, int]:
+        """(motor-side reference, feed-forward, the flank the torque says: ±1, 0 crossing) from the
+        reference and what the estimate and the loop had learnt by the last cycle."""
         c, m, est = self.cfg, self.m, self.estimate
         ts = self.predicted_shaft_torque(reference)
         raw = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
@@ -150,17 +168,22 @@ class TorqueInverse(CompensatedPosition):
         ramp.step(offset, c.max_offset_speed, c.max_offset_acceleration, dt)
         motor = Reference(reference.position + ramp.position, reference.velocity + ramp.velocity,
                           reference.acceleration + ramp.acceleration)
-        shaft = self.observer.step(feedback.last_torque, feedback.motor_velocity)
-        if side:
-            tracking = reference.position - (feedback.load_position if feedback.load_position is not None
-                                             else feedback.motor_position)
-            est.update(side, feedback, shaft, tracking, dt)
-        else:
-            est.update(0, feedback, shaft, 0.0, dt)  # crossing: the motor-side source watches it
         coulomb = (reach - 1.0) * m.load_coulomb * math.tanh(reference.velocity / m.coulomb_speed)  # faded: none
         feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
                        + reach * m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed) + ts + coulomb)
         if self.inertia is not None:  # the loop's output last cycle: the inertia the model missed
             correction = self.inertia.step(reference, self.loop_output, self.compensation, dt)
             feedforward += correction * reference.acceleration
-        return motor, feedforward
+        return motor, feedforward, side
+
+    def _learn(self, reference: Reference, feedback: AxisFeedback, side: int, dt: float) -> None:
+        """The feedback's part: the torque observer and the play estimate (on the flank the torque
+        says; while crossing, the motor-side source watches)."""
+        est = self.estimate
+        shaft = self.observer.step(feedback.last_torque, feedback.motor_velocity)
+        if side:
+            tracking = reference.position - (feedback.load_position if feedback.load_position is not None
+                                             else feedback.motor_position)
+            est.update(side, feedback, shaft, tracking, dt)
+        else:
+            est.update(0, feedback, shaft, 0.0, dt)

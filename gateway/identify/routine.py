@@ -84,6 +84,9 @@ class Identification:
     def failsafe(self, t):
         return self.gateway.failsafe(t)
 
+    def after_tick(self):
+        self.gateway.after_tick()
+
     def on_tick(self, t):
         a = self.axis
         if not self.done:

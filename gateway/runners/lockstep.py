@@ -34,6 +34,7 @@ class _Node:
     period: float
     phase: float
     ticks: int = 0
+    after_tick: Callable[[], None] | None = None  # the core's, if it has one (runners.node)
 
 
 class LockStep:
@@ -50,7 +51,7 @@ class LockStep:
 
     def add(self, core: Core, period: float, phase: float = 0.0) -> int:
         """Add a core ticked every `period` s from `phase`; returns its index."""
-        self._nodes.append(_Node(core, period, phase))
+        self._nodes.append(_Node(core, period, phase, after_tick=getattr(core, "after_tick", None)))
         idx = len(self._nodes) - 1
         self._push(phase, idx, None)
         return idx
@@ -98,4 +99,10 @@ class LockStep:
                 self.frames_delivered += 1
             if out:
                 self.send(idx, out, t)
+            if frame is None and node.after_tick is not None:  # the tick's frames are out
+                try:
+                    node.after_tick()
+                except Exception as exc:
+                    blame(exc, node.core)
+                    raise
         self.t = t_end

@@ -12,6 +12,8 @@ class Core(Protocol):
 
     def on_tick(self, t: float) -> list[can.Message]: ...
 
+    # optional: `after_tick()`, called once the tick's frames are sent (GatewayCore.after_tick)
+
 
 def blame(exc: BaseException, core: object) -> None:
     """Note on `exc` which core raised it (the first to be named keeps it): a runner that steps

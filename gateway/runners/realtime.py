@@ -186,6 +186,7 @@ class RealTimeRunner:
         self.failure: str | None = None  # why the core failed, once it has
         self.bus_time = bool(getattr(core, "bus_time", False))  # frames at their bus time (see above)
         self._last_frame_t = 0.0
+        self._after_tick = getattr(core, "after_tick", None)
 
     def now(self) -> float:
         """Core time: seconds since the first run() started (0 before it)."""
@@ -326,6 +327,8 @@ class RealTimeRunner:
         self.t = now
         frames = self.core.on_tick(now)
         self._send(frames if drop is None else [f for f in frames if f.arbitration_id != drop], now)
+        if self._after_tick is not None:  # the work of the cycle that needs no feedback, now the SYNC is out
+            self._after_tick()
         st.ticks += 1
         if self.log is not None:
             write_records(self.core, self.log, self._epoch, self.channel)

@@ -120,6 +120,7 @@ def replay(cfg: MachineConfig, frames, references=None) -> Replay:
                 core.enable(t)
                 enabled = True
             produced = core.on_tick(t)
+            core.after_tick()
         elif isinstance(msg, TorqueCommand):
             if msg.enable:
                 out[names[msg.node]].recorded[cycle] = msg.torque

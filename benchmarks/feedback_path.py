@@ -1,0 +1,85 @@
+"""The gateway's work between a drive's frame in and its COMMAND out, with the cycle's preparation
+after its SYNC (GatewayCore.after_tick) and without it, in one run.
+
+    python benchmarks/feedback_path.py [--seconds 3] [--runs 5] [--preset motion-base-3dof]
+
+The default machine runs in lock-step with the built-in emulator; the gateway core's calls are
+timed with the thread clock: on_frame calls that answer with a COMMAND (the path a FEEDBACK waits
+on), the other on_frame calls, on_tick and after_tick. The two sides take turns `runs` times; the
+best run of each counts. Prints µs per axis-cycle and the ratio of the prepared path to the
+unprepared one. Figures only; nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+from gateway.bench.simulate import simulate
+from gateway.config import load_preset
+from gateway.core import GatewayCore
+
+PARTS = ("answering", "other frames", "on_tick", "after_tick")
+
+
+def measure(cfg, seconds: float, prepared: bool) -> dict[str, float]:
+    spent = dict.fromkeys(PARTS, 0.0)
+    on_frame, on_tick, after_tick = GatewayCore.on_frame, GatewayCore.on_tick, GatewayCore.after_tick
+    clock = time.thread_time
+
+    def timed_frame(self, frame, t):
+        c0 = clock()
+        out = on_frame(self, frame, t)
+        spent["answering" if out else "other frames"] += clock() - c0
+        return out
+
+    def timed_tick(self, t):
+        c0 = clock()
+        out = on_tick(self, t)
+        spent["on_tick"] += clock() - c0
+        return out
+
+    def timed_after(self):
+        c0 = clock()
+        if prepared:
+            after_tick(self)
+        spent["after_tick"] += clock() - c0
+
+    GatewayCore.on_frame, GatewayCore.on_tick, GatewayCore.after_tick = timed_frame, timed_tick, timed_after
+    try:
+        simulate(cfg, seconds)
+    finally:
+        GatewayCore.on_frame, GatewayCore.on_tick, GatewayCore.after_tick = on_frame, on_tick, after_tick
+    axis_cycles = seconds * cfg.cycle_hz * len(cfg.axes)
+    return {k: v / axis_cycles * 1e6 for k, v in spent.items()}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=3.0, help="simulated seconds per run")
+    ap.add_argument("--runs", type=int, default=5, help="runs of each side (the best counts)")
+    ap.add_argument("--preset", default="motion-base-3dof", help="the machine (a preset name)")
+    args = ap.parse_args()
+    cfg = load_preset(args.preset)
+    simulate(cfg, 0.3)  # warm up (and load the emulator's compiled physics)
+    best = {side: dict.fromkeys(PARTS, math.inf) for side in ("without", "with")}
+    for r in range(args.runs):
+        for side in ("without", "with"):
+            got = measure(cfg, args.seconds, side == "with")
+            best[side] = {k: min(best[side][k], got[k]) for k in PARTS}
+        print(f"run {r + 1}/{args.runs}: answering {best['without']['answering']:.1f} µs without, "
+              f"{best['with']['answering']:.1f} µs with", flush=True)
+    print(f"{cfg.name}, {len(cfg.axes)} axes at {cfg.cycle_hz:g} Hz, µs of gateway core per axis-cycle (best of {args.runs}):")
+    print(f"{'':32s}{'without after_tick':>20s}{'with':>10s}")
+    for k in PARTS:
+        print(f"{k:32s}{best['without'][k]:20.1f}{best['with'][k]:10.1f}")
+    total = {side: sum(best[side].values()) for side in best}
+    print(f"{'total':32s}{total['without']:20.1f}{total['with']:10.1f}")
+    print(f"feedback-to-command work, with / without: {best['with']['answering'] / best['without']['answering']:.3f}x; "
+          f"the whole core: {total['with'] / total['without']:.3f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
