@@ -64,6 +64,7 @@ class GatewayCore:
         }
         self.by_node = {a.node: a for a in self.axes.values()}
         self.cycle_t = 0.0
+        self._cycle_references: dict[str, Reference] = {}  # the references of the cycle under way (_reference)
         self.cycles = 0
         self._next_heartbeat = 0.0
         self.link = link_for(cfg)  # the drive profile's frames to and from the axes' messages
@@ -159,6 +160,7 @@ class GatewayCore:
             a.new_cycle(t)
         out.append(Sync(self.cycles % SYNC_COUNTER_SPAN))
         self.cycle_t = t
+        self._cycle_references = {}
         self.cycles += 1
         if t >= self._next_heartbeat or self.setpoint_session != self._announced_session:  # a new session at once
             out.append(GatewayHeartbeat(NmtState.OPERATIONAL, self.state, self.setpoint_session))
@@ -172,7 +174,7 @@ class GatewayCore:
         answered with less work between the frame in and the command out."""
         for a in self.axes.values():
             if a.state == AxisState.ENABLED:
-                a.prepare(self.references.reference(a.name, self.cycle_t), self.cycle_t, self.period)
+                a.prepare(self._reference(a), self.cycle_t, self.period)
 
     def _note_cycle(self) -> None:
         """What the last cycle was asked (gateway.protocol.recording), stamped with its time."""
@@ -222,5 +224,13 @@ class GatewayCore:
             self._another_master(frame, msg)
         return []
 
+    def _reference(self, a: Axis) -> Reference:
+        """The axis' reference for the cycle under way, asked of the source once a cycle (the same
+        object for its preparation and its command, also a command sent late, at the next tick)."""
+        ref = self._cycle_references.get(a.name)
+        if ref is None:
+            ref = self._cycle_references[a.name] = self.references.reference(a.name, self.cycle_t)
+        return ref
+
     def _command(self, a: Axis):
-        return a.control(self.references.reference(a.name, self.cycle_t), self.cycle_t, self.period)
+        return a.control(self._reference(a), self.cycle_t, self.period)

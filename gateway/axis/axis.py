@@ -97,7 +97,7 @@ class Axis:
         self._reset_pending = False
         self._alive = 0
         self._last_control_cycle: float | None = None
-        self._prepared: tuple[float, Reference] | None = None  # (cycle, reference) prepare() was given
+        self._prepare = getattr(self.controller, "prepare", None)  # see prepare()
         self.commanded = False  # COMMAND sent since the last SYNC
 
     # ----------------------------------------------------------- what it knows
@@ -232,19 +232,14 @@ class Axis:
 
     def prepare(self, reference: Reference, cycle_t: float, nominal_dt: float) -> None:
         """This cycle's reference, known once its SYNC is out: an enabled axis' controller does now
-        what needs no feedback (where it can: a `prepare` method), and control() of this cycle
-        follows this reference, also if it comes late, at the next tick."""
-        prepare = getattr(self.controller, "prepare", None)
-        if prepare is None or self.state is not AxisState.ENABLED or self.approach:
+        what needs no feedback, where it can (a `prepare` method: it keeps the work for a step()
+        given this very reference object and the same dt)."""
+        if self._prepare is None or self.state is not AxisState.ENABLED or self.approach:
             return
-        self._prepared = (cycle_t, reference)
-        prepare(reference, self._control_dt(cycle_t, nominal_dt))
+        self._prepare(reference, self._control_dt(cycle_t, nominal_dt))
 
     def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
         """The command for this cycle (call after this cycle's feedback, or when it is missing)."""
-        prepared, self._prepared = self._prepared, None
-        if prepared is not None and prepared[0] == cycle_t:
-            reference = prepared[1]  # what the controller prepared for
         dt = self._control_dt(cycle_t, nominal_dt)
         self._last_control_cycle = cycle_t
         self.reference = reference

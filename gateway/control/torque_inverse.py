@@ -126,12 +126,13 @@ class TorqueInverse(CompensatedPosition):
     def prepare(self, reference: Reference, dt: float) -> None:
         """This cycle's reference is known before its feedback: the part of shape() that needs
         nothing else (the predicted torque, the fades, the crossing, the offset's ramp, the
-        feed-forward) is done now, off the path from a FEEDBACK to its COMMAND."""
+        feed-forward) is done now, off the path from a FEEDBACK to its COMMAND. The next step()
+        uses it if it is given this same reference object and dt, and plans anew otherwise."""
         self._planned = (reference, dt, self._plan(reference, dt))
 
     def shape(self, reference: Reference, feedback: AxisFeedback, dt: float) -> tuple[Reference, float]:
         planned, self._planned = self._planned, None
-        if planned is not None and planned[0] == reference and planned[1] == dt:
+        if planned is not None and planned[0] is reference and planned[1] == dt:
             motor, feedforward, side = planned[2]
         else:
             motor, feedforward, side = self._plan(reference, dt)
