@@ -3,8 +3,8 @@
     python benchmarks/gateway_cpu.py [--against REV] [--seconds 3] [--runs 5] [--rounds 2]
 
 Each side runs the default machine in lock-step with the built-in emulator; the gateway core's
-calls (on_tick, on_frame) are timed with the process clock, the best of `runs` runs of
-`seconds` simulated seconds. REV (default HEAD~1) is checked out into a temporary git worktree;
+calls (on_tick, on_frame, and after_tick where the revision has it) are timed with the process
+clock, the best of `runs` runs of `seconds` simulated seconds. REV (default HEAD~1) is checked out into a temporary git worktree;
 the two sides take turns, `rounds` times, each in its own process, so both see the same machine.
 Prints µs per axis-cycle (the gateway's, and the whole lock-step's, emulator and bus included)
 and the ratio of this checkout to REV. Figures only; nothing here asserts a time.
@@ -33,8 +33,9 @@ seconds, runs = float(sys.argv[2]), int(sys.argv[3])
 cfg = load_preset("motion-base-3dof")
 simulate(cfg, 0.3)  # warm up (and load the emulator's compiled physics)
 total = gateway = math.inf
+calls = tuple(n for n in ("on_tick", "on_frame", "after_tick") if hasattr(GatewayCore, n))  # after_tick: since 288a9e9
 for _ in range(runs):
-    with time_spent_in(GatewayCore, ("on_tick", "on_frame"), time.process_time) as spent:
+    with time_spent_in(GatewayCore, calls, time.process_time) as spent:
         t0 = time.process_time()
         simulate(cfg, seconds)
         total = min(total, time.process_time() - t0)

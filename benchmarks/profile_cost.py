@@ -27,7 +27,7 @@ PRESETS = {"native": "motion-base-3dof", "cia402": "motion-base-3dof-cia402"}
 def cost(preset: str, seconds: float) -> tuple[float, int]:
     cfg = load_preset(preset)
     simulate(cfg, 0.2)  # warm up
-    with time_spent_in(GatewayCore, ("on_tick", "on_frame")) as spent:
+    with time_spent_in(GatewayCore, ("on_tick", "on_frame", "after_tick")) as spent:
         simulate(cfg, seconds)
     per_cycle = 1 + 3 * len(cfg.axes)  # SYNC, and each axis' command and two feedback frames
     frames = int(seconds * cfg.cycle_hz) * per_cycle
