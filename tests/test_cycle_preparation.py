@@ -1,5 +1,6 @@
-"""The work of a cycle that needs no feedback is done once its SYNC is out (GatewayCore.after_tick),
-and the commands are exactly those of a gateway that does it all when the feedback comes."""
+"""The work of a cycle that needs no feedback is done once its SYNC is out (GatewayCore.after_tick);
+the commands are exactly those of a gateway that does it all when the feedback comes, and a
+controller that fails while preparing faults its axis as a failing step does."""
 
 from __future__ import annotations
 
@@ -67,3 +68,30 @@ def test_a_gateway_that_prepares_after_each_tick_sends_the_same_commands(monkeyp
     for name in CFG.axes:
         for channel, values in prepared[name].data.items():  # the commands, and all that follows from them
             assert np.array_equal(values, plain[name][channel], equal_nan=True), (name, channel)
+
+
+def test_a_controller_that_fails_while_preparing_faults_its_axis_to_zero_torque(monkeypatch):
+    """An arithmetic failure in the preparation is the controller's, as in its step: that axis
+    faults (zero torque, Enable=0) and the others run on, as they would with a failing step."""
+    from gateway.axis import AxisState
+    from tests.harness import Machine
+
+    plan = TorqueInverse._plan
+
+    def failing(self, reference, dt):
+        if self is m.gateway.axes["front"].controller and m.runner.t >= 1.0:
+            raise ArithmeticError("play estimate is not finite")
+        return plan(self, reference, dt)
+
+    m = Machine(CFG)
+    monkeypatch.setattr(TorqueInverse, "_plan", failing)
+    m.gateway.enable(0.0)
+    m.run(0.99)
+    assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
+    m.run(1.2)
+    front = m.gateway.axes["front"]
+    assert front.state == AxisState.FAULT and front.fault_reason == "controller failed: play estimate is not finite"
+    assert all(a.state == AxisState.ENABLED for n, a in m.gateway.axes.items() if n != "front")
+    last = [msg for t, msg in m.decoded(since=1.1, sender=0) if getattr(msg, "node", None) == front.node
+            and type(msg).__name__ == "TorqueCommand"]
+    assert last and all(c.torque == 0.0 and not c.enable for c in last)

@@ -236,7 +236,10 @@ class Axis:
         given this very reference object and the same dt)."""
         if self._prepare is None or self.state is not AxisState.ENABLED or self.approach:
             return
-        self._prepare(reference, self._control_dt(cycle_t, nominal_dt))
+        try:
+            self._prepare(reference, self._control_dt(cycle_t, nominal_dt))
+        except (ValueError, ArithmeticError) as exc:  # as in control(): this axis faults, not the gateway
+            self.fault(f"controller failed: {exc}")
 
     def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
         """The command for this cycle (call after this cycle's feedback, or when it is missing)."""
