@@ -1,5 +1,7 @@
-"""The gateway's work between a drive's frame in and its COMMAND out, with the cycle's preparation
-after its SYNC (GatewayCore.after_tick) and without it, in one run.
+"""The gateway core's work from a drive's frame in to its COMMAND out, with and without after_tick.
+
+With after_tick the cycle's work that needs no feedback is done just after its SYNC; without it
+(a no-op in its place) all of it is done when the feedback comes. Both in one run:
 
     python benchmarks/feedback_path.py [--seconds 3] [--runs 5] [--preset motion-base-3dof]
 
@@ -14,10 +16,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 
 from gateway.bench.simulate import simulate
-from gateway.config import load_preset
+from gateway.config import ConfigError, load_preset
 from gateway.core import GatewayCore
 
 PARTS = ("answering", "other frames", "on_tick", "after_tick")
@@ -61,7 +64,13 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=5, help="runs of each side (the best counts)")
     ap.add_argument("--preset", default="motion-base-3dof", help="the machine (a preset name)")
     args = ap.parse_args()
-    cfg = load_preset(args.preset)
+    if args.runs < 1 or args.seconds <= 0.0:
+        ap.error("--runs must be at least 1 and --seconds above 0")
+    try:
+        cfg = load_preset(args.preset)
+    except ConfigError as exc:
+        print(f"feedback_path: {exc}", file=sys.stderr)
+        return 2
     simulate(cfg, 0.3)  # warm up (and load the emulator's compiled physics)
     best = {side: dict.fromkeys(PARTS, math.inf) for side in ("without", "with")}
     for r in range(args.runs):
