@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 import can  # noqa: E402
 
+from gateway.fieldbus.codec import codec_for  # noqa: E402
 from gateway.runners.realtime import percentiles  # noqa: E402
 
 REALTIME = 'priority = 80\nlock_memory = true\ngc = "quiet"\n'  # the [realtime] table of --realtime
@@ -49,11 +50,8 @@ def machine(args):
                                         realtime=REALTIME if args.realtime else ""))
 
 
-def frame(cfg, kind: str, node: int = 0) -> can.Message:
+def frame(codec, kind: str, node: int = 0) -> can.Message:
     """A frame of this kind for this node, of the protocol's ID and length (its payload does not matter)."""
-    from gateway.fieldbus.codec import codec_for
-
-    codec = codec_for(cfg)
     frame_id = codec.frame_id(kind, node)
     return can.Message(arbitration_id=frame_id, data=bytes(codec.frame_lengths()[frame_id]), is_extended_id=False)
 
@@ -67,8 +65,9 @@ def feedback_kinds(cfg) -> tuple[str, ...]:
 def role_drives(args, cfg, pacer) -> dict:
     """The drives' side: each SYNC answered at once with every axis's frames."""
     bus = can.Bus(interface=args.interface, channel=args.channel)
-    sync_id = frame(cfg, "SYNC").arbitration_id
-    replies = [frame(cfg, kind, a.node) for a in cfg.axes.values() for kind in feedback_kinds(cfg)]
+    codec = codec_for(cfg)
+    sync_id = frame(codec, "SYNC").arbitration_id
+    replies = [frame(codec, kind, a.node) for a in cfg.axes.values() for kind in feedback_kinds(cfg)]
     end = time.monotonic() + args.seconds + 2.0
     try:
         while time.monotonic() < end:
@@ -89,10 +88,11 @@ def role_loop(args, cfg, pacer) -> dict:
     bus = can.Bus(interface=args.interface, channel=args.channel)
     period = 1.0 / args.hz
     lateness, latency = [], []
-    sync = frame(cfg, "SYNC")
+    codec = codec_for(cfg)
+    sync = frame(codec, "SYNC")
     kinds = feedback_kinds(cfg)
-    commands = {a.node: frame(cfg, "COMMAND", a.node) for a in cfg.axes.values()}
-    axis_of = {frame(cfg, kind, node).arbitration_id: node for node in commands for kind in kinds}
+    commands = {a.node: frame(codec, "COMMAND", a.node) for a in cfg.axes.values()}
+    axis_of = {frame(codec, kind, node).arbitration_id: node for node in commands for kind in kinds}
     heard = dict.fromkeys(commands, 0)
     t0 = time.monotonic()
     next_tick = t0 + 0.5  # let the drives start listening

@@ -22,38 +22,33 @@ import time
 from gateway.bench.simulate import simulate
 from gateway.config import ConfigError, load_preset
 from gateway.core import GatewayCore
+from timing import time_spent_in  # benchmarks/timing.py
 
 PARTS = ("answering", "other frames", "on_tick", "after_tick")
 
 
 def measure(cfg, seconds: float, prepared: bool) -> dict[str, float]:
+    """µs per axis-cycle in each part; prepared False: a no-op in after_tick's place."""
     spent = dict.fromkeys(PARTS, 0.0)
-    on_frame, on_tick, after_tick = GatewayCore.on_frame, GatewayCore.on_tick, GatewayCore.after_tick
+    on_frame, after_tick = GatewayCore.on_frame, GatewayCore.after_tick
     clock = time.thread_time
 
-    def timed_frame(self, frame, t):
+    def timed_frame(self, frame, t):  # split by what the call returned: time_spent_in cannot
         c0 = clock()
         out = on_frame(self, frame, t)
         spent["answering" if out else "other frames"] += clock() - c0
         return out
 
-    def timed_tick(self, t):
-        c0 = clock()
-        out = on_tick(self, t)
-        spent["on_tick"] += clock() - c0
-        return out
-
-    def timed_after(self):
-        c0 = clock()
-        if prepared:
-            after_tick(self)
-        spent["after_tick"] += clock() - c0
-
-    GatewayCore.on_frame, GatewayCore.on_tick, GatewayCore.after_tick = timed_frame, timed_tick, timed_after
+    GatewayCore.on_frame = timed_frame
+    if not prepared:
+        GatewayCore.after_tick = lambda self: None
     try:
-        simulate(cfg, seconds)
+        with time_spent_in(GatewayCore, ("on_tick",), clock) as ticks, \
+                time_spent_in(GatewayCore, ("after_tick",), clock) as after:
+            simulate(cfg, seconds)
     finally:
-        GatewayCore.on_frame, GatewayCore.on_tick, GatewayCore.after_tick = on_frame, on_tick, after_tick
+        GatewayCore.on_frame, GatewayCore.after_tick = on_frame, after_tick
+    spent["on_tick"], spent["after_tick"] = ticks[0], after[0]
     axis_cycles = seconds * cfg.cycle_hz * len(cfg.axes)
     return {k: v / axis_cycles * 1e6 for k, v in spent.items()}
 
