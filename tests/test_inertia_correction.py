@@ -1,7 +1,9 @@
 """The on-line correction of the feed-forward inertia: it finds the inertia the loop is supplying,
 stays inside its bounds, is off where the compensation has faded out and when the motion does not
 excite it, survives non-finite input, and in closed loop removes the worst held-out case of the
-library (a motor lighter than the model) without costing the nominal plant."""
+library (a motor lighter than the model) without costing the nominal plant. Its friction scale
+finds the plant's Coulomb friction, stays inside its bounds, and in closed loop takes the torque a
+plant with a third of the model's friction cost back under PID's."""
 
 from __future__ import annotations
 
@@ -47,6 +49,39 @@ def drive(corr: InertiaCorrection, missing: float, seconds: float, share: float 
         out.append(applied)
         u = (missing - applied) * ref.acceleration + 3.0 * ref.velocity + 7.0 + noise * rng.standard_normal()
     return out
+
+
+def drive_friction(corr: InertiaCorrection, friction: float, seconds: float) -> list[float]:
+    """A loop that supplies the Coulomb friction `friction` (N·m) less what the feed-forward holds,
+    the model's F̂m + F̂l times the correction's scale, plus a velocity and a constant term; returns
+    the scale each cycle."""
+    out, u = [], None
+    for k in range(int(seconds / DT)):
+        ref = multisine(k * DT)
+        sign = math.tanh(ref.velocity / MODEL.coulomb_speed)
+        fed = corr.friction_scale * corr.friction * sign
+        corr.step(ref, u, 1.0, DT, friction_fed=fed)
+        out.append(corr.friction_scale)
+        u = friction * sign - fed + 3.0 * ref.velocity + 7.0
+    return out
+
+
+F = MODEL.motor_coulomb + MODEL.load_coulomb
+
+
+@pytest.mark.parametrize("friction, cfg, expected", [
+    (0.3 * F, InertiaAdaptationConfig(enabled=True), 0.3),  # a third of the model's: found
+    (1.0 * F, InertiaAdaptationConfig(enabled=True), 1.0),  # the model's: left as it is
+    (0.0, InertiaAdaptationConfig(enabled=True), 0.1),  # none: at most 90 % off
+    (3.0 * F, InertiaAdaptationConfig(enabled=True), 1.0),  # more: never added by default
+    (3.0 * F, InertiaAdaptationConfig(enabled=True, max_friction_increase=1.0), 2.0),
+    (0.3 * F, InertiaAdaptationConfig(enabled=True, max_friction_reduction=0.0), 1.0),  # off
+])
+def test_its_friction_scale_finds_the_plant_s_friction_inside_its_bounds(friction, cfg, expected):
+    corr = InertiaCorrection(cfg, MODEL)
+    out = drive_friction(corr, friction, seconds=12.0)
+    assert corr.friction_scale == pytest.approx(expected, abs=0.03)
+    assert all(1.0 - cfg.max_friction_reduction - 1e-9 <= x <= 1.0 + cfg.max_friction_increase + 1e-9 for x in out)
 
 
 def test_it_finds_the_inertia_the_loop_supplies():
@@ -105,10 +140,11 @@ def _case(seed: int, name: str):
 def test_in_closed_loop_it_removes_the_lighter_motor_s_loss_to_pid_and_keeps_the_nominal_plant():
     """A multisine on a motor 30 % lighter than the model: the feed-forward without correction pushes
     the load ahead, tracking at 1.38 of PID's; corrected, at most 0.8. On the nominal plant's multisine
-    it changes nothing that matters (within 3 % of PID's figures)."""
+    it changes nothing that matters (within 3 % of PID's figures). The friction scale is held at 1
+    here: this is the inertia's promise."""
     base = only_axis(CFG, "front")
     pid = CFG.controllers["pid"]
-    on = dataclasses.replace(TI, inertia=InertiaAdaptationConfig(enabled=True))
+    on = dataclasses.replace(TI, inertia=InertiaAdaptationConfig(enabled=True, max_friction_reduction=0.0))
     off = dataclasses.replace(TI, inertia=InertiaAdaptationConfig(enabled=False))
     light = _case(5, "tones-s5 / motor inertia -30%")
     p = run_one(base, "front", light, pid)
@@ -122,3 +158,25 @@ def test_in_closed_loop_it_removes_the_lighter_motor_s_loss_to_pid_and_keeps_the
     after = versus_pid(run_one(base, "front", nominal, on), p)
     for k in before:
         assert after[k] == pytest.approx(before[k], abs=0.03), k
+
+
+def test_in_closed_loop_its_friction_scale_takes_a_low_friction_plant_s_torque_under_pid_s():
+    """Light turbulence on a plant with a third of the model's friction: the Coulomb feed-forward,
+    its sign flipped by every reversal, cost 1.03 of PID's torque; with the friction scale learnt it
+    is no more than PID's, and tracking no worse than PID's + 2 %."""
+    base = only_axis(CFG, "front")
+    pid = CFG.controllers["pid"]
+    on = dataclasses.replace(TI, inertia=InertiaAdaptationConfig(enabled=True))
+    off = dataclasses.replace(TI, inertia=InertiaAdaptationConfig(enabled=True, max_friction_reduction=0.0))
+    case = next(c for c in cases(TI.play, seed=3) if c.name.endswith("/ friction x0.3") and "turbulence" in c.name)
+    p = run_one(base, "front", case, pid)
+    before = versus_pid(run_one(base, "front", case, off), p)
+    after = versus_pid(run_one(base, "front", case, on), p)
+    assert before["torque_over_pid"] > 1.02 and after["torque_over_pid"] <= 1.0
+    assert after["rms_over_pid"] <= 1.02
+    nominal = _case(5, "tones-s5")  # and on the nominal plant's multisine it costs nothing that matters
+    p = run_one(base, "front", nominal, pid)
+    before = versus_pid(run_one(base, "front", nominal, off), p)
+    after = versus_pid(run_one(base, "front", nominal, on), p)
+    for k in before:
+        assert after[k] <= before[k] + 0.03, k

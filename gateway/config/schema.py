@@ -318,6 +318,13 @@ class InertiaAdaptationConfig:
     max_increase: float = q("1", "the correction adds at most this share of Ĵm + Ĵl (0: it only ever takes "
                             "inertia off: on a fast multisine the loop's lag reads as extra inertia, and "
                             "adding it cost seat shock)", default=0.0, ge=0.0, le=1.0)
+    max_friction_reduction: float = q("1", "the fit's friction-sign coefficient, over the model's Coulomb "
+                                      "frictions F̂m + F̂l, scales them (in the predicted torque and the "
+                                      "feed-forward) down to at most this share less (0: the model's "
+                                      "friction stays as it is)", default=0.9, ge=0.0, le=0.95)
+    max_friction_increase: float = q("1", "the scale may exceed 1 by at most this (0: it only ever takes "
+                                     "friction off: on a plant with three times the friction, feeding "
+                                     "it forward cost torque)", default=0.0, ge=0.0, le=5.0)
     min_excitation: float = q("rad/s²", "the fit is not updated until the filtered reference acceleration's "
                               "energy in memory reaches that of this rms over a full memory", default=0.05,
                               ge=0.0)

@@ -1,4 +1,4 @@
-"""On-line correction of the feed-forward inertia: feedback-error learning.
+"""On-line correction of the feed-forward inertia and Coulomb friction: feedback-error learning.
 
 The torque inverse feeds forward (Ĵm + Ĵl)·ÿd. Where the model's inertia is off, the position loop
 makes up the difference, late and with a tracking error. What the loop adds is fitted, by least
@@ -9,7 +9,15 @@ takes that work off the loop. It is bounded (by default it only takes inertia of
 multisines the loop's lag reads as extra inertia, and adding it cost seat shock) and scaled by the
 share of play compensation in force, so that it is off where the controller has faded back to the
 plain loop (weak swings, broadband turbulence, after a reset). Kawato's feedback-error learning,
-with the loop's output as the learning signal."""
+with the loop's output as the learning signal.
+
+The friction sign's coefficient, with the Coulomb friction the feed-forward already held added to
+what the loop added, is the friction the axis needs: over the model's F̂m + F̂l it is a scale on the
+model's Coulomb terms (`friction_scale`), which the torque inverse applies to its predicted torque
+and its feed-forward. Bounded too: by default it only takes friction off (a plant with less friction
+than the model: the feed-forward's friction, its sign flipped by every reversal of a turbulence,
+costs torque that does no work); on a plant with more, feeding the whole of it forward cost torque.
+It is not scaled by the compensation share: the Coulomb terms it scales are themselves faded."""
 
 from __future__ import annotations
 
@@ -26,12 +34,16 @@ _PAIRS = [(i, j) for i in range(REGRESSORS) for j in range(i, REGRESSORS)]  # th
 
 class InertiaCorrection:
     """step() takes the reference, what the loop added last cycle and the share of compensation in
-    force, and returns the inertia ΔĴ (kg·m², ≤ 0 by default) to add to Ĵm + Ĵl this cycle."""
+    force, and returns the inertia ΔĴ (kg·m², ≤ 0 by default) to add to Ĵm + Ĵl this cycle; given the
+    Coulomb friction torque the feed-forward holds this cycle, it learns `friction_scale` too."""
 
     def __init__(self, cfg: InertiaAdaptationConfig, model: DriveModelConfig):
         self.cfg = cfg
         self.inertia = model.motor_inertia + model.load_inertia
         self.coulomb_speed = model.coulomb_speed
+        self.friction = model.motor_coulomb + model.load_coulomb  # N·m: what friction_scale multiplies
+        self.corrects_friction = self.friction > 0.0 and (cfg.max_friction_reduction > 0.0
+                                                          or cfg.max_friction_increase > 0.0)
         self.reset()
 
     def reset(self) -> None:
@@ -41,18 +53,22 @@ class InertiaCorrection:
         self._stage1 = [0.0] * (REGRESSORS + 1)
         self._stage2 = [0.0] * (REGRESSORS + 1)
         self._excitation = 0.0  # ∫ λ·(filtered acceleration)² dt, (rad/s²)²·s
-        self._previous: tuple[tuple[float, ...], float] | None = None  # regressors and ΔĴ applied last cycle
+        # regressors, ΔĴ applied and the Coulomb friction fed forward last cycle
+        self._previous: tuple[tuple[float, ...], float, float] | None = None
         self._since_solve = 0.0
         self.fitted = 0.0  # kg·m²: the bounded fit
         self.applied = 0.0  # kg·m²: the fit times the compensation share (what the feed-forward got)
+        self.friction_scale = 1.0  # on the model's Coulomb frictions, bounded
 
-    def step(self, reference: Reference, loop_output: float | None, share: float, dt: float) -> float:
+    def step(self, reference: Reference, loop_output: float | None, share: float, dt: float,
+             friction_fed: float = 0.0) -> float:
+        """`friction_fed`: the Coulomb friction torque (N·m) in this cycle's feed-forward."""
         c = self.cfg
         if self._previous is not None and loop_output is not None and math.isfinite(loop_output):
-            regressors, applied = self._previous
+            regressors, applied, fed = self._previous
             # What the loop added plus what the correction already fed forward: the inertia torque the
-            # model's feed-forward missed.
-            self._learn(regressors, loop_output + applied * regressors[0], dt)
+            # model's feed-forward missed; and, with the friction it held, the friction the axis needs.
+            self._learn(regressors, loop_output + applied * regressors[0] + fed, dt)
         self._since_solve += dt
         if self._since_solve >= c.update_period:
             self._since_solve = 0.0
@@ -62,7 +78,8 @@ class InertiaCorrection:
         velocity = reference.velocity
         regressors = (reference.acceleration, velocity, math.tanh(velocity / self.coulomb_speed),
                       reference.position, 1.0)
-        self._previous = (regressors, self.applied) if all(map(math.isfinite, regressors)) else None
+        fed = friction_fed if self.corrects_friction and math.isfinite(friction_fed) else 0.0
+        self._previous = (regressors, self.applied, fed) if all(map(math.isfinite, regressors)) else None
         return self.applied
 
     def _learn(self, regressors: tuple[float, ...], target: float, dt: float) -> None:
@@ -107,3 +124,6 @@ class InertiaCorrection:
             return
         if math.isfinite(theta[0]):
             self.fitted = float(min(c.max_increase * self.inertia, max(-c.max_reduction * self.inertia, theta[0])))
+        if self.corrects_friction and math.isfinite(theta[2]):
+            self.friction_scale = float(min(1.0 + c.max_friction_increase,
+                                            max(1.0 - c.max_friction_reduction, theta[2] / self.friction)))

@@ -25,7 +25,8 @@ is frozen while a crossing is under way. The offset zd − yd then passes a ramp
 and acceleration, so no reference (a motion input's steps included) asks for an unbounded
 feed-forward. The position loop follows zd with the motor-side
 feed-forward Ĵm·z̈d + ĉm·żd + F̂m·sgn(żd) + T̂s (the loop's own feed-forward gains are not used),
-plus, where `inertia` is enabled, ΔĴ·ÿd from the on-line inertia correction (inertia_correction.py).
+plus, where `inertia` is enabled, ΔĴ·ÿd from the on-line inertia correction (inertia_correction.py),
+which also scales the model's Coulomb frictions F̂l and F̂m, in T̂s and in the feed-forward alike.
 """
 
 from __future__ import annotations
@@ -84,6 +85,17 @@ class TorqueInverse(CompensatedPosition):
         self.reach = 0.0  # share of the whole compensation (fades out where the torque reverses too fast)
         if self.inertia is not None:
             self.inertia.reset()
+        self._friction_scale, self._model = 1.0, self.m  # the model with the correction's friction scale
+
+    def _scaled_model(self):
+        """The model, its Coulomb frictions scaled as the on-line correction has learnt (as it is
+        without one)."""
+        k = 1.0 if self.inertia is None else self.inertia.friction_scale
+        if k != self._friction_scale:
+            self._friction_scale = k
+            self._model = dataclasses.replace(self.m, motor_coulomb=k * self.m.motor_coulomb,
+                                              load_coulomb=k * self.m.load_coulomb)
+        return self._model
 
     def _fade(self, ahead: float, dt: float) -> None:
         """The authority from how strong the predicted torque's swings are: its envelope (the peak of
@@ -121,7 +133,7 @@ class TorqueInverse(CompensatedPosition):
         return self.reach * (self.authority if self.cfg.weak_torque > 0.0 else 1.0)
 
     def predicted_shaft_torque(self, ref: Reference) -> float:
-        return load_torque(self.m, self.gravity, ref.position, ref.velocity, ref.acceleration)
+        return load_torque(self._scaled_model(), self.gravity, ref.position, ref.velocity, ref.acceleration)
 
     def prepare(self, reference: Reference, dt: float) -> None:
         """This cycle's reference is known before its feedback: the part of shape() that needs
@@ -142,7 +154,7 @@ class TorqueInverse(CompensatedPosition):
     def _plan(self, reference: Reference, dt: float) -> tuple[Reference, float, int]:
         """(motor-side reference, feed-forward, the flank the torque says: ±1, 0 crossing) from the
         reference and what the estimate and the loop had learnt by the last cycle."""
-        c, m, est = self.cfg, self.m, self.estimate
+        c, m, est = self.cfg, self._scaled_model(), self.estimate
         ts = self.predicted_shaft_torque(reference)
         raw = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
         self._last_ts = ts
@@ -169,11 +181,14 @@ class TorqueInverse(CompensatedPosition):
         ramp.step(offset, c.max_offset_speed, c.max_offset_acceleration, dt)
         motor = Reference(reference.position + ramp.position, reference.velocity + ramp.velocity,
                           reference.acceleration + ramp.acceleration)
-        coulomb = (reach - 1.0) * m.load_coulomb * math.tanh(reference.velocity / m.coulomb_speed)  # faded: none
+        load_sign = math.tanh(reference.velocity / m.coulomb_speed)
+        motor_coulomb = reach * m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed)
+        coulomb = (reach - 1.0) * m.load_coulomb * load_sign  # faded: none
         feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
-                       + reach * m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed) + ts + coulomb)
-        if self.inertia is not None:  # the loop's output last cycle: the inertia the model missed
-            correction = self.inertia.step(reference, self.loop_output, self.compensation, dt)
+                       + motor_coulomb + ts + coulomb)
+        if self.inertia is not None:  # the loop's output last cycle: the inertia (and friction) the model missed
+            correction = self.inertia.step(reference, self.loop_output, self.compensation, dt,
+                                           friction_fed=motor_coulomb + reach * m.load_coulomb * load_sign)
             feedforward += correction * reference.acceleration
         return motor, feedforward, side
 
