@@ -1,5 +1,6 @@
 """`lashgate identify` on the emulator over plants its model does not match: the play from the motor
-side and from the load encoder, the rough stiffness and inertias, each against the truth.
+side and from the load encoder, the rough stiffness and inertias, and the load's friction torque
+(the step of the loop's torque on meeting the flank), each against the truth.
 
     python benchmarks/identify_grid.py [--jobs 2] [--json]
 
@@ -86,16 +87,21 @@ def one(job: tuple[float, str]) -> dict:
         return {**row, "error": str(exc)}
     true = truth.shaft.backlash
     motor, load, j = r["motor_side"], r.get("load_encoder", {}), r["inertia"]
+    # pushed at the strokes' speed: the load's Coulomb friction and its viscous friction at that speed
+    friction = truth.load_coulomb + truth.load_viscous * Identification(base, AXIS).settings.excitation.speed
     row.update(motor_play_error=motor["play"] / true - 1.0 if "play" in motor else None,
                load_play_error=load["play"] / true - 1.0 if load else None,
                stiffness_error=load["stiffness"] / truth.shaft.stiffness - 1.0 if load.get("stiffness") else None,
                motor_inertia_error=j["motor_inertia"] / truth.motor_inertia - 1.0,
-               load_inertia_error=j["load_inertia"] / truth.load_inertia - 1.0)
+               load_inertia_error=j["load_inertia"] / truth.load_inertia - 1.0,
+               load_friction_error=(motor["load_friction_torque"] / friction - 1.0
+                                    if "load_friction_torque" in motor and friction > 0.0 else None))
     return row
 
 
 GRID = ("model", "stiffness +20 %, inertias -20 %", "stiffness -20 %, inertias +20 %")  # the identify scenario's
-FIGURES = ("motor_play_error", "load_play_error", "stiffness_error", "motor_inertia_error", "load_inertia_error")
+FIGURES = ("motor_play_error", "load_play_error", "stiffness_error", "motor_inertia_error", "load_inertia_error",
+           "load_friction_error")
 
 
 def main() -> int:
@@ -120,7 +126,7 @@ def main() -> int:
         print(json.dumps({"rows": rows, "summary": summary}, indent=2))
         return 0
     pct = lambda v: "   –  " if v is None else f"{v:+6.1%}"  # noqa: E731
-    print(f"{'play':>4}  {'plant':32s} {'motor':>7} {'load':>7} {'ks':>7} {'Jm':>7} {'Jl':>7}")
+    print(f"{'play':>4}  {'plant':32s} {'motor':>7} {'load':>7} {'ks':>7} {'Jm':>7} {'Jl':>7} {'Fl':>7}")
     for r in rows:
         if "error" in r:
             print(f"{r['play_factor']:4g}x {r['plant']:32s} failed: {r['error']}")

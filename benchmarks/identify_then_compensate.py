@@ -1,6 +1,7 @@
 """What an identification is worth to the compensator: the default torque inverse on plants its
 model does not match, with the model it was given, with the model `lashgate identify` measured
-on that plant, and with the plant's true model, beside PID.
+on that plant (what its fragment sets; and with the load's friction it measures, which the
+fragment gives as a comment), and with the plant's true model, beside PID.
 
     python benchmarks/identify_then_compensate.py [--json]
 
@@ -21,12 +22,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from gateway.bench.compare import compare, metric  # noqa: E402
 from gateway.bench.scenarios.ensica import AXIS, balanced_axis  # noqa: E402
 from gateway.bench.scenarios.identify import plant_off  # noqa: E402
+from gateway.bench.variants import map_axes  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
 from identify_grid import identified  # noqa: E402
 
-PLANTS = {"stiffness -20 %, inertias +20 %": (0.8, 1.2), "stiffness +20 %, inertias -20 %": (1.2, 0.8),
-          "inertias +30 %": (1.0, 1.3)}
+PLANTS = {"stiffness -20 %, inertias +20 %": (0.8, 1.2, 1.0), "stiffness +20 %, inertias -20 %": (1.2, 0.8, 1.0),
+          "inertias +30 %": (1.0, 1.3, 1.0), "load friction x0.3": (1.0, 1.0, 0.3), "load friction x3": (1.0, 1.0, 3.0)}
+# (stiffness, inertias, the load's Coulomb friction): factors on the plant
 FIGURES = {"rms_error": ("tracking mrad", 1e3), "seat_shock_peak": ("shock m/s²", 1.0), "torque_rms": ("torque N·m", 1.0)}
+
+
+def plant(cfg, ks: float, j: float, friction: float):
+    def change(a):
+        return dataclasses.replace(a, plant=dataclasses.replace(a.plant, load_coulomb=a.plant.load_coulomb * friction))
+    return map_axes(plant_off(cfg, ks, j), change)
 
 
 def with_model(ti, **model):
@@ -40,17 +49,18 @@ def main() -> int:
     base, machine = balanced_axis(), load_preset("motion-base-3dof")
     ti = base.controllers["torque_inverse"]
     doc = {}
-    for name, (ks, j) in PLANTS.items():
-        print(f"{name}: identifying, then 4 controllers", file=sys.stderr, flush=True)
-        truth = plant_off(base, ks, j)
-        r = identified(machine, plant_off(machine, ks, j).axes[AXIS].plant)
+    for name, (ks, j, friction) in PLANTS.items():
+        print(f"{name}: identifying, then 5 controllers", file=sys.stderr, flush=True)
+        truth = plant(base, ks, j, friction)
+        r = identified(machine, plant(machine, ks, j, friction).axes[AXIS].plant)
         measured = with_model(dataclasses.replace(ti, play=r["load_encoder"]["play"]),
                               motor_inertia=r["inertia"]["motor_inertia"], load_inertia=r["inertia"]["load_inertia"],
                               stiffness=r["load_encoder"]["stiffness"])
+        with_friction = with_model(measured, load_coulomb=r["motor_side"]["load_coulomb"])
         true = with_model(ti, motor_inertia=ti.model.motor_inertia * j, load_inertia=ti.model.load_inertia * j,
-                          stiffness=ti.model.stiffness * ks)
+                          stiffness=ti.model.stiffness * ks, load_coulomb=ti.model.load_coulomb * friction)
         controllers = {"pid": base.controllers["pid"], "the given model": ti, "the identified model": measured,
-                       "the true model": true}
+                       "identified + friction": with_friction, "the true model": true}
         runs, _ = compare(truth, AXIS, controllers, 10.0, start=2.0)
         doc[name] = {c: {k: metric(runs, c, k) for k in FIGURES} for c in controllers}
     if args.json:

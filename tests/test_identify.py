@@ -95,6 +95,26 @@ def test_the_load_encoder_play_holds_where_the_motor_model_is_off():
     assert idn.result()["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
 
 
+@pytest.mark.parametrize("factor", [0.3, 2.0])
+def test_the_load_s_friction_comes_within_10_percent_of_a_plant_unlike_the_model(factor):
+    """The step of the loop's torque where a stroke meets the flank is the load's friction at the
+    strokes' speed: less the model's viscous friction there, its Coulomb friction. The fragment
+    gives it as a comment, not as the controller's model (the default parameters were tuned on
+    the model's friction)."""
+    from gateway.identify.fragment import fragment
+
+    p = CFG.axes["front"].plant
+    truth = map_axes(CFG, lambda a: dataclasses.replace(a, plant=dataclasses.replace(
+        a.plant, load_coulomb=factor * p.load_coulomb)))
+    idn, _, _ = identified(CFG, truth=truth)
+    result = idn.result()
+    assert result["motor_side"]["load_coulomb"] == pytest.approx(factor * p.load_coulomb, rel=0.1)
+    text = fragment("front", result, "test", "now", CFG)
+    assert "load_coulomb" not in tomllib.loads(text)["axis"]["front"]["controller"]["model"]
+    commented = next(line for line in text.splitlines() if line.startswith("# [axis.front.controller.model]"))
+    assert float(commented.split("=")[1]) == pytest.approx(result["motor_side"]["load_coulomb"], rel=1e-3)
+
+
 def test_the_inertias_and_stiffness_come_within_5_percent_of_a_plant_unlike_the_model():
     """Every term of the sine's torque balance through the same low-pass (so filtering biases none)
     and the positions taken one cycle old: the model the fragment then sets is the plant's."""
@@ -115,6 +135,7 @@ def test_without_a_load_encoder_the_fragment_sets_the_play_and_no_model():
     own = frag["axis"]["front"]["controller"]
     assert own["base"] == "torque_inverse" and own["play"] == pytest.approx(NOMINAL, rel=0.05)
     assert "model" not in own and "controllers" not in frag
+    assert idn.result()["motor_side"]["load_coulomb"] == pytest.approx(cfg.axes["front"].plant.load_coulomb, rel=0.1)
     believed = frag["axis"]["front"]["model"]  # the cross-check's: the measured play, the configured mechanics
     assert believed["backlash"] == own["play"] and believed["motor_inertia"] == cfg.axes["front"].model.motor_inertia
 
@@ -170,7 +191,8 @@ def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(t
     from gateway.config import load_config
     from gateway.identify.fragment import fragment
 
-    result = {"load_encoder": {"play": 2 * NOMINAL, "stiffness": 4e4}, "motor_side": {"play": NOMINAL, "crossings": 3},
+    result = {"load_encoder": {"play": 2 * NOMINAL, "stiffness": 4e4},
+              "motor_side": {"play": NOMINAL, "crossings": 3, "load_coulomb": 1.25},
               "inertia": {"motor_inertia": 40.0, "load_inertia": 15.0}}
     path = tmp_path / "m.toml"
     path.write_text('base = "motion-base-3dof"\n' + fragment("front", result, "test", "now", CFG))
@@ -181,6 +203,7 @@ def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(t
     assert cfg.axes["rear_left"].controller == shared and cfg.controllers["torque_inverse"] == shared
     model = front.model
     assert (model.motor_inertia, model.load_inertia, model.stiffness) == (40.0, 15.0, 4e4)  # the measured model
+    assert model.load_coulomb == shared.model.load_coulomb  # the measured friction is only a comment
     assert model.motor_coulomb == shared.model.motor_coulomb and model.load_viscous == shared.model.load_viscous
     assert cfg.axes["front"].model.backlash == pytest.approx(2 * NOMINAL, rel=1e-3)  # the cross-check's belief
     assert cfg.axes["rear_left"].model.backlash == pytest.approx(NOMINAL)

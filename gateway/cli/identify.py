@@ -47,12 +47,15 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     - with a load encoder: the play from motor − load pushing up against pushing down, both
       inertias from the sine's torque balance and the stiffness from its flanks;
     - on the emulator, over 33 plants unlike the model (benchmarks/identify_grid.py), the
-      plays within 3.9 % (motor side) and 7.8 % (load encoder), the stiffness within 8.3 %,
-      the inertias within 0.8 % (motor) and 6.5 % (load).
+      plays within 3.2 % (motor side) and 7.7 % (load encoder), the stiffness within 4.7 %,
+      the inertias within 0.7 % (motor) and 4.4 % (load), the load's friction within 5 % (37 %
+      on a load with three times the modelled friction).
 
     The fragment is the axis' own (each gearbox has its own play): [axis.NAME.controller] is the
     controller the axis ran (base = "NAME") with the measured play and, with a load encoder, the
-    measured inertias and stiffness as its model (frictions stay as configured); [axis.NAME.model],
+    measured inertias and stiffness as its model (frictions stay as configured; the load's Coulomb
+    friction, the torque's step on meeting the flank, is a comment to set with a tuning made for
+    it); [axis.NAME.model],
     what the encoder cross-check believes, takes them too. The other axes keep theirs.
 
     The load must stay where it is while the motor crosses the gap: identify where its weight

@@ -285,6 +285,8 @@ def estimate(rec: dict, axis_cfg, threshold: float, min_speed: float) -> dict:
         if not load.get("stiffness"):
             break
         ks = load["stiffness"]
+    if "load_friction_torque" in motor:  # the strokes push the load at min_speed: less its viscous friction there
+        motor["load_coulomb"] = max(0.0, motor["load_friction_torque"] - plant.load_viscous * min_speed)
     out = {"threshold": threshold, "motor_side": motor, "inertia": fit}
     if load:
         out["load_encoder"] = load
