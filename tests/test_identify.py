@@ -95,10 +95,12 @@ def test_the_load_encoder_play_holds_where_the_motor_model_is_off():
     assert idn.result()["load_encoder"]["play"] == pytest.approx(NOMINAL, rel=0.02)
 
 
-@pytest.mark.parametrize("factor", [0.3, 2.0])
+@pytest.mark.parametrize("factor", [0.3, 2.0, 3.0])
 def test_the_load_s_friction_comes_within_10_percent_of_a_plant_unlike_the_model(factor):
     """The step of the loop's torque where a stroke meets the flank is the load's friction at the
-    strokes' speed: less the model's viscous friction there, its Coulomb friction. The fragment
+    strokes' speed: less the model's viscous friction there, its Coulomb friction. Three times the
+    model's friction holds the load while the torque builds up: the rise is slow, and the gap's
+    level must be taken before its foot (on it, the step read 37 % low). The fragment
     gives it as a comment, not as the controller's model (the default parameters were tuned on
     the model's friction)."""
     from gateway.identify.fragment import fragment

@@ -47,9 +47,8 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
     - with a load encoder: the play from motor − load pushing up against pushing down, both
       inertias from the sine's torque balance and the stiffness from its flanks;
     - on the emulator, over 33 plants unlike the model (benchmarks/identify_grid.py), the
-      plays within 3.2 % (motor side) and 7.7 % (load encoder), the stiffness within 4.7 %,
-      the inertias within 0.7 % (motor) and 4.4 % (load), the load's friction within 5 % (37 %
-      on a load with three times the modelled friction).
+      plays within 1.7 % (motor side) and 0.6 % (load encoder), the stiffness within 10.5 %,
+      the inertias within 0.7 % (motor) and 4.4 % (load), the load's friction within 10.2 %.
 
     The fragment is the axis' own (each gearbox has its own play): [axis.NAME.controller] is the
     controller the axis ran (base = "NAME") with the measured play and, with a load encoder, the

@@ -125,6 +125,9 @@ GAP_WINDOW = 0.06  # s before the step: the torque of the motor running alone
 FLANK_DELAY = 0.1  # s after the step: the torque pushing the load, once the impact has rung out
 ONSET = 0.15  # of the step: the first rise of the torque is where the flank was met
 HELD = 0.8  # of the samples after a step must stay above its middle: a flank pushed along, not noise
+ONSET_PASSES = 8  # where the torque rises slowly onto the flank (a load with much friction), the gap's
+# window is moved back to before the rise's foot, at most this many times
+FOOT = 0.05  # of the step: above the gap's level by this, the torque has left it
 
 
 def motor_crossings(rec: dict) -> list[tuple[float, float, float]]:
@@ -134,7 +137,9 @@ def motor_crossings(rec: dict) -> list[tuple[float, float, float]]:
     Each stroke sets off from a dwell with the load at rest on the flank it was pushed along.
     Crossing the gap at constant speed the loop drives the motor alone; meeting the other flank
     it must push the load too, and the torque steps up by the load's friction. The onset of that
-    step (the last sample before it rises `ONSET` of the way) is where the flank was met. Neither
+    step (the last sample before it rises `ONSET` of the way) is where the flank was met. Against a
+    load whose friction holds it while the loop's torque builds up, the rise is slow: the gap's
+    level is then taken before the rise's foot, not on it. Neither
     the motor's inertia nor its friction enter: only torque levels within one stroke and the
     motor's own positions."""
     t, x, torque, phase = rec["t"], rec["motor"], rec["torque"], rec["phase"]
@@ -152,17 +157,25 @@ def motor_crossings(rec: dict) -> list[tuple[float, float, float]]:
             raise IdentificationError("the strokes are too short to measure the motor-side play: a larger "
                                       "--amplitude is needed")
         k = _step(y[:len(y) - after // 2])
-        gap = float(np.median(y[max(0, k - before):max(1, k - before // 6)]))
         flank = float(np.median(y[k + after:])) if k + after < len(y) else math.nan
-        step = flank - gap
+        gap, step, end = math.nan, math.nan, max(1, k - before // 6)  # the gap's window ends here
+        for _ in range(ONSET_PASSES):
+            gap = float(np.median(y[max(0, end - before + before // 6):end]))
+            step = flank - gap
+            if not step > 0.0:
+                break
+            rise = max(0, k - before) + int(np.argmax(y[max(0, k - before):] > gap + 0.5 * step))
+            below = np.flatnonzero(y[:rise] < gap + FOOT * step)
+            foot = int(below[-1]) + 1 if len(below) else rise
+            if foot >= end:
+                break  # the window lies before the rise's foot: its level is the gap's
+            end = max(1, foot)  # the window held the foot of a slow rise: take it earlier
         held = float(np.mean(y[k + after:] > gap + 0.5 * step)) if step > 0.0 else 0.0
         if not held >= HELD:
             previous = None  # no flank met, or the load never stood still: this stroke tells nothing
             continue
-        start = max(0, k - before)
-        rise = start + int(np.argmax(y[start:] > gap + 0.5 * step))
-        below = np.flatnonzero(y[start:rise] < gap + ONSET * step)
-        onset = a + skip + (start + int(below[-1]) + 1 if len(below) else rise)
+        below = np.flatnonzero(y[:rise] < gap + ONSET * step)
+        onset = a + skip + (int(below[-1]) + 1 if len(below) else rise)
         if rest and previous is not None:
             crossings.append((direction * float(x[onset] - x0), previous, step))
         previous = step

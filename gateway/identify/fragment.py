@@ -12,7 +12,7 @@ friction, the measured friction cost seat shock on the bench cue on plants with 
 times of it: benchmarks/identify_then_compensate.py); the sine's friction terms are not trusted.
 Without a load encoder the total inertia is a comment. On the emulator the plays, inertias and stiffness
 come within a few per cent of the truth, the load's friction within 5 % on the identify grid and
-37 % where the plant has three times the model's (benchmarks/identify_grid.py).
+10 % on plants further off (benchmarks/identify_grid.py).
 """
 
 from __future__ import annotations
