@@ -28,6 +28,7 @@ from gateway.bench.scenarios.identify import plant_off  # noqa: E402
 from gateway.bench.variants import map_axes, with_shaft  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
 from gateway.identify.estimate import IdentificationError  # noqa: E402
+from gateway.identify.excitation import ExcitationSettings  # noqa: E402
 from gateway.identify.routine import Identification  # noqa: E402
 from gateway.runners.lockstep import LockStep  # noqa: E402
 
@@ -88,7 +89,7 @@ def one(job: tuple[float, str]) -> dict:
     true = truth.shaft.backlash
     motor, load, j = r["motor_side"], r.get("load_encoder", {}), r["inertia"]
     # pushed at the strokes' speed: the load's Coulomb friction and its viscous friction at that speed
-    friction = truth.load_coulomb + truth.load_viscous * Identification(base, AXIS).settings.excitation.speed
+    friction = truth.load_coulomb + truth.load_viscous * ExcitationSettings().speed  # identified() runs the default settings
     row.update(motor_play_error=motor["play"] / true - 1.0 if "play" in motor else None,
                load_play_error=load["play"] / true - 1.0 if load else None,
                stiffness_error=load["stiffness"] / truth.shaft.stiffness - 1.0 if load.get("stiffness") else None,
