@@ -1,6 +1,6 @@
 """`lashgate identify` on the emulator over plants its model does not match: the play from the motor
-side and from the load encoder, the rough stiffness and inertias, and the load's friction torque
-(the step of the loop's torque on meeting the flank), each against the truth.
+side and from the load encoder, the rough stiffness and inertias, and the load's Coulomb friction
+(from the step of the loop's torque on meeting the flank), each against the truth.
 
     python benchmarks/identify_grid.py [--jobs 2] [--json]
 
@@ -28,7 +28,6 @@ from gateway.bench.scenarios.identify import plant_off  # noqa: E402
 from gateway.bench.variants import map_axes, with_shaft  # noqa: E402
 from gateway.config import load_preset  # noqa: E402
 from gateway.identify.estimate import IdentificationError  # noqa: E402
-from gateway.identify.excitation import ExcitationSettings  # noqa: E402
 from gateway.identify.routine import Identification  # noqa: E402
 from gateway.runners.lockstep import LockStep  # noqa: E402
 
@@ -88,15 +87,13 @@ def one(job: tuple[float, str]) -> dict:
         return {**row, "error": str(exc)}
     true = truth.shaft.backlash
     motor, load, j = r["motor_side"], r.get("load_encoder", {}), r["inertia"]
-    # pushed at the strokes' speed: the load's Coulomb friction and its viscous friction at that speed
-    friction = truth.load_coulomb + truth.load_viscous * ExcitationSettings().speed  # identified() runs the default settings
     row.update(motor_play_error=motor["play"] / true - 1.0 if "play" in motor else None,
                load_play_error=load["play"] / true - 1.0 if load else None,
                stiffness_error=load["stiffness"] / truth.shaft.stiffness - 1.0 if load.get("stiffness") else None,
                motor_inertia_error=j["motor_inertia"] / truth.motor_inertia - 1.0,
                load_inertia_error=j["load_inertia"] / truth.load_inertia - 1.0,
-               load_friction_error=(motor["load_friction_torque"] / friction - 1.0
-                                    if "load_friction_torque" in motor and friction > 0.0 else None))
+               load_friction_error=(motor["load_coulomb"] / truth.load_coulomb - 1.0
+                                    if "load_coulomb" in motor and truth.load_coulomb > 0.0 else None))
     return row
 
 

@@ -48,7 +48,7 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
       inertias from the sine's torque balance and the stiffness from its flanks;
     - on the emulator, over 33 plants unlike the model (benchmarks/identify_grid.py), the
       plays within 1.7 % (motor side) and 0.6 % (load encoder), the stiffness within 10.5 %,
-      the inertias within 0.7 % (motor) and 4.4 % (load), the load's friction within 10.2 %.
+      the inertias within 0.7 % (motor) and 4.4 % (load), the load's friction within 10.3 %.
 
     The fragment is the axis' own (each gearbox has its own play): [axis.NAME.controller] is the
     controller the axis ran (base = "NAME") with the measured play and, with a load encoder, the
