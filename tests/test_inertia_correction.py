@@ -69,6 +69,32 @@ def drive_friction(corr: InertiaCorrection, friction: float, seconds: float) -> 
 F = MODEL.motor_coulomb + MODEL.load_coulomb
 
 
+def test_its_fit_is_the_fading_memory_least_squares_of_the_filtered_regressors():
+    """The per-cycle update (written out for speed) against its definition: each regressor and the
+    target through two first-order lags, then Gram = Σ λ^(n−i)·p·pᵀ and moment = Σ λ^(n−i)·p·y,
+    over steps of changing length."""
+    corr = InertiaCorrection(InertiaAdaptationConfig(enabled=True), MODEL)
+    rng = np.random.default_rng(7)
+    c = corr.cfg
+    s1 = np.zeros(6)
+    s2 = np.zeros(6)
+    gram, moment = np.zeros((5, 5)), np.zeros(5)
+    for n in range(400):
+        dt = DT * (1.0 if n % 7 else 2.0)
+        x = np.append(rng.standard_normal(4), 1.0)
+        y = float(rng.standard_normal())
+        corr._learn(tuple(x), y, dt)
+        k, forget = min(1.0, dt * c.bandwidth), math.exp(-dt / c.memory)
+        s1 += k * (np.append(x, y) - s1)
+        s2 += k * (s1 - s2)
+        p = s2[:5]
+        gram = forget * gram + np.outer(p, p)
+        moment = forget * moment + p * s2[5]
+    upper = [gram[i, j] for i in range(5) for j in range(i, 5)]
+    np.testing.assert_allclose(corr._gram, upper, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(corr._moment, moment, rtol=1e-12, atol=1e-15)
+
+
 @pytest.mark.parametrize("friction, cfg, expected", [
     (0.3 * F, InertiaAdaptationConfig(enabled=True), 0.3),  # a third of the model's: found
     (1.0 * F, InertiaAdaptationConfig(enabled=True), 1.0),  # the model's: left as it is

@@ -52,6 +52,7 @@ class InertiaCorrection:
         self._moment = [0.0] * REGRESSORS
         self._stage1 = [0.0] * (REGRESSORS + 1)
         self._stage2 = [0.0] * (REGRESSORS + 1)
+        self._dt = self._k = self._forget = math.nan  # the last step's dt and its factors
         self._excitation = 0.0  # ∫ λ·(filtered acceleration)² dt, (rad/s²)²·s
         # regressors, ΔĴ applied and the Coulomb friction fed forward last cycle
         self._previous: tuple[tuple[float, ...], float, float] | None = None
@@ -83,14 +84,25 @@ class InertiaCorrection:
         return self.applied
 
     def _learn(self, regressors: tuple[float, ...], target: float, dt: float) -> None:
-        # the Gram matrix's update written out over its 15 entries, in _PAIRS order (this runs every cycle of every axis)
-        k = min(1.0, dt * self.cfg.bandwidth)
+        # written out over the five regressors and the Gram matrix's 15 entries, in _PAIRS order
+        # (this runs every cycle of every axis; the same arithmetic, in the same order, as the loops)
+        if dt != self._dt:  # the factors of a step of dt (the cycle's, all but always the last one's)
+            self._dt, self._k, self._forget = dt, min(1.0, dt * self.cfg.bandwidth), math.exp(-dt / self.cfg.memory)
+        k, forget = self._k, self._forget
         s1, s2 = self._stage1, self._stage2
-        for i, x in enumerate((*regressors, target)):
-            first = s1[i] = s1[i] + k * (x - s1[i])
-            s2[i] += k * (first - s2[i])
-        p0, p1, p2, p3, p4, y = s2
-        forget = math.exp(-dt / self.cfg.memory)
+        x0, x1, x2, x3, x4 = regressors
+        f0 = s1[0] = s1[0] + k * (x0 - s1[0])
+        f1 = s1[1] = s1[1] + k * (x1 - s1[1])
+        f2 = s1[2] = s1[2] + k * (x2 - s1[2])
+        f3 = s1[3] = s1[3] + k * (x3 - s1[3])
+        f4 = s1[4] = s1[4] + k * (x4 - s1[4])
+        f5 = s1[5] = s1[5] + k * (target - s1[5])
+        p0 = s2[0] = s2[0] + k * (f0 - s2[0])
+        p1 = s2[1] = s2[1] + k * (f1 - s2[1])
+        p2 = s2[2] = s2[2] + k * (f2 - s2[2])
+        p3 = s2[3] = s2[3] + k * (f3 - s2[3])
+        p4 = s2[4] = s2[4] + k * (f4 - s2[4])
+        y = s2[5] = s2[5] + k * (f5 - s2[5])
         g = self._gram
         g[0] = forget * g[0] + p0 * p0
         g[1] = forget * g[1] + p0 * p1
@@ -107,7 +119,12 @@ class InertiaCorrection:
         g[12] = forget * g[12] + p3 * p3
         g[13] = forget * g[13] + p3 * p4
         g[14] = forget * g[14] + p4 * p4
-        self._moment = [forget * m + p * y for m, p in zip(self._moment, (p0, p1, p2, p3, p4))]
+        m = self._moment
+        m[0] = forget * m[0] + p0 * y
+        m[1] = forget * m[1] + p1 * y
+        m[2] = forget * m[2] + p2 * y
+        m[3] = forget * m[3] + p3 * y
+        m[4] = forget * m[4] + p4 * y
         self._excitation = forget * self._excitation + p0 * p0 * dt
 
     def _solve(self) -> None:
