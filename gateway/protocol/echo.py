@@ -25,14 +25,20 @@ class OwnFrames:
 
     def remember(self, frames: list[can.Message]) -> list[can.Message]:
         """Note the frames going out; returns them."""
-        order, pending = self._order, self._pending
+        order, pending, ids = self._order, self._pending, self.ids
+        sent = self._sent
         for f in frames:
-            if f.arbitration_id in self.ids:
-                self._sent += 1
+            if f.arbitration_id in ids:
+                sent += 1
                 key = (f.arbitration_id, bytes(f.data))
-                order.append((self._sent, key))
-                pending.setdefault(key, deque()).append(self._sent)
-        while order and order[0][0] <= self._sent - self.window:
+                order.append((sent, key))
+                copies = pending.get(key)
+                if copies is None:
+                    pending[key] = copies = deque()
+                copies.append(sent)
+        self._sent = sent
+        oldest = sent - self.window
+        while order and order[0][0] <= oldest:
             number, key = order.popleft()
             copies = pending.get(key)
             if copies and copies[0] == number:  # not echoed yet: forgotten
