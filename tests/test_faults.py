@@ -1,7 +1,7 @@
 """Fault injection: each fault the emulator can put on the bus or in a drive, and the gateway's
 promised answer to it, on native drives and on CiA 402 drives (every test runs on both; the
 few that check a native detail say so). The default 3-axis machine runs in lock-step (500 Hz
-cycle, 10 kHz physics) with the fault active; every test also checks that no command ever left the torque
+cycle, 20 kHz physics) with the fault active; every test also checks that no command ever left the torque
 limit or the slew limit, and that an axis that faulted commands zero torque with Enable=0.
 """
 

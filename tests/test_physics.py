@@ -311,3 +311,25 @@ def test_the_encoders_read_the_angles_at_the_frame_s_time_between_grid_points(de
     assert load.position == pytest.approx(2.0 * 0.6 * h, abs=2 * d.load_encoder.q)
     motor, _ = d.feedback(p.t + 5 * h)  # never carried further than one step
     assert motor.position == pytest.approx(2.0 * h, abs=2 * d.motor_encoder.q)
+
+
+def test_the_default_machine_s_grid_counts_the_bounces_a_finer_grid_counts(default_cfg):
+    """Whether a gear rebounds off its flank or stays on it turns on the integration step: on the
+    default machine's own grid, PID's contacts over a run (the bench's closing-speed and contact
+    figures come from them) are those of a grid four times finer (docs/algorithms.md §1,
+    "Integration"; a 10 kHz grid counted 40 against 35 here)."""
+    import dataclasses
+
+    from gateway.bench.simulate import simulate
+    from gateway.bench.variants import with_controller
+
+    one = dataclasses.replace(default_cfg, axes={"front": default_cfg.axes["front"]})
+    one = with_controller(one, one.controllers["pid"])
+    counts = []
+    for factor in (1, 4):
+        trace = simulate(dataclasses.replace(one, physics_hz=one.physics_hz * factor), 10.0)["front"]
+        counts.append([t for t, _ in trace.contacts if t >= 2.0])
+    grid, finer = counts
+    assert len(grid) > 20  # the run crosses the play
+    assert len(grid) == len(finer)
+    assert max(abs(a - b) for a, b in zip(grid, finer)) < 2e-3  # the same contacts, within a cycle

@@ -575,7 +575,7 @@ class MachineConfig:
     name: str = q("", "machine name", required=True)
     description: str = q("", "what this machine is", default="")
     cycle_hz: float = q("Hz", "control cycle (SYNC) rate", default=500.0, gt=0.0, le=4000.0)
-    physics_hz: float = q("Hz", "emulator integration rate", default=10000.0, gt=0.0, le=1e6)
+    physics_hz: float = q("Hz", "emulator integration rate", default=20000.0, gt=0.0, le=1e6)
     heartbeat_period: float = q("s", "gateway heartbeat period", default=0.1, gt=0.0, le=60.0)
     bus: BusConfig = section(BusConfig, "the CAN bus")
     input: InputConfig = section(InputConfig, "motion setpoints from the motion software")

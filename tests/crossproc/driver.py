@@ -63,9 +63,9 @@ def write_config(work: Path, interface: str, slow: bool, axes: int = 3, cycle_hz
         text = text.replace("[axis_defaults.drive]\n", f'[axis_defaults.drive]\nprofile = "{profile}"\n', 1)
     if sync != "gateway":  # who sends SYNC ([bus] sync)
         text = text.replace("load_limit = 0.7", f'load_limit = 0.7\nsync = "{sync}"', 1)
-    if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 10 kHz in real time
-        text = text.replace("cycle_hz = 500.0", "cycle_hz = 200.0").replace("physics_hz = 10000.0",
-                                                                            "physics_hz = 2000.0")
+    if slow:  # the UML guest's one slow CPU: the emulator cannot integrate 20 kHz in real time
+        text = text.replace("cycle_hz = 500.0", "cycle_hz = 200.0")
+        text = re.sub(r"(?m)^physics_hz = .*$", "physics_hz = 2000.0", text, count=1)
         # there even 2 kHz falls behind (about 40 % of its ticks are late), so its plant takes the
         # commands in bursts and motor − load no longer follows the torque in time: the encoder
         # cross-check (tested in lock-step, tests/test_faults.py) would trip on the emulator's
