@@ -84,8 +84,9 @@ class InertiaCorrection:
         return self.applied
 
     def _learn(self, regressors: tuple[float, ...], target: float, dt: float) -> None:
-        # written out over the five regressors and the Gram matrix's 15 entries, in _PAIRS order
-        # (this runs every cycle of every axis; the same arithmetic, in the same order, as the loops)
+        # written out over the two low-pass stages of the five regressors and the target, the Gram
+        # matrix's 15 entries (in _PAIRS order) and the moment's 5: this runs every cycle of every
+        # axis, and a loop over them cost twice the time
         if dt != self._dt:  # the factors of a step of dt (the cycle's, all but always the last one's)
             self._dt, self._k, self._forget = dt, min(1.0, dt * self.cfg.bandwidth), math.exp(-dt / self.cfg.memory)
         k, forget = self._k, self._forget
