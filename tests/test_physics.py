@@ -321,10 +321,9 @@ def test_the_default_machine_s_grid_counts_the_bounces_a_finer_grid_counts(defau
     import dataclasses
 
     from gateway.bench.simulate import simulate
-    from gateway.bench.variants import with_controller
+    from gateway.bench.variants import only_axis, with_controller
 
-    one = dataclasses.replace(default_cfg, axes={"front": default_cfg.axes["front"]})
-    one = with_controller(one, one.controllers["pid"])
+    one = with_controller(only_axis(default_cfg, "front"), default_cfg.controllers["pid"])
     counts = []
     for factor in (1, 4):
         trace = simulate(dataclasses.replace(one, physics_hz=one.physics_hz * factor), 10.0)["front"]
