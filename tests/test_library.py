@@ -76,6 +76,17 @@ def test_the_mismatch_grid_changes_the_plant_and_never_the_controllers_model():
     assert len(cases(PLAY)) == len(library(PLAY)) + 2 * len(MISMATCHES)
 
 
+def test_the_cabin_mismatch_leaves_the_springs_as_they_were_set_and_changes_no_model():
+    """A cabin 10 kg per crank heavier (a heavier pilot): its weight up by 160/150, the springs' force
+    (the share they carry times the weight) as it was set, every controller's model nominal."""
+    case = next(c for c in cases(PLAY) if c.plant is not None and c.plant.name == "cabin +10 kg")
+    heavy = case.machine(CFG)
+    g0, g1 = CFG.axes["front"].load.gravity, heavy.axes["front"].load.gravity
+    assert g1.weight_torque == pytest.approx(g0.weight_torque * 160.0 / 150.0)
+    assert g1.balance * g1.weight_torque == pytest.approx(g0.balance * g0.weight_torque)
+    assert heavy.axes["front"].controller == CFG.axes["front"].controller
+
+
 def _trace(omega_l: np.ndarray, radius: float = 0.3) -> AxisTrace:
     t = np.arange(len(omega_l)) * 0.002
     return AxisTrace({"t": t, "omega_l": omega_l}, [], False, 0.0, radius)

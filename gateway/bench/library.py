@@ -32,21 +32,35 @@ class PlantChange:
     """A plant unlike the controllers' model: factors on the plant's own values."""
 
     name: str
-    factors: tuple[tuple[str, float], ...]  # (plant field or shaft.FIELD, factor)
+    factors: tuple[tuple[str, float], ...]  # (plant field, shaft.FIELD or gravity.FIELD of the load, factor)
 
     def apply(self, a: AxisConfig) -> AxisConfig:
-        plant, shaft = a.plant, a.plant.shaft
+        plant, shaft, gravity = a.plant, a.plant.shaft, a.load.gravity
         for key, factor in self.factors:
             if key.startswith("shaft."):
                 f = key.removeprefix("shaft.")
                 shaft = dataclasses.replace(shaft, **{f: getattr(shaft, f) * factor})
+            elif key.startswith("gravity."):
+                f = key.removeprefix("gravity.")
+                gravity = dataclasses.replace(gravity, **{f: getattr(gravity, f) * factor})
             else:
                 plant = dataclasses.replace(plant, **{key: getattr(plant, key) * factor})
-        return dataclasses.replace(a, plant=dataclasses.replace(plant, shaft=shaft))
+        return dataclasses.replace(a, plant=dataclasses.replace(plant, shaft=shaft),
+                                   load=dataclasses.replace(a.load, gravity=gravity))
 
 
 def _friction(k: float) -> tuple[tuple[str, float], ...]:
     return tuple((f, k) for f in ("motor_viscous", "load_viscous", "motor_coulomb", "load_coulomb"))
+
+
+CABIN_SHARE = 150.0  # kg: the default machine's cabin share per crank (its weight torque, 441 N·m at 0.3 m)
+
+
+def _cabin(kg: float) -> tuple[tuple[str, float], ...]:
+    """A cabin `kg` heavier per crank (a heavier pilot) on the same springs: the weight up, the
+    share of it the springs carry down alike, so that their force stays as it was set."""
+    k = (CABIN_SHARE + kg) / CABIN_SHARE
+    return (("gravity.weight_torque", k), ("gravity.balance", 1.0 / k))
 
 
 MISMATCHES = (
@@ -63,6 +77,8 @@ MISMATCHES = (
     PlantChange("friction x3", _friction(3.0)),
     PlantChange("damping x0.3", (("shaft.damping", 0.3),)),
     PlantChange("damping x3", (("shaft.damping", 3.0),)),
+    PlantChange("cabin +10 kg", _cabin(10.0)),
+    PlantChange("cabin -10 kg", _cabin(-10.0)),
 )
 MISMATCH_MOTIONS = ("multisine", "turbulence")  # the mismatch grid runs on the first motion of these families
 
