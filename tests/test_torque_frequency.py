@@ -18,7 +18,10 @@ from gateway.control.torque_inverse import TorqueInverse
 from gateway.control.torque_reversals import TorqueFrequency
 
 CFG = load_preset("motion-base-3dof")
-TI = CFG.controllers["torque_inverse"]
+# These tests step the controller open loop (the axis held on its reference), where nothing closes
+# the static torque's outer integral on the loop's output: it is off here (it is tested closed loop,
+# tests/test_compensators.py).
+TI = dataclasses.replace(CFG.controllers["torque_inverse"], static_torque_time=0.0)
 DT = 1.0 / CFG.cycle_hz
 # A limit below every turbulence the library draws and above its slow tilts and its cue, and the
 # frequency fade alone (no strong-reversal rule): the preset's limit (15.9 rad/s, tuned) and rule

@@ -334,8 +334,9 @@ class InertiaAdaptationConfig:
 @dataclass(frozen=True, kw_only=True)
 class TorqueInverseConfig:
     """Torque-scheduled backlash inverse: the gap side follows the predicted shaft torque
-    T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd); zd = yd + d̂·S(T̂s/band) + T̂s/k̂s, S a C¹ step with zero slope
-    at its ends (soft landing), evaluated `anticipation` ahead."""
+    T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd) (+ the static torque learnt);
+    zd = yd + d̂·S(T̂s/band) + T̂s/k̂s, S a C¹ step with zero slope at its ends (soft landing),
+    evaluated `anticipation` ahead."""
 
     type: Literal["torque_inverse"] = "torque_inverse"
     loop: PidConfig = field(metadata={"doc": "the position loop on the motor-side reference zd"})
@@ -379,6 +380,12 @@ class TorqueInverseConfig:
                                 "so that a jittering reference does not switch Ĵm·z̈d every cycle (0: "
                                 "time-optimal, braking at max_offset_acceleration)", default=0.0, ge=0.0,
                                 le=1000.0)
+    static_torque_time: float = q("s", "time constant over which the static torque the model's weight and "
+                                  "balance miss (a pilot heavier or lighter than the springs were set for) is "
+                                  "learnt from what the position loop holds, and added to the predicted torque: "
+                                  "the flank the gear rests on follows the weight it really carries (0: not "
+                                  "learnt)", default=0.0, ge=0.0, le=60.0)
+    max_static_torque: float = q("N·m", "bound on the learnt static torque", default=100.0, ge=0.0)
     gravity: GravityConfig = section(GravityConfig, "the weight and balance the inverse assumes")
     adaptation: PlayAdaptationConfig = section(PlayAdaptationConfig, "on-line estimate of the play")
     inertia: InertiaAdaptationConfig = section(InertiaAdaptationConfig, "on-line correction of the "

@@ -97,8 +97,11 @@ class PlayEstimate:
         return self.plus if side > 0 else self.minus
 
     # ------------------------------------------------------------------ updates
-    def update(self, side: int, fb: AxisFeedback, shaft_torque: float, tracking_error: float, dt: float) -> None:
-        """One sample. side: the flank the compensator schedules (±1, 0 at rest)."""
+    def update(self, side: int, fb: AxisFeedback, shaft_torque: float, tracking_error: float, dt: float,
+               static_torque: float = 0.0) -> None:
+        """One sample. side: the flank the compensator schedules (±1, 0 at rest); static_torque (N·m):
+        what the model's weight misses, added to the load-side torque that sorts the flank fit's
+        samples (gateway.control.static_torque)."""
         self._t += dt
         if self.sensor == "none":
             return
@@ -108,7 +111,7 @@ class PlayEstimate:
             self.minus += k * (-self.nominal / 2.0 - self.minus)
         if self.flank_fit is not None:
             if fb.load_position is not None:
-                self._fit_flanks(fb)
+                self._fit_flanks(fb, static_torque)
             self._project()
             return
         contact = self._contact_side(shaft_torque)
@@ -129,7 +132,7 @@ class PlayEstimate:
             self._watch_crossing(contact, fb, shaft_torque)
         self._project()
 
-    def _fit_flanks(self, fb: AxisFeedback) -> None:
+    def _fit_flanks(self, fb: AxisFeedback, static_torque: float) -> None:
         motor, load = fb.motor_position, fb.load_position
         last = self._last_positions
         if not fb.fresh and last is not None:
@@ -139,7 +142,7 @@ class PlayEstimate:
             (m1, l1), (m0, l0) = last
             motor, load = 2.0 * m1 - m0, 2.0 * l1 - l0
         self._last_positions = ((motor, load), last[0] if last is not None else (motor, load))
-        torque, twist = self._load_torque.step(load, motor - load)
+        torque, twist = self._load_torque.step(load, motor - load, static_torque)
         th = self.cfg.fit_threshold
         if abs(torque) > th and fb.fresh:
             self.flank_fit.add(1 if torque > 0.0 else -1, torque, twist)

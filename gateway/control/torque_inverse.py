@@ -1,8 +1,10 @@
 """Torque-scheduled backlash inverse for spring-balanced inertial axes.
 
 With the weight balanced, the flank the gear rests on follows the sign of the shaft torque the
-load needs, T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd), which reverses mid-stroke with the
-acceleration, not with the velocity. The motor-side reference is
+load needs, T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd) + T̂0, which reverses mid-stroke with the
+acceleration, not with the velocity. T̂0 is the static torque the model's weight and balance miss
+(a pilot heavier or lighter than the springs were set for), learnt from what the loop holds
+(static_torque.py); the play estimate's load-side torque gets it too. The motor-side reference is
 
     zd = yd + ĉ + ĥ·S(T̂s,ahead / band) + T̂s/k̂s        (ĉ centre, ĥ half of the estimated play)
 
@@ -41,6 +43,7 @@ from gateway.control.inertia_correction import InertiaCorrection
 from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
+from gateway.control.static_torque import StaticTorque
 from gateway.control.torque_observer import load_torque, observer_for
 from gateway.control.torque_reversals import ReversalStrength, TorqueFrequency
 
@@ -67,6 +70,7 @@ class TorqueInverse(CompensatedPosition):
         self.estimate = PlayEstimate(cfg.play, cfg.adaptation, cfg.model, has_load_encoder, dt, self.gravity)
         self.observer = observer_for(cfg.model, cfg.adaptation.filter_time, dt)
         self.inertia = InertiaCorrection(cfg.inertia, cfg.model) if cfg.inertia.enabled else None
+        self.static = StaticTorque(cfg.static_torque_time, cfg.max_static_torque)
         self.reset_shaper()
 
     def reset_shaper(self) -> None:
@@ -78,13 +82,14 @@ class TorqueInverse(CompensatedPosition):
         self._primed = False  # the offset ramp starts where the first offset is
         self._band: float | None = None  # frozen while crossing
         self._side = 0  # the flank last reached (+1, −1; 0: none yet): hysteresis holds it
-        self._envelope: float | None = None  # peak |predicted torque|, decaying over fade_time
+        self._envelope: float | None = None  # peak |predicted torque − static|, decaying over fade_time
         self.authority = 1.0  # share of the play compensated (fades out where the torque's swings are weak)
         self.frequency = TorqueFrequency.of(self.cfg)
         self.strength = ReversalStrength.of(self.cfg)
         self.reach = 0.0  # share of the whole compensation (fades out where the torque reverses too fast)
         if self.inertia is not None:
             self.inertia.reset()
+        self.static.reset()
         self._friction_scale, self._model = 1.0, self.m  # the model with the correction's friction scale
 
     def _scaled_model(self):
@@ -99,11 +104,13 @@ class TorqueInverse(CompensatedPosition):
 
     def _fade(self, ahead: float, dt: float) -> None:
         """The authority from how strong the predicted torque's swings are: its envelope (the peak of
-        |T̂s|, decaying with fade_time) against weak_torque: 1 at or above it, 0 at half of it, a
-        smooth step between; the authority follows with the same time constant."""
+        |T̂s − T̂0|, decaying with fade_time: the static torque learnt is no swing) against weak_torque:
+        1 at or above it, 0 at half of it, a smooth step between; the authority follows with the same
+        time constant."""
         c = self.cfg
         k = min(1.0, dt / c.fade_time)
-        env = self._envelope = abs(ahead) if self._envelope is None else max(abs(ahead), self._envelope * (1.0 - k))
+        swing = abs(ahead - self.static.value)
+        env = self._envelope = swing if self._envelope is None else max(swing, self._envelope * (1.0 - k))
         u = (env - 0.5 * c.weak_torque) / (0.5 * c.weak_torque)
         self.authority += k * (smooth_rise(u) - self.authority)
 
@@ -133,7 +140,9 @@ class TorqueInverse(CompensatedPosition):
         return self.reach * (self.authority if self.cfg.weak_torque > 0.0 else 1.0)
 
     def predicted_shaft_torque(self, ref: Reference) -> float:
-        return load_torque(self._scaled_model(), self.gravity, ref.position, ref.velocity, ref.acceleration)
+        """T̂s of the reference: the model's, with the static torque it misses as learnt so far."""
+        return (load_torque(self._scaled_model(), self.gravity, ref.position, ref.velocity, ref.acceleration)
+                + self.static.value)
 
     def prepare(self, reference: Reference, dt: float) -> None:
         """This cycle's reference is known before its feedback: the part of shape() that needs
@@ -155,6 +164,7 @@ class TorqueInverse(CompensatedPosition):
         """(motor-side reference, feed-forward, the flank the torque says: ±1, 0 crossing) from the
         reference and what the estimate and the loop had learnt by the last cycle."""
         c, m, est = self.cfg, self._scaled_model(), self.estimate
+        self.static.step(self.loop_output, dt)  # what the loop held last cycle, the weight the model missed
         ts = self.predicted_shaft_torque(reference)
         raw = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
         self._last_ts = ts
@@ -200,6 +210,6 @@ class TorqueInverse(CompensatedPosition):
         if side:
             tracking = reference.position - (feedback.load_position if feedback.load_position is not None
                                              else feedback.motor_position)
-            est.update(side, feedback, shaft, tracking, dt)
+            est.update(side, feedback, shaft, tracking, dt, self.static.value)
         else:
-            est.update(0, feedback, shaft, 0.0, dt)
+            est.update(0, feedback, shaft, 0.0, dt, self.static.value)
