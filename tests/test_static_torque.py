@@ -35,6 +35,10 @@ def test_it_integrates_the_loops_output_within_its_bound_and_ignores_what_is_not
     assert s.value == -100.0
     s.reset()
     assert s.value == 0.0
+    off = StaticTorque(0.0, 100.0)
+    assert off.step(600.0, 0.002) == 0.0
+    with pytest.raises(ValueError):
+        StaticTorque(-1.0, 100.0)
 
 
 def test_its_memory_grows_from_the_fastest_after_a_reset_to_its_time_constant():
@@ -51,10 +55,6 @@ def test_its_memory_grows_from_the_fastest_after_a_reset_to_its_time_constant():
     for _ in range(round(1.0 / dt)):
         s.step(c, dt)
     assert s.value - before == pytest.approx(c * 1.0 / 2.0, rel=0.01)
-    off = StaticTorque(0.0, 100.0)
-    assert off.step(600.0, 0.002) == 0.0
-    with pytest.raises(ValueError):
-        StaticTorque(-1.0, 100.0)
 
 
 @pytest.mark.parametrize("cabin", sorted(CABIN))
