@@ -77,12 +77,14 @@ def test_the_mismatch_grid_changes_the_plant_and_never_the_controllers_model():
 
 
 def test_the_cabin_mismatch_leaves_the_springs_as_they_were_set_and_changes_no_model():
-    """A cabin 10 kg per crank heavier (a heavier pilot): its weight up by 160/150, the springs' force
-    (the share they carry times the weight) as it was set, every controller's model nominal."""
+    """A cabin 10 kg per crank heavier (a heavier pilot): its weight torque up by m·g·r on the crank
+    radius (the seat's lever), the springs' force (the share they carry times the weight) as it was
+    set, every controller's model nominal."""
     case = next(c for c in cases(PLAY) if c.plant is not None and c.plant.name == "cabin +10 kg")
     heavy = case.machine(CFG)
     g0, g1 = CFG.axes["front"].load.gravity, heavy.axes["front"].load.gravity
-    assert g1.weight_torque == pytest.approx(g0.weight_torque * 160.0 / 150.0)
+    assert g1.weight_torque == pytest.approx(g0.weight_torque + 10.0 * 9.81 * CFG.axes["front"].load.seat_radius)
+    assert g1.weight_torque == pytest.approx(g0.weight_torque * 160.0 / 150.0, rel=1e-3)  # 150 kg per crank
     assert g1.balance * g1.weight_torque == pytest.approx(g0.balance * g0.weight_torque)
     assert heavy.axes["front"].controller == CFG.axes["front"].controller
 

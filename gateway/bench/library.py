@@ -23,44 +23,45 @@ from gateway.bench.motions import FADE, Motion, MotionSource, library as motion_
 from gateway.bench.simulate import simulate, zero_play
 from gateway.bench.variants import map_axes, with_controller
 from gateway.config import AxisConfig, ControllerConfig, MachineConfig
+from gateway.mechanics.gravity import STANDARD_GRAVITY
 
 START = FADE  # s: scored after the fade-in
 
 
 @dataclass(frozen=True)
 class PlantChange:
-    """A plant unlike the controllers' model: factors on the plant's own values."""
+    """A plant unlike the controllers' model: factors on the plant's own values, and a cabin heavier
+    (or lighter) on the same springs."""
 
     name: str
-    factors: tuple[tuple[str, float], ...]  # (plant field, shaft.FIELD or gravity.FIELD of the load, factor)
+    factors: tuple[tuple[str, float], ...] = ()  # (plant field or shaft.FIELD, factor)
+    added_mass: float = 0.0  # kg per crank (a heavier pilot), the springs' force as it was set
 
     def apply(self, a: AxisConfig) -> AxisConfig:
-        plant, shaft, gravity = a.plant, a.plant.shaft, a.load.gravity
+        plant, shaft = a.plant, a.plant.shaft
         for key, factor in self.factors:
             if key.startswith("shaft."):
                 f = key.removeprefix("shaft.")
                 shaft = dataclasses.replace(shaft, **{f: getattr(shaft, f) * factor})
-            elif key.startswith("gravity."):
-                f = key.removeprefix("gravity.")
-                gravity = dataclasses.replace(gravity, **{f: getattr(gravity, f) * factor})
             else:
                 plant = dataclasses.replace(plant, **{key: getattr(plant, key) * factor})
-        return dataclasses.replace(a, plant=dataclasses.replace(plant, shaft=shaft),
-                                   load=dataclasses.replace(a.load, gravity=gravity))
+        a = dataclasses.replace(a, plant=dataclasses.replace(plant, shaft=shaft))
+        return _heavier(a, self.added_mass) if self.added_mass else a
+
+
+def _heavier(a: AxisConfig, mass: float) -> AxisConfig:
+    """The cabin `mass` kg heavier on its crank (the crank radius is the seat's lever): its weight
+    torque up by m·g·r, the share the springs carry down so that their force stays as it was set.
+    A cabin cannot be lighter than none: the weight stops at zero."""
+    g = a.load.gravity
+    weight = max(0.0, g.weight_torque + mass * STANDARD_GRAVITY * a.load.seat_radius)
+    balance = g.balance * g.weight_torque / weight if weight > 0.0 else g.balance
+    gravity = dataclasses.replace(g, weight_torque=weight, balance=balance)
+    return dataclasses.replace(a, load=dataclasses.replace(a.load, gravity=gravity))
 
 
 def _friction(k: float) -> tuple[tuple[str, float], ...]:
     return tuple((f, k) for f in ("motor_viscous", "load_viscous", "motor_coulomb", "load_coulomb"))
-
-
-CABIN_SHARE = 150.0  # kg: the default machine's cabin share per crank (its weight torque, 441 N·m at 0.3 m)
-
-
-def _cabin(kg: float) -> tuple[tuple[str, float], ...]:
-    """A cabin `kg` heavier per crank (a heavier pilot) on the same springs: the weight up, the
-    share of it the springs carry down alike, so that their force stays as it was set."""
-    k = (CABIN_SHARE + kg) / CABIN_SHARE
-    return (("gravity.weight_torque", k), ("gravity.balance", 1.0 / k))
 
 
 MISMATCHES = (
@@ -77,8 +78,8 @@ MISMATCHES = (
     PlantChange("friction x3", _friction(3.0)),
     PlantChange("damping x0.3", (("shaft.damping", 0.3),)),
     PlantChange("damping x3", (("shaft.damping", 3.0),)),
-    PlantChange("cabin +10 kg", _cabin(10.0)),
-    PlantChange("cabin -10 kg", _cabin(-10.0)),
+    PlantChange("cabin +10 kg", added_mass=10.0),
+    PlantChange("cabin -10 kg", added_mass=-10.0),
 )
 MISMATCH_MOTIONS = ("multisine", "turbulence")  # the mismatch grid runs on the first motion of these families
 

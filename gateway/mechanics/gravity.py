@@ -17,6 +17,8 @@ import math
 
 from gateway.config.schema import GravityConfig
 
+STANDARD_GRAVITY = 9.81  # m/s²: a cabin's weight torque is m·g·r
+
 
 def crank_torque(w: float, offset: float, balance: float, spring_rate: float, theta: float) -> float:
     """Tg(θ) for weight torque W, crank offset θ0, balance b and spring rate k (plain Python on
