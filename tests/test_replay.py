@@ -18,7 +18,7 @@ def test_replay_reproduces_the_recorded_commands_and_shows_another_controllers(t
     assert proc.returncode == 0, proc.stderr
     runner = CliRunner()
     same = runner.invoke(main, ["replay", str(log), "--json"])
-    other = runner.invoke(main, ["replay", str(log), "--controller", "pid", "--json"])
+    other = runner.invoke(main, ["replay", str(log), "--controller", "linuxcnc", "--json"])
     assert same.exit_code == 0 and other.exit_code == 0, same.output + other.output
     s, o = json.loads(same.stdout)["axes"], json.loads(other.stdout)["axes"]
     for name, d in s.items():
@@ -26,9 +26,9 @@ def test_replay_reproduces_the_recorded_commands_and_shows_another_controllers(t
         # the same core gives the same commands, to the wire's quantum, unless the log's µs timestamps
         # nudge a crossing by a cycle (then about a tenth of the torque, seen in 1 run of 3)
         assert d["rms_difference"] < 0.3 * d["recorded_torque_rms"]
-        # another controller asks for other torques: PID, which holds the cabin's static torque in its
-        # integral where the torque inverse feeds the one it learnt forward, differs by 15 to 40 N·m
-        assert o[name]["rms_difference"] > 2 * d["rms_difference"]
+        # another controller asks for other torques: LinuxCNC's play compensation, by 100 to 150 N·m rms
+        # (PID by 15 to 40 only: it holds in its integral the static torque the inverse feeds forward)
+        assert o[name]["rms_difference"] > 3 * d["rms_difference"]
     bad = runner.invoke(main, ["replay", str(log), "--controller", "nope"])
     assert bad.exit_code == 2 and "no [controllers.nope]" in bad.output
 
