@@ -62,3 +62,20 @@ def test_the_cli_only_parses_and_formats_no_runner_and_no_import_cycle_between_i
 
     cycles = [m for m in imports if reaches(m, m, set())]
     assert cycles == [], f"import cycle through {cycles}"
+
+
+def test_a_session_on_a_bus_without_the_built_in_emulator_loads_neither_the_emulator_nor_numba():
+    # on a real bus the daemon needs no physics: numba and the emulator's compiled kernel cost
+    # seconds of start-up and some 60 MiB (and minutes in a slow guest) for nothing
+    code = ("import sys\n"
+            "from gateway.config import load_preset\n"
+            "from gateway.core import GatewayCore\n"
+            "from gateway.motion import MotionCue\n"
+            "from gateway.runners.session import session_runner\n"
+            "cfg = load_preset('motion-base-3dof')\n"
+            "core = GatewayCore(cfg, MotionCue(cfg))\n"
+            "with session_runner(cfg, core, with_emulator=False) as (runner, emulator):\n"
+            "    runner.run(until=0.02)\n"
+            "print(' '.join(sorted(m for m in sys.modules if m.startswith(('emulator', 'numba', 'llvmlite')))))\n")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert loaded == "", f"a session without the built-in emulator loads {loaded}"

@@ -23,7 +23,6 @@ from gateway.runners.paced import PacedRunner
 from gateway.runners.realtime import RealTimeRunner
 
 
-
 class LogOpenError(RuntimeError):
     pass
 
@@ -49,10 +48,9 @@ def session_runner(cfg: MachineConfig, core, with_emulator: bool, log: can.Liste
                    simulated: bool = False):
     """(runner, emulator core or None) for this core on the configured bus. `simulated`: with the
     built-in emulator on the virtual bus, run lock-step as fast as it goes, not paced."""
-    from emulator.core import EmulatorCore  # numba and the physics only where an emulator runs
-
     period = 1.0 / cfg.cycle_hz
     if paced(cfg, with_emulator):
+        from emulator.core import EmulatorCore  # numba and the physics only where an emulator runs
         emulator = EmulatorCore(cfg)
         mirror = open_bus(cfg.bus)
         try:
