@@ -5,6 +5,8 @@
 Needs SocketCAN (vcan0 up): here, the User-Mode Linux guest, which traps every system call its
 processes make. Prints, from one invocation:
 - what one call costs here: a clock read, a `select` on a socket, a Python call for scale;
+- the cores' own work per cycle on the lane's machine, stepped in lock-step in this process (no
+  bus, so no system calls): what the two processes would cost without their I/O;
 - `lashgate emulate` and the service (`lashgate run`, parked) on the vcan lane's machine for
   `--seconds`: each process's CPU per cycle, and its clock reads (time.time, time.monotonic,
   time.perf_counter) and `select` calls per cycle by caller, counted by wrapping those functions
@@ -76,6 +78,29 @@ def costs() -> dict:
         s.close()
 
 
+def core_cost(work: Path, seconds: float = 3.0) -> dict:
+    """µs of CPU per cycle in the gateway's and the emulator's cores, lock-step on the lane's machine."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from timing import time_spent_in
+    from emulator.core import EmulatorCore
+    from gateway.bench.simulate import simulate
+    from gateway.config import load_config
+    from gateway.core import GatewayCore
+
+    work.mkdir(parents=True)
+    path = write_config(work, "socketcan", slow=True)
+    path.write_text(path.read_text().replace('interface = "socketcan"', 'interface = "virtual"'))
+    cfg = load_config(path)
+    simulate(cfg, 0.3)  # warm up (the emulator's kernel compiled or loaded)
+    best = {"gateway": float("inf"), "emulator": float("inf")}
+    for _ in range(3):
+        with time_spent_in(GatewayCore, ("on_tick", "on_frame", "after_tick"), time.process_time) as g, \
+                time_spent_in(EmulatorCore, ("on_tick", "on_frame"), time.process_time) as e:
+            simulate(cfg, seconds)
+        best = {"gateway": min(best["gateway"], g[0]), "emulator": min(best["emulator"], e[0])}
+    return {k: v / (seconds * cfg.cycle_hz) * 1e6 for k, v in best.items()}
+
+
 def cpu_seconds(pid: int) -> float:
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
@@ -124,8 +149,10 @@ try:
     main()
 finally:
     u = resource.getrusage(resource.RUSAGE_SELF)
+    # the peak of this process's own memory (ru_maxrss would carry the forking parent's over exec)
+    hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
     with open(out, "w") as f:
-        json.dump({"cpu_s": u.ru_utime + u.ru_stime, "max_rss_mib": u.ru_maxrss / 1024}, f)
+        json.dump({"cpu_s": u.ru_utime + u.ru_stime, "max_rss_mib": hwm / 1024}, f)
 """
 
 
@@ -149,6 +176,9 @@ def main() -> int:
     print("one call (µs of CPU):", ", ".join(f"{k} {v:.2f}" for k, v in costs().items()))
     with tempfile.TemporaryDirectory(prefix="lashgate-guest-cost-") as tmp:
         work = Path(tmp)
+        cores = core_cost(work / "cores")
+        print(f"the cores' own work, lock-step (the gateway enabled, on its cue): gateway {cores['gateway']:.0f} µs, emulator {cores['emulator']:.0f} µs "
+              "of CPU per cycle")
         r = session(work / "session", args.seconds)
         print(f"parked session, {r['cycles']} cycles (late {r['late_cycles']}), gateway exit {r['gateway_returncode']}:")
         for name in ("gateway", "emulator"):
