@@ -16,10 +16,9 @@ import argparse
 import json
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from revision import ROOT, RevisionError, checked_out  # benchmarks/revision.py
 
 MEASURE = r"""
 import json, math, sys, time
@@ -58,22 +57,17 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=5, help="runs per measurement (the best counts)")
     ap.add_argument("--rounds", type=int, default=2, help="times each side is measured, in turn")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory(prefix="lashgate-baseline-") as tmp:
-        base = Path(tmp) / "baseline"
-        made = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(base), args.against],
-                              capture_output=True, text=True)
-        if made.returncode != 0:
-            print(f"gateway_cpu: cannot check out {args.against!r}: {made.stderr.strip()}", file=sys.stderr)
-            return 2
-        try:
-            figures: dict[str, list[dict]] = {"baseline": [], "this": []}
+    figures: dict[str, list[dict]] = {"baseline": [], "this": []}
+    try:
+        with checked_out(args.against) as base:
             for r in range(args.rounds):
                 for side, root in (("baseline", base), ("this", ROOT)):
                     figures[side].append(measure(root, args.seconds, args.runs))
                     print(f"round {r + 1}/{args.rounds}: {side:8s} gateway {figures[side][-1]['gateway_us']:6.1f} µs, "
                           f"lock-step {figures[side][-1]['total_us']:6.1f} µs per axis-cycle", file=sys.stderr)
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], capture_output=True)
+    except RevisionError as exc:
+        print(f"gateway_cpu: {exc}", file=sys.stderr)
+        return 2
     best = {side: {k: min(f[k] for f in runs) for k in ("gateway_us", "total_us")} for side, runs in figures.items()}
     for side, label in (("baseline", args.against), ("this", "this checkout")):
         print(f"{label:14s} gateway core {best[side]['gateway_us']:6.1f} µs per axis-cycle, "

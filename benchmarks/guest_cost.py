@@ -29,7 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from revision import ROOT, RevisionError, checked_out  # benchmarks/revision.py
+
 sys.path.insert(0, str(ROOT / "tests" / "crossproc"))
 
 from driver import write_config  # noqa: E402  (the vcan lane's machine)
@@ -189,19 +190,15 @@ def main() -> int:
                 print(f"      {v:5.1f}  {k}")
         (work / "start").mkdir()
         cfg = write_config(work / "start", "socketcan", slow=True)
-        base = work / "baseline"
-        made = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(base), args.against],
-                              capture_output=True, text=True)
-        if made.returncode != 0:
-            print(f"guest_cost: cannot check out {args.against!r}: {made.stderr.strip()}", file=sys.stderr)
-            return 2
+        runs: dict[str, list[dict]] = {args.against: [], "this checkout": []}
         try:
-            runs: dict[str, list[dict]] = {args.against: [], "this checkout": []}
-            for _ in range(3):
-                for label, root in ((args.against, base), ("this checkout", ROOT)):
-                    runs[label].append(start_up(root, cfg, work / "usage.json"))
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], capture_output=True)
+            with checked_out(args.against) as base:
+                for _ in range(3):
+                    for label, root in ((args.against, base), ("this checkout", ROOT)):
+                        runs[label].append(start_up(root, cfg, work / "usage.json"))
+        except RevisionError as exc:
+            print(f"guest_cost: {exc}", file=sys.stderr)
+            return 2
     for label, rs in runs.items():
         print(f"start-up, {label:14s}: wall {min(x['wall_s'] for x in rs):.2f}–{max(x['wall_s'] for x in rs):.2f} s, "
               f"CPU {min(x['cpu_s'] for x in rs):.2f}–{max(x['cpu_s'] for x in rs):.2f} s, "
