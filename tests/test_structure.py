@@ -66,7 +66,7 @@ def test_the_cli_only_parses_and_formats_no_runner_and_no_import_cycle_between_i
 
 def test_a_session_on_a_bus_without_the_built_in_emulator_loads_neither_the_emulator_nor_numba():
     # on a real bus the daemon needs no physics: numba and the emulator's compiled kernel cost
-    # a third of the start-up CPU and some 60 MiB (over a second more in the UML guest) for nothing
+    # a quarter to a third of the start-up CPU and some 60 MiB (over a second more in the UML guest) for nothing
     code = ("import sys\n"
             "from gateway.config import load_preset\n"
             "from gateway.core import GatewayCore\n"
