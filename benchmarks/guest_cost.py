@@ -81,8 +81,7 @@ def costs() -> dict:
 
 def core_cost(work: Path, seconds: float = 3.0) -> dict:
     """µs of CPU per cycle in the gateway's and the emulator's cores, lock-step on the lane's machine."""
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    from timing import time_spent_in
+    from timing import time_spent_in  # benchmarks/timing.py
     from emulator.core import EmulatorCore
     from gateway.bench.simulate import simulate
     from gateway.config import load_config

@@ -207,9 +207,8 @@ class TorqueInverse(CompensatedPosition):
         says; while crossing, the motor-side source watches)."""
         est = self.estimate
         shaft = self.observer.step(feedback.last_torque, feedback.motor_velocity)
+        tracking = 0.0
         if side:
             tracking = reference.position - (feedback.load_position if feedback.load_position is not None
                                              else feedback.motor_position)
-            est.update(side, feedback, shaft, tracking, dt, self.static.value)
-        else:
-            est.update(0, feedback, shaft, 0.0, dt, self.static.value)
+        est.update(side, feedback, shaft, tracking, dt, self.static.value)
