@@ -260,17 +260,53 @@ def test_the_ramp_follows_a_smooth_moving_target_with_its_acceleration_fed_forwa
     assert np.max(np.abs(np.diff(accel))) < 0.01 * 0.1 * w * w  # smooth: no switching
 
 
-def test_the_torque_rate_filter_keeps_a_jittering_reference_out_of_the_torque():
-    """The anticipation multiplies the predicted torque's rate, a difference of the reference's
-    acceleration: rounded to 0.01 rad/s², it jitters by 75 N·m/s a cycle and moves the flank the
-    offset aims at. Filtered over 20 ms, the cycle-to-cycle torque change is under half of the
-    unfiltered one."""
+def test_a_quantised_reference_moves_the_torque_inverse_s_torque_less_and_the_rate_filter_smooths_what_is_left():
+    """The anticipation multiplies the predicted torque's rate, a difference of the reference's.
+    Rounded to 1e-3 rad/s near a reversal, the velocity steps the load's Coulomb term
+    (tanh(v / 5 mrad/s)) by a fifth of it a cycle; taken into the rate, that put 4.5 times the
+    clean cue's cycle-to-cycle torque change on the drive. The Coulomb term is now placed ahead from
+    the velocity, not extrapolated, so what is left is the acceleration's quantum in the inertia
+    term: about twice the clean figure unfiltered (under 3 times), and the rate filter (20 ms)
+    takes it back near the clean one (under 0.6 of the unfiltered)."""
     cfg = only_axis(load_preset("motion-base-3dof"), "front")
     ti = cfg.controllers["torque_inverse"]
-    rounded = RoundedSource(MotionCue(cfg), (0.0, 1e-3, 1e-2))  # speed to 1e-3 rad/s, acceleration to 0.01
+    rounded = RoundedSource(MotionCue(cfg), (1e-5, 1e-3, 1e-2))  # speed to 1e-3 rad/s, acceleration to 0.01
     chatter = {}
-    for tau in (0.0, 0.02):
+    for label, tau, motion in (("clean", 0.0, None), ("rounded", 0.0, rounded), ("filtered", 0.02, rounded)):
         machine = with_controller(cfg, dataclasses.replace(ti, rate_filter_time=tau))
-        tr = simulate(machine, 6.0, motion=rounded)["front"]
-        chatter[tau] = float(np.sqrt(np.mean(np.diff(tr["command"][tr["t"] > 2.0]) ** 2)))
-    assert chatter[0.02] < 0.5 * chatter[0.0], chatter
+        tr = simulate(machine, 6.0, motion=motion)["front"]
+        chatter[label] = float(np.sqrt(np.mean(np.diff(tr["command"][tr["t"] > 2.0]) ** 2)))
+    assert chatter["rounded"] < 3.0 * chatter["clean"], chatter
+    assert chatter["filtered"] < 0.6 * chatter["rounded"], chatter
+
+
+@pytest.mark.parametrize("phase", [0.0007, 0.0013])
+def test_the_load_s_coulomb_step_at_a_velocity_reversal_does_not_flip_the_torque_inverse_s_flank(phase):
+    """Where the reference's velocity reverses, the load's Coulomb friction steps by 2·F̂l within a
+    few cycles. Taken as a rate and extrapolated by the anticipation, that step read as a torque
+    reversal 10 to 50 N·m ahead, and the hysteresis then held the other flank for 0.2 s: on a cabin
+    10 kg lighter than its springs were set for, the inverse crossed the play twice where the
+    shaft torque never left its side, and gave 4.4 times PID's seat shock. The step is placed at
+    its own time ahead instead. Here the weight the springs miss (−31 N·m) keeps the predicted
+    torque below −4.5 N·m through a 0.9 Hz sine's reversals: the gear stays on its flank."""
+    from gateway.bench.scenarios.ensica import balanced_axis
+    from gateway.control.torque_inverse import TorqueInverse
+
+    cfg = balanced_axis()
+    dt = 1.0 / cfg.cycle_hz
+    ti = TorqueInverse(dataclasses.replace(cfg.controllers["torque_inverse"], static_torque_time=0.0), dt,
+                       has_load_encoder=True)
+    ti.static.value = -31.0
+    amplitude, w = 0.05, 2 * math.pi * 0.9
+    torque, flanks = [], []
+    for i in range(int(6.0 / dt)):
+        t = i * dt + phase
+        r = Reference(-amplitude * math.cos(w * t), amplitude * w * math.sin(w * t),
+                      amplitude * w * w * math.cos(w * t))
+        torque.append(ti.predicted_shaft_torque(r))
+        ti.step(r, AxisFeedback(motor_position=r.position, motor_velocity=r.velocity, load_position=r.position,
+                                last_torque=0.0), dt)
+        flanks.append(ti._side)
+    assert max(torque) < -4.5
+    settled = flanks[int(1.0 / dt):]
+    assert set(settled) == {-1}, f"{sum(1 for a, b in zip(settled, settled[1:]) if a != b)} flank changes"

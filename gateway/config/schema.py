@@ -366,7 +366,9 @@ class TorqueInverseConfig:
     crossing_time: float = q("s", "the band widens so that a crossing at the present torque rate takes at "
                              "least this long (bounds the motor's acceleration across the gap)", default=0.0,
                              ge=0.0, le=1.0)
-    anticipation: float = q("s", "how far ahead the crossing is scheduled (loop and drive delay)", default=0.0,
+    anticipation: float = q("s", "how far ahead the crossing is scheduled (loop and drive delay): the predicted "
+                            "torque's smooth part extrapolated by its rate, the load's Coulomb term taken at the "
+                            "velocity the reference will have then", default=0.0,
                             ge=0.0, le=0.5)
     rate_filter_time: float = q("s", "time constant of a first-order low-pass on the predicted torque's rate "
                                 "(a difference of the reference's, which a quantised reference makes jitter: "

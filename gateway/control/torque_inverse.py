@@ -10,7 +10,9 @@ acceleration, not with the velocity. T̂0 is the static torque the model's weigh
 
 with S a C¹ step (zero slope at both ends), so the motor crosses the gap smoothly and meets the
 other flank at nearly zero relative speed: the soft landing. T̂s,ahead looks `anticipation`
-ahead (T̂s + anticipation·dT̂s/dt, the rate through a low-pass of `rate_filter_time`), shifted by
+ahead: the smooth part of T̂s (all but the load's Coulomb term) extrapolated by its rate (through
+a low-pass of `rate_filter_time`), plus the Coulomb term at the velocity the reference will have
+then (a step where the velocity reverses is placed in time, not read as a rate), shifted by
 `hysteresis` towards the flank last reached
 (the gear stays on it until the torque is that far past zero). Where the predicted torque's
 swings stay weak (their envelope below `weak_torque`) the compensation fades out toward the plain
@@ -166,11 +168,17 @@ class TorqueInverse(CompensatedPosition):
         c, m, est = self.cfg, self._scaled_model(), self.estimate
         self.static.step(self.loop_output, dt)  # what the loop held last cycle, the weight the model missed
         ts = self.predicted_shaft_torque(reference)
-        raw = 0.0 if self._last_ts is None or dt <= 0.0 else (ts - self._last_ts) / dt
-        self._last_ts = ts
+        # the load's Coulomb friction steps where the reference's velocity reverses: that step is not
+        # a rate to extrapolate (it would flip the flank for a torque that never reverses), it is
+        # placed at its own time ahead, from the velocity the reference will have then
+        coulomb_now = m.load_coulomb * math.tanh(reference.velocity / m.coulomb_speed)
+        smooth = ts - coulomb_now
+        raw = 0.0 if self._last_ts is None or dt <= 0.0 else (smooth - self._last_ts) / dt
+        self._last_ts = smooth
         k = 1.0 if c.rate_filter_time <= 0.0 else min(1.0, dt / c.rate_filter_time)
         rate = self._rate = self._rate + k * (raw - self._rate)
-        ahead = ts + c.anticipation * rate
+        velocity_ahead = reference.velocity + c.anticipation * reference.acceleration
+        ahead = smooth + c.anticipation * rate + m.load_coulomb * math.tanh(velocity_ahead / m.coulomb_speed)
         reach = self._reach(ts, dt)
         band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
         x = (ahead + self._side * c.hysteresis) / band
