@@ -284,7 +284,7 @@ def test_a_quantised_reference_moves_the_torque_inverse_s_torque_less_and_the_ra
 def test_the_load_s_coulomb_step_at_a_velocity_reversal_does_not_flip_the_torque_inverse_s_flank(phase):
     """Where the reference's velocity reverses, the load's Coulomb friction steps by 2·F̂l within a
     few cycles. Taken as a rate and extrapolated by the anticipation, that step read as a torque
-    reversal 10 to 50 N·m ahead, and the hysteresis then held the other flank for 0.2 s: on a cabin
+    reversal 30 to 50 N·m ahead, and the hysteresis then held the other flank for 0.2 s: on a cabin
     10 kg lighter than its springs were set for, the inverse crossed the play twice where the
     shaft torque never left its side, and gave 4.4 times PID's seat shock. The step is placed at
     its own time ahead instead. Here the weight the springs miss (−31 N·m) keeps the predicted

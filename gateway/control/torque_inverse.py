@@ -171,8 +171,8 @@ class TorqueInverse(CompensatedPosition):
         # the load's Coulomb friction steps where the reference's velocity reverses: that step is not
         # a rate to extrapolate (it would flip the flank for a torque that never reverses), it is
         # placed at its own time ahead, from the velocity the reference will have then
-        coulomb_now = m.load_coulomb * math.tanh(reference.velocity / m.coulomb_speed)
-        smooth = ts - coulomb_now
+        load_sign = math.tanh(reference.velocity / m.coulomb_speed)
+        smooth = ts - m.load_coulomb * load_sign
         raw = 0.0 if self._last_ts is None or dt <= 0.0 else (smooth - self._last_ts) / dt
         self._last_ts = smooth
         k = 1.0 if c.rate_filter_time <= 0.0 else min(1.0, dt / c.rate_filter_time)
@@ -199,7 +199,6 @@ class TorqueInverse(CompensatedPosition):
         ramp.step(offset, c.max_offset_speed, c.max_offset_acceleration, dt)
         motor = Reference(reference.position + ramp.position, reference.velocity + ramp.velocity,
                           reference.acceleration + ramp.acceleration)
-        load_sign = math.tanh(reference.velocity / m.coulomb_speed)
         motor_coulomb = reach * m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed)
         coulomb = (reach - 1.0) * m.load_coulomb * load_sign  # faded: none
         feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
