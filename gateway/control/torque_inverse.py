@@ -46,7 +46,7 @@ from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
 from gateway.control.ramp import RampFollower
 from gateway.control.static_torque import StaticTorque
-from gateway.control.torque_observer import load_torque, observer_for
+from gateway.control.torque_observer import load_friction, load_torque, observer_for
 from gateway.control.torque_reversals import ReversalStrength, TorqueFrequency
 
 
@@ -172,13 +172,13 @@ class TorqueInverse(CompensatedPosition):
         # a rate to extrapolate (it would flip the flank for a torque that never reverses), it is
         # placed at its own time ahead, from the velocity the reference will have then
         load_sign = math.tanh(reference.velocity / m.coulomb_speed)
-        smooth = ts - m.load_coulomb * load_sign
+        smooth = ts - m.load_coulomb * load_sign  # less load_friction(m, reference.velocity)
         raw = 0.0 if self._last_ts is None or dt <= 0.0 else (smooth - self._last_ts) / dt
         self._last_ts = smooth
         k = 1.0 if c.rate_filter_time <= 0.0 else min(1.0, dt / c.rate_filter_time)
         rate = self._rate = self._rate + k * (raw - self._rate)
         velocity_ahead = reference.velocity + c.anticipation * reference.acceleration
-        ahead = smooth + c.anticipation * rate + m.load_coulomb * math.tanh(velocity_ahead / m.coulomb_speed)
+        ahead = smooth + c.anticipation * rate + load_friction(m, velocity_ahead)
         reach = self._reach(ts, dt)
         band = self._band if self._band is not None else max(c.band, 0.5 * abs(rate) * c.crossing_time)
         x = (ahead + self._side * c.hysteresis) / band

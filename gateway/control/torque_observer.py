@@ -45,12 +45,16 @@ def observer_for(model, filter_time: float, dt: float) -> ShaftTorqueObserver:
                                coulomb=model.motor_coulomb, coulomb_speed=model.coulomb_speed)
 
 
+def load_friction(model, velocity: float) -> float:
+    """The model's Coulomb friction of the load at this speed: F̂l·sgn θ̇, smoothed over coulomb_speed."""
+    return model.load_coulomb * math.tanh(velocity / model.coulomb_speed)
+
+
 def load_torque(model, gravity, position: float, velocity: float, acceleration: float) -> float:
     """The shaft torque that moves the load so, by the model: Ĵl·θ̈ + ĉl·θ̇ + F̂l·sgn θ̇ (smoothed over
     coulomb_speed) + Tg(θ) (gravity None: no weight). The torque inverse predicts it from the
     reference; the load-side observer measures it from the load encoder."""
-    torque = (model.load_inertia * acceleration + model.load_viscous * velocity
-              + model.load_coulomb * math.tanh(velocity / model.coulomb_speed))
+    torque = model.load_inertia * acceleration + model.load_viscous * velocity + load_friction(model, velocity)
     return torque + gravity(position) if gravity is not None else torque
 
 
