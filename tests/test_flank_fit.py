@@ -11,8 +11,10 @@ from gateway.bench.scenarios.identify import plant_off
 from gateway.bench.scenarios.ensica import balanced_axis, with_sensor
 from gateway.bench.simulate import simulate
 from gateway.bench.variants import with_controller, with_shaft
-from gateway.config.schema import DriveModelConfig
+from gateway.config.schema import DriveModelConfig, PlayAdaptationConfig
+from gateway.control.base import AxisFeedback
 from gateway.control.flank_fit import FlankFit
+from gateway.control.play_estimate import PlayEstimate
 from gateway.control.torque_observer import LoadTorqueObserver
 
 
@@ -85,12 +87,33 @@ def test_the_load_side_torque_is_the_load_inertia_times_its_acceleration():
     assert torque == pytest.approx(15.0 * a, rel=1e-3)
 
 
+def test_a_static_torque_that_wanders_while_it_is_learnt_sorts_the_samples_but_does_not_move_the_play():
+    """The weight the model misses (6 N·m here) sorts the samples onto their flanks; its estimate
+    wanders with the motion while it is learnt (±4 N·m, lagging). Regressed on, that wander leaked
+    into the offsets through the compliance, and not alike on both flanks: the play came out 1.9 %
+    long. Fitted on the load-side torque alone it is 0.6 % short (0.2 % without the wander, which
+    still moves the samples near the gate in and out)."""
+    dt, play, k, jl, missing = 0.002, 4.4e-3, 40000.0, 15.0, 6.0
+    model = DriveModelConfig(motor_inertia=41.6, load_inertia=jl, stiffness=k)
+    est = PlayEstimate(0.8 * play, PlayAdaptationConfig(sensor="load", error="fit"), model, True, dt)
+    w, amplitude = 2.0 * np.pi * 1.5, 0.03
+    for i in range(int(12.0 / dt)):
+        t = i * dt
+        load = amplitude * np.sin(w * t)
+        shaft = -jl * amplitude * w * w * np.sin(w * t) + missing  # the load's inertia and the weight missed
+        twist = np.copysign(play / 2.0, shaft) + shaft / k
+        learnt = missing + 4.0 * np.sin(w * t - 1.5)
+        est.update(1 if shaft > 0 else -1, AxisFeedback(load + twist, 0.0, load, 0.0), 0.0, 0.0, dt, learnt)
+    assert est.flank_fit.result is not None  # it learnt, not kept the configured play
+    assert est.play == pytest.approx(play, rel=0.01)
+
+
 @pytest.mark.parametrize("inverse", ["torque_inverse", "fuzzy_inverse"])
 def test_the_load_encoder_estimate_holds_with_the_model_stiffness_and_inertia_off(inverse):
     """Half the nominal play, the plant 20 % stiffer and 20 % lighter than the model: the default
-    estimate ends within 5.5 % (the model's own twist T̂/k̂s put it 27 % off). The goal is 5 %: the
-    fuzzy inverse ends at 3.6 %, the torque inverse at 5.1 % (4.2 % while it still read the load's
-    friction step at a reversal as a torque rate and crossed the play there)."""
+    estimate ends within 5 % (the model's own twist T̂/k̂s put it 27 % off): the fuzzy inverse at
+    3.6 %, the torque inverse at 2.5 % (5.1 % while its fit regressed on the static torque it was
+    still learning)."""
     base = balanced_axis()
     true = 0.5 * base.axes["front"].plant.shaft.backlash
     cfg = plant_off(with_shaft(base, backlash=true), 1.2, 0.8)
@@ -99,5 +122,4 @@ def test_the_load_encoder_estimate_holds_with_the_model_stiffness_and_inertia_of
     tr = simulate(with_controller(cfg, c), 10.0)["front"]
     est = tr["play_plus"] - tr["play_minus"]
     assert est[0] == pytest.approx(2 * true, rel=1e-6)  # starts at the configured play
-    assert est[-1] == pytest.approx(true, rel=0.055)
-
+    assert est[-1] == pytest.approx(true, rel=0.05)

@@ -238,7 +238,7 @@ class PlayAdaptationConfig:
 
     sensor: Literal["auto", "load", "motor", "none"] = q(
         "", "error source: load encoder, motor side (gap crossings through the torque estimate; "
-        "experimental: up to 173 % off on the identify bench), auto (load with a load encoder, else none), "
+        "experimental: up to 154 % off on the identify bench), auto (load with a load encoder, else none), "
         "none (the configured play, fixed)", default="auto")
     error: Literal["model", "fit", "tracking"] = q(
         "", "load sensor only: model (twist − d̂ − T̂/ks, the backlash model's output error), fit (a robust "

@@ -14,7 +14,11 @@ threshold), less those under `relative` times their rms torque (a strong motion'
 through the filters near zero torque, where a fixed threshold would take them for contact); then
 twice again without the samples lying more than `trim` robust deviations on the gap's side of
 their flank's line (the crossings' ends, where the filters blur the corner between flank and gap).
-A constant error in T_L moves both offsets alike and leaves the play d+ − d− alone.
+A constant error in T_L moves both offsets alike and leaves the play d+ − d− alone. So a static
+torque the model misses (the weight the springs do not carry) is needed only to tell the flanks
+apart: `add`'s `offset` moves where a sample's torque is taken as zero (its side, the relative
+gate) and is not regressed on. An estimate of it that wanders while it is being learnt would
+otherwise leak into the offsets through c, and not alike on both flanks.
 
 Sans-I/O, and bounded per call: `add` stores a sample; a fit is started with `start` and advanced
 by `step`, which goes over at most `chunk` samples (some tens of µs of numpy) and says when the fit
@@ -43,24 +47,27 @@ class FlankFit:
         size = capacity + self._passes * (capacity // chunk + 1) + 1
         self._size = size
         self._side = np.zeros(size)
-        self._torque = np.zeros(size)
+        self._torque = np.zeros(size)  # T_L, regressed on
+        self._gate = np.zeros(size)  # T_L + offset: what the relative gate compares
         self._twist = np.zeros(size)
         self._n = 0  # samples written so far (the ring's head is _n % size)
-        self._t2 = 0.0  # Σ T² over the window (for the relative gate)
+        self._t2 = 0.0  # Σ (T + offset)² over the window (for the relative gate)
         self._job: dict | None = None
         self.used = 0  # samples the last fit kept
         self.compliance: float | None = None
         self.result: tuple[float, float] | None = None  # (d+, d−) of the last fit that had both flanks
 
-    def add(self, side: int, torque: float, twist: float) -> None:
-        """One sample beyond the threshold on `side` (±1)."""
+    def add(self, side: int, torque: float, twist: float, offset: float = 0.0) -> None:
+        """One sample beyond the threshold on `side` (±1, the sign of torque + offset): `offset` (N·m)
+        is a static torque the model misses, which sorts and gates the sample but is not fitted."""
         size = self._size
         if self._n >= self.window:
-            leaving = self._torque[(self._n - self.window) % size]
+            leaving = self._gate[(self._n - self.window) % size]
             self._t2 = max(0.0, self._t2 - leaving * leaving)
         i = self._n % size
-        self._side[i], self._torque[i], self._twist[i] = side, torque, twist
-        self._t2 += torque * torque
+        gate = torque + offset
+        self._side[i], self._torque[i], self._gate[i], self._twist[i] = side, torque, gate, twist
+        self._t2 += gate * gate
         self._n += 1
 
     @property
@@ -85,8 +92,8 @@ class FlankFit:
         if job is None:
             return False
         a, b = job["at"], min(job["at"] + self.chunk, job["hi"])
-        side, torque, twist = self._slice(a, b)
-        keep = np.abs(torque) >= job["floor"]
+        side, torque, gate, twist = self._slice(a, b)
+        keep = np.abs(gate) >= job["floor"]
         if job["gate"] is not None:  # the trim of the fit before: (d+, d−, c, scale)
             plus, minus, c, scale = job["gate"]
             keep &= (twist - np.where(side > 0, plus, minus) - c * torque) * side > -self.trim * scale
@@ -105,14 +112,14 @@ class FlankFit:
             return False
         return self._end_pass(job)
 
-    def _slice(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _slice(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The samples a..b (counted from the first ever written), as views where the ring allows."""
         size = self._size
         i, j = a % size, b % size
         if i < j or b == a:
-            return self._side[i:j], self._torque[i:j], self._twist[i:j]
+            return self._side[i:j], self._torque[i:j], self._gate[i:j], self._twist[i:j]
         idx = np.arange(a, b) % size
-        return self._side[idx], self._torque[idx], self._twist[idx]
+        return self._side[idx], self._torque[idx], self._gate[idx], self._twist[idx]
 
     def _end_pass(self, job: dict) -> bool:
         if job["pass"] % 2 == 0:

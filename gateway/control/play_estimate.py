@@ -101,7 +101,7 @@ class PlayEstimate:
                static_torque: float = 0.0) -> None:
         """One sample. side: the flank the compensator schedules (±1, 0 at rest); static_torque (N·m):
         what the model's weight misses, added to the load-side torque that sorts the flank fit's
-        samples (gateway.control.static_torque)."""
+        samples, not to the torque it fits (gateway.control.static_torque, gateway.control.flank_fit)."""
         self._t += dt
         if self.sensor == "none":
             return
@@ -142,10 +142,10 @@ class PlayEstimate:
             (m1, l1), (m0, l0) = last
             motor, load = 2.0 * m1 - m0, 2.0 * l1 - l0
         self._last_positions = ((motor, load), last[0] if last is not None else (motor, load))
-        torque, twist = self._load_torque.step(load, motor - load, static_torque)
-        th = self.cfg.fit_threshold
-        if abs(torque) > th and fb.fresh:
-            self.flank_fit.add(1 if torque > 0.0 else -1, torque, twist)
+        torque, twist = self._load_torque.step(load, motor - load)
+        total = torque + static_torque  # what sorts the sample; the fit takes T_L alone (gateway.control.flank_fit)
+        if abs(total) > self.cfg.fit_threshold and fb.fresh:
+            self.flank_fit.add(1 if total > 0.0 else -1, torque, twist, static_torque)
         fit = self.flank_fit
         if fit.busy:
             fit.step()

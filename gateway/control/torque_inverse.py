@@ -4,7 +4,7 @@ With the weight balanced, the flank the gear rests on follows the sign of the sh
 load needs, T̂s = Ĵl·ÿd + ĉl·ẏd + F̂l·sgn(ẏd) + Tg(yd) + T̂0, which reverses mid-stroke with the
 acceleration, not with the velocity. T̂0 is the static torque the model's weight and balance miss
 (a pilot heavier or lighter than the springs were set for), learnt from what the loop holds
-(static_torque.py); the play estimate's load-side torque gets it too. The motor-side reference is
+(static_torque.py); it also sorts the play estimate's samples onto their flanks. The motor-side reference is
 
     zd = yd + ĉ + ĥ·S(T̂s,ahead / band) + T̂s/k̂s        (ĉ centre, ĥ half of the estimated play)
 

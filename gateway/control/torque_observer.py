@@ -74,9 +74,8 @@ class LoadTorqueObserver:
         self._other = DiscreteFilter.from_continuous([1.0], den, dt)
         self._primed = False
 
-    def step(self, load_position: float, other: float, offset: float = 0.0) -> tuple[float, float]:
-        """(T_L + offset, `other` filtered alike) for this sample; `offset` (N·m): a static torque the
-        model misses (gateway.control.static_torque)."""
+    def step(self, load_position: float, other: float) -> tuple[float, float]:
+        """(T_L, `other` filtered alike) for this sample."""
         if not self._primed:
             for f in (self._position, self._velocity, self._acceleration):
                 f.reset(load_position)
@@ -85,4 +84,4 @@ class LoadTorqueObserver:
         p = self._position.step(load_position)
         v = self._velocity.step(load_position)
         a = self._acceleration.step(load_position)
-        return load_torque(self.model, self.gravity, p, v, a) + offset, self._other.step(other)
+        return load_torque(self.model, self.gravity, p, v, a), self._other.step(other)
