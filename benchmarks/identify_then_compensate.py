@@ -1,7 +1,8 @@
 """What an identification is worth to the compensator: the default torque inverse on plants its
 model does not match, with the model it was given, with the model `lashgate identify` measured
-on that plant (what its fragment sets; and with the load's friction it measures, which the
-fragment gives as a comment), and with the plant's true model, beside PID.
+on that plant (what its fragment sets: the play, the inertias, the stiffness and the load's
+friction; and the same with the friction left as configured), and with the plant's true model,
+beside PID.
 
     python benchmarks/identify_then_compensate.py [--json]
 
@@ -53,14 +54,14 @@ def main() -> int:
         print(f"{name}: identifying, then 5 controllers", file=sys.stderr, flush=True)
         truth = plant(base, ks, j, friction)
         r = identified(machine, plant(machine, ks, j, friction).axes[AXIS].plant)
-        measured = with_model(dataclasses.replace(ti, play=r["load_encoder"]["play"]),
-                              motor_inertia=r["inertia"]["motor_inertia"], load_inertia=r["inertia"]["load_inertia"],
-                              stiffness=r["load_encoder"]["stiffness"])
-        with_friction = with_model(measured, load_coulomb=r["motor_side"]["load_coulomb"])
+        mechanics = with_model(dataclasses.replace(ti, play=r["load_encoder"]["play"]),
+                               motor_inertia=r["inertia"]["motor_inertia"], load_inertia=r["inertia"]["load_inertia"],
+                               stiffness=r["load_encoder"]["stiffness"])
+        measured = with_model(mechanics, load_coulomb=r["motor_side"]["load_coulomb"])
         true = with_model(ti, motor_inertia=ti.model.motor_inertia * j, load_inertia=ti.model.load_inertia * j,
                           stiffness=ti.model.stiffness * ks, load_coulomb=ti.model.load_coulomb * friction)
         controllers = {"pid": base.controllers["pid"], "the given model": ti, "the identified model": measured,
-                       "identified + friction": with_friction, "the true model": true}
+                       "identified, given friction": mechanics, "the true model": true}
         runs, _ = compare(truth, AXIS, controllers, 10.0, start=2.0)
         doc[name] = {c: {k: metric(runs, c, k) for k in FIGURES} for c in controllers}
     if args.json:
@@ -68,9 +69,9 @@ def main() -> int:
         return 0
     for name, rows in doc.items():
         print(name)
-        print(f"  {'controller':22s} " + " ".join(f"{label:>14s}" for label, _ in FIGURES.values()))
+        print(f"  {'controller':26s} " + " ".join(f"{label:>14s}" for label, _ in FIGURES.values()))
         for c, m in rows.items():
-            print(f"  {c:22s} " + " ".join(f"{m[k] * scale:14.3f}" for k, (_, scale) in FIGURES.items()))
+            print(f"  {c:26s} " + " ".join(f"{m[k] * scale:14.3f}" for k, (_, scale) in FIGURES.items()))
     return 0
 
 

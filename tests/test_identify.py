@@ -100,9 +100,8 @@ def test_the_load_s_friction_comes_within_10_percent_of_a_plant_unlike_the_model
     """The step of the loop's torque where a stroke meets the flank is the load's friction at the
     strokes' speed: less the model's viscous friction there, its Coulomb friction. Three times the
     model's friction holds the load while the torque builds up: the rise is slow, and the gap's
-    level must be taken before its foot (on it, the step read 37 % low). The fragment
-    gives it as a comment, not as the controller's model (the default parameters were tuned on
-    the model's friction)."""
+    level must be taken before its foot (on it, the step read 37 % low). The fragment sets it in
+    the controller's model."""
     from gateway.identify.fragment import fragment
 
     p = CFG.axes["front"].plant
@@ -111,10 +110,8 @@ def test_the_load_s_friction_comes_within_10_percent_of_a_plant_unlike_the_model
     idn, _, _ = identified(CFG, truth=truth)
     result = idn.result()
     assert result["motor_side"]["load_coulomb"] == pytest.approx(factor * p.load_coulomb, rel=0.1)
-    text = fragment("front", result, "test", "now", CFG)
-    assert "load_coulomb" not in tomllib.loads(text)["axis"]["front"]["controller"]["model"]
-    commented = next(line for line in text.splitlines() if line.startswith("# [axis.front.controller.model]"))
-    assert float(commented.split("=")[1]) == pytest.approx(result["motor_side"]["load_coulomb"], rel=1e-3)
+    model = tomllib.loads(fragment("front", result, "test", "now", CFG))["axis"]["front"]["controller"]["model"]
+    assert model["load_coulomb"] == pytest.approx(result["motor_side"]["load_coulomb"], rel=1e-3)
 
 
 def test_the_inertias_and_stiffness_come_within_5_percent_of_a_plant_unlike_the_model():
@@ -128,7 +125,7 @@ def test_the_inertias_and_stiffness_come_within_5_percent_of_a_plant_unlike_the_
     assert result["load_encoder"]["stiffness"] == pytest.approx(plant.shaft.stiffness, rel=0.05)
 
 
-def test_without_a_load_encoder_the_fragment_sets_the_play_and_no_model():
+def test_without_a_load_encoder_the_fragment_sets_the_play_and_the_load_s_friction_and_no_mechanics():
     from gateway.identify.fragment import fragment
 
     cfg = _no_load_encoder(CFG)
@@ -136,8 +133,8 @@ def test_without_a_load_encoder_the_fragment_sets_the_play_and_no_model():
     frag = tomllib.loads(fragment("front", idn.result(), "test", "now", cfg))
     own = frag["axis"]["front"]["controller"]
     assert own["base"] == "torque_inverse" and own["play"] == pytest.approx(NOMINAL, rel=0.05)
-    assert "model" not in own and "controllers" not in frag
-    assert idn.result()["motor_side"]["load_coulomb"] == pytest.approx(cfg.axes["front"].plant.load_coulomb, rel=0.1)
+    assert set(own["model"]) == {"load_coulomb"} and "controllers" not in frag  # no inertias, no stiffness
+    assert own["model"]["load_coulomb"] == pytest.approx(cfg.axes["front"].plant.load_coulomb, rel=0.1)
     believed = frag["axis"]["front"]["model"]  # the cross-check's: the measured play, the configured mechanics
     assert believed["backlash"] == own["play"] and believed["motor_inertia"] == cfg.axes["front"].model.motor_inertia
 
@@ -205,7 +202,7 @@ def test_an_identify_fragment_appended_to_the_machine_changes_its_compensators(t
     assert cfg.axes["rear_left"].controller == shared and cfg.controllers["torque_inverse"] == shared
     model = front.model
     assert (model.motor_inertia, model.load_inertia, model.stiffness) == (40.0, 15.0, 4e4)  # the measured model
-    assert model.load_coulomb == shared.model.load_coulomb  # the measured friction is only a comment
+    assert model.load_coulomb == 1.25  # the load's friction measured on the motor side
     assert model.motor_coulomb == shared.model.motor_coulomb and model.load_viscous == shared.model.load_viscous
     assert cfg.axes["front"].model.backlash == pytest.approx(2 * NOMINAL, rel=1e-3)  # the cross-check's belief
     assert cfg.axes["rear_left"].model.backlash == pytest.approx(NOMINAL)

@@ -52,9 +52,8 @@ def identify(config: str | None, axis_name: str, max_torque: float | None, ampli
 
     The fragment is the axis' own (each gearbox has its own play): [axis.NAME.controller] is the
     controller the axis ran (base = "NAME") with the measured play and, with a load encoder, the
-    measured inertias and stiffness as its model (frictions stay as configured; the load's Coulomb
-    friction, the torque's step on meeting the flank, is a comment to set with a tuning made for
-    it); [axis.NAME.model],
+    measured inertias and stiffness as its model, and the load's Coulomb friction (the torque's
+    step on meeting the flank; the other frictions stay as configured); [axis.NAME.model],
     what the encoder cross-check believes, takes them too. The other axes keep theirs.
 
     The load must stay where it is while the motor crosses the gap: identify where its weight

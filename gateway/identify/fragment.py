@@ -5,14 +5,14 @@ its own play, so the fragment is the axis' own: its controller becomes the [cont
 ran with the measured play laid over it ([axis.AXIS.controller] with base = "NAME"), so the other
 axes keep theirs, and the axis' model (what its encoder cross-check believes) takes the measured
 play. With a load encoder the measured inertias and stiffness go to the controller's `model` and
-the axis' model too. The controller's frictions stay as configured: the load's Coulomb friction,
-from the step of the loop's torque where a stroke meets the flank (the motor side: with or without
-a load encoder), is a comment to set by hand (with the default parameters, tuned on the model's
-friction, the measured friction cost seat shock on the bench cue on plants with a third and three
-times of it: benchmarks/identify_then_compensate.py); the sine's friction terms are not trusted.
-Without a load encoder the total inertia is a comment. On the emulator the plays, inertias and stiffness
-come within a few per cent of the truth, the load's friction within 5 % on the identify grid and
-10 % on plants further off (benchmarks/identify_grid.py).
+the axis' model too. The load's Coulomb friction, from the step of the loop's torque where a
+stroke meets the flank (the motor side: with or without a load encoder), goes to the controller's
+`model` as well: with it the default torque inverse gives the true model's figures on plants with
+a third and three times the model's friction (benchmarks/identify_then_compensate.py). The other
+frictions stay as configured (the sine's friction terms are not trusted). Without a load encoder
+the total inertia is a comment. On the emulator the plays, inertias and stiffness come within a
+few per cent of the truth, the load's friction within 5 % on the identify grid and 10 % on plants
+further off (benchmarks/identify_grid.py).
 """
 
 from __future__ import annotations
@@ -48,13 +48,13 @@ def fragment(axis: str, result: dict, source: str, when: str, cfg: MachineConfig
         if shared is not None:
             lines.append(f'base = "{shared}"  # the controller the axis ran, with its own play')
         lines.append(f"play = {play:.4e}  # rad")
-        if model and hasattr(controller, "model"):
+        friction = motor.get("load_coulomb")
+        if (model or friction is not None) and hasattr(controller, "model"):
             lines.append(f"[axis.{axis}.controller.model]")
-            lines += [f"{k} = {v:.5g}  # {units[k]}" for k, v in model.items()]
-        if "load_coulomb" in motor and hasattr(controller, "model"):
-            lines.append(f"# the load's Coulomb friction measured {motor['load_coulomb']:.4g} N·m (the model's "
-                         f"{controller.model.load_coulomb:.4g}); to use it, with a tuning made for it:")
-            lines.append(f"# [axis.{axis}.controller.model] load_coulomb = {motor['load_coulomb']:.4g}")
+            lines += [f"{k} = {v:.5g}  # {units[k]}" for k, v in (model or {}).items()]
+            if friction is not None:
+                lines.append(f"load_coulomb = {friction:.4g}  # N·m, the torque's step on meeting the flank "
+                             f"(configured: {controller.model.load_coulomb:.4g})")
         others = [n for n, c in cfg.controllers.items() if hasattr(c, "play") and n != shared]
         if others:
             lines.append(f"# another compensator on this axis ({', '.join(others)}): base = its name, the same play")
