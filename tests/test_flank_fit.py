@@ -19,16 +19,16 @@ from gateway.control.torque_observer import LoadTorqueObserver
 
 
 def _samples(rng, play=2.2e-3, compliance=1 / 48000.0, n=400, gap=0):
-    """(side, torque, twist) on both flanks, then `gap` samples from the ends of crossings: torque
+    """(torque, twist) on both flanks, then `gap` samples from the ends of crossings: torque
     beyond the threshold, the twist still inside the gap."""
     out = []
     for i in range(n):
         side = 1 if i % 2 else -1
         torque = side * rng.uniform(10.0, 60.0)
-        out.append((side, torque, side * play / 2 + compliance * torque + rng.normal(0.0, 1e-5)))
+        out.append((torque, side * play / 2 + compliance * torque + rng.normal(0.0, 1e-5)))
     for i in range(gap):
         side = 1 if i % 2 else -1
-        out.append((side, side * rng.uniform(10.0, 20.0), side * rng.uniform(-1.0, 0.9) * play / 2))
+        out.append((side * rng.uniform(10.0, 20.0), side * rng.uniform(-1.0, 0.9) * play / 2))
     return out
 
 
@@ -63,7 +63,7 @@ def test_a_fit_spread_over_steps_is_the_fit_made_at_once():
     steps = 0
     while not fit.step():
         steps += 1
-        fit.add(1, 30.0, 0.0)  # samples keep coming while the fit goes over the window as it stood
+        fit.add(30.0, 0.0)  # samples keep coming while the fit goes over the window as it stood
     assert steps > 10
     assert fit.result == pytest.approx(whole, rel=1e-9)
 
@@ -71,7 +71,7 @@ def test_a_fit_spread_over_steps_is_the_fit_made_at_once():
 def test_the_flank_fit_says_nothing_until_both_flanks_have_samples():
     fit = FlankFit(100, min_samples=20)
     for _ in range(40):
-        fit.add(1, 30.0, 1e-3 + 30.0 / 40000)
+        fit.add(30.0, 1e-3 + 30.0 / 40000)
     assert fit.fit_now() is None
     with pytest.raises(ValueError):
         FlankFit(10, min_samples=20)

@@ -57,16 +57,17 @@ class FlankFit:
         self.compliance: float | None = None
         self.result: tuple[float, float] | None = None  # (d+, d−) of the last fit that had both flanks
 
-    def add(self, side: int, torque: float, twist: float, offset: float = 0.0) -> None:
-        """One sample beyond the threshold on `side` (±1, the sign of torque + offset): `offset` (N·m)
-        is a static torque the model misses, which sorts and gates the sample but is not fitted."""
+    def add(self, torque: float, twist: float, offset: float = 0.0) -> None:
+        """One sample beyond the caller's threshold, on the flank of the sign of torque + offset:
+        `offset` (N·m) is a static torque the model misses, which sorts and gates the sample but is
+        not fitted."""
         size = self._size
         if self._n >= self.window:
             leaving = self._gate[(self._n - self.window) % size]
             self._t2 = max(0.0, self._t2 - leaving * leaving)
         i = self._n % size
         gate = torque + offset
-        self._side[i], self._torque[i], self._gate[i], self._twist[i] = side, torque, gate, twist
+        self._side[i], self._torque[i], self._gate[i], self._twist[i] = (1 if gate > 0.0 else -1), torque, gate, twist
         self._t2 += gate * gate
         self._n += 1
 

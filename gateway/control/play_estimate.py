@@ -143,9 +143,9 @@ class PlayEstimate:
             motor, load = 2.0 * m1 - m0, 2.0 * l1 - l0
         self._last_positions = ((motor, load), last[0] if last is not None else (motor, load))
         torque, twist = self._load_torque.step(load, motor - load)
-        total = torque + static_torque  # what sorts the sample; the fit takes T_L alone (gateway.control.flank_fit)
-        if abs(total) > self.cfg.fit_threshold and fb.fresh:
-            self.flank_fit.add(1 if total > 0.0 else -1, torque, twist, static_torque)
+        # T_L + T̂0 sorts and gates the sample; the fit takes T_L alone (gateway.control.flank_fit)
+        if abs(torque + static_torque) > self.cfg.fit_threshold and fb.fresh:
+            self.flank_fit.add(torque, twist, static_torque)
         fit = self.flank_fit
         if fit.busy:
             fit.step()
