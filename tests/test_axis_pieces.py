@@ -171,3 +171,25 @@ def test_a_sync_sent_later_than_its_tick_was_timed_is_not_an_encoder_jump():
         tr.take_feedback(fb(k, speed * at, speed), at + 0.0003, True)
         reasons.append(tr.take_load_feedback(LoadFeedback(1, speed * at, k), at + 0.0003, True)[1])
     assert reasons == [None] * len(ticks)
+
+
+def test_a_load_that_speeds_up_with_its_motor_over_a_long_sample_interval_is_motion_not_a_jump():
+    """The host held the gateway up 30 ms (within the feedback timeout) while the axis accelerated
+    at 30 rad/s²: at the speed of the last 2 ms the load's step looks 13.5 mrad long, but the
+    motor's reported speed rose as much, which explains it. A real 12 mrad jump on top is caught."""
+    accel, period = 30.0, 0.002
+    syncs = [0.0, 0.002, 0.004, 0.006, 0.036]  # the last SYNC went out after the 30 ms stall
+
+    def run(extra: float) -> list:
+        tr = FeedbackTracker(0.0, 0.0, period=period, max_encoder_step=0.01, has_load_encoder=True)
+        reasons = []
+        for k, ts in enumerate(syncs):
+            tr.new_cycle(ts)
+            tr.take_feedback(fb(k, 0.5 * accel * ts * ts, accel * ts), ts + 0.0002, True)
+            position = 0.5 * accel * ts * ts + (extra if k == len(syncs) - 1 else 0.0)
+            reasons.append(tr.take_load_feedback(LoadFeedback(1, position, k), ts + 0.0002, True)[1])
+        return reasons
+
+    assert run(0.0) == [None] * len(syncs)
+    jumped = run(0.012)[-1]
+    assert jumped is not None and jumped.startswith("load encoder jumped"), jumped

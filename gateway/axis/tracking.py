@@ -59,6 +59,7 @@ class FeedbackTracker:
         self._last_load_t: float | None = None
         # the load's last speed, by the SYNC-timed and by the nominal sample interval (rad/s)
         self._last_load_speed: tuple[float, float] | None = None
+        self._motor_velocity_at_load = 0.0  # the motor's speed when the last load sample was taken
         self.fresh = False  # FEEDBACK taken since the last SYNC
         self.load_fresh = False  # LOAD_FEEDBACK taken since the last SYNC
         self._syncs: deque[float] = deque(maxlen=SYNC_HISTORY)  # when the last SYNCs went out
@@ -116,10 +117,16 @@ class FeedbackTracker:
             last_speed = self._last_load_speed
             if (last_speed is not None and check_step
                     and abs(step - last_speed[0] * max(dt, 0.0)) > self.max_encoder_step):  # the usual case first
-                jump = self._unexplained("load", step, ((last_speed[0], dt), (last_speed[1], nominal)))
+                # over a long interval (a host held up within the feedback timeout) the load's speed
+                # changes: by what the motor's did since the last load sample (they turn together
+                # through the gear), half of it on average over the interval
+                gain = 0.5 * (self.motor_velocity - self._motor_velocity_at_load)
+                jump = self._unexplained("load", step, ((last_speed[0], dt), (last_speed[1], nominal),
+                                                        (last_speed[0] + gain, dt), (last_speed[1] + gain, nominal)))
             self._last_load_speed = (step / dt, step / nominal) if dt > 0.0 and nominal > 0.0 else None
         self.load_position = position
         self._last_load_t = t
+        self._motor_velocity_at_load = self.motor_velocity
         self.load_fresh = True
         return True, jump
 
