@@ -53,8 +53,11 @@ def controller_is(value: str):
 
 
 @pytest.mark.parametrize("edit, key, expected", [
-    (lambda s: s.replace("stiffness = 40000.0", "stiffness = -3.0"), "axis.front.plant.shaft.stiffness", "> 0"),
-    (lambda s: s.replace("stiffness = 40000.0", 'stiffness = "stiff"'), "axis.front.plant.shaft.stiffness", "a number in N·m/rad"),
+    (lambda s: s.replace("stiffness = 40000.0", "stiffness = -3.0", 1), "axis.front.plant.shaft.stiffness", "> 0"),
+    (lambda s: s.replace("stiffness = 40000.0", 'stiffness = "stiff"', 1), "axis.front.plant.shaft.stiffness", "a number in N·m/rad"),
+    # a bad value in a named controller is reported where it is written, not at an axis that names it
+    (lambda s: s.replace("max_torque_frequency = 15.88", "max_torque_frequency = -3.0"),
+     "controllers.torque_inverse.max_torque_frequency", ">= 0"),
     (lambda s: s.replace('model = "physical"', 'model = "rubber"'), "axis.front.plant.shaft.model", "one of 'dead_zone'"),
     (controller_is('{type = "pid", kp = 1.0, kpp = 1.0}'), "axis.front.controller.kpp", "unknown key"),
     (controller_is('{type = "lqr"}'), "axis.front.controller.type", "one of 'pid', 'pi_speed'"),
@@ -99,7 +102,7 @@ def test_config_check_cli_exit_codes(tmp_path):
     assert "worst case 53.8 %" in ok.output
     bad = runner.invoke(main, ["config", "check", str(write(tmp_path, PRESET.replace("[controllers.torque_inverse.loop]\nkp = 22640.0", "[controllers.torque_inverse.loop]\nkp = -1.0")))])
     assert bad.exit_code == 2
-    assert "axis.front.controller.loop.kp" in bad.output
+    assert "controllers.torque_inverse.loop.kp" in bad.output  # where it is written
     over = runner.invoke(main, ["config", "check", "--json", str(write(tmp_path, PRESET.replace("cycle_hz = 500.0", "cycle_hz = 1000.0")))])
     assert over.exit_code == 2 and "over bus.load_limit 70 %: lower cycle_hz to 651 Hz" in over.output  # as in run
     human = runner.invoke(main, ["config", "check", str(tmp_path / "machine.toml")])  # the same file, for people

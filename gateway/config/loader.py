@@ -291,6 +291,9 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
     library = data.get("controllers", {})
     if not isinstance(library, dict):
         b.fail("controllers", f"expected a table of [controllers.NAME] tables, got {_describe(library)}")
+    # the machine's own keys and its [controllers.NAME] first: a bad value in a named controller is
+    # reported at the table it is written in, not at the first axis that names it
+    cfg = b.build(MachineConfig, data, "")
     merged = {}
     for name, table in axes.items():
         if not isinstance(table, dict):
@@ -302,7 +305,6 @@ def parse_config(data: dict, source: str = "<config>") -> MachineConfig:
         if ax.model is None:  # the gateway believes the plant unless told otherwise
             ax = dataclasses.replace(ax, model=AxisModelConfig.of_plant(ax.plant))
         merged[name] = ax
-    cfg = b.build(MachineConfig, data, "")
     cfg = dataclasses.replace(cfg, axes=merged)
     _check_machine(cfg, b)
     return cfg
