@@ -121,7 +121,7 @@ def test_full_session_parks_arms_follows_udp_motion_parks_and_stops_on_sigterm(t
     assert d["parked"]
     assert d["arm"]["ok"] and d["arm"]["state"] == "running"
     running = d["running"]
-    assert running["state"] == "running" and running["input"]["fresh"]
+    assert running["state"] == "running" and running["input"]["fresh"], (running.get("reason"), running.get("timing"))
     assert running["input"]["dropped"].get("malformed", 0) + running["input"]["dropped"].get("wrong_axis_count", 0) >= 1
     for a in running["axes"].values():
         assert a["state"] == "enabled"
@@ -191,7 +191,8 @@ def test_signed_setpoint_frames_from_send_motion_drive_the_machine_and_a_rogue_n
     d = drive("can_setpoints", tmp_path, transport)
     assert d["parked"] and d["arm"]["ok"], d["timeline"]
     running = d["running"]
-    assert running["state"] == "running", running.get("reason")
+    # with the loop's own timing, so that a fault on a busy host says whether the host held it up
+    assert running["state"] == "running", (running.get("reason"), running.get("timing"), running.get("axes"))
     dropped = running["input"]["dropped"]
     sent = d["rogue_sent_before_status"]
     assert dropped.get("unauthenticated", 0) + dropped.get("stale", 0) > 0.5 * sent, (dropped, sent)
