@@ -24,11 +24,50 @@ class Silenced:
             after()
 
 
+class HeldUp:
+    """A core whose host holds it up from `start` for `length` s: it neither ticks nor reads the
+    bus. What arrives meanwhile waits, as in a socket, and is handed over in order with its arrival
+    times (the real-time runner's bus time) before anything after the hold-up."""
+
+    def __init__(self, core, start: float, length: float):
+        self.core, self.start, self.end = core, start, start + length
+        self._waiting = []
+        self._ticked = False
+
+    def _held(self, t):
+        return self.start <= t < self.end
+
+    def _catch_up(self):
+        out = []
+        for frame, t in self._waiting:
+            out += self.core.on_frame(frame, t)
+        self._waiting = []
+        return out
+
+    def on_frame(self, frame, t):
+        if self._held(t):
+            self._waiting.append((frame, t))
+            return []
+        return self._catch_up() + self.core.on_frame(frame, t)
+
+    def on_tick(self, t):
+        self._ticked = not self._held(t)
+        if not self._ticked:
+            return []
+        return self._catch_up() + self.core.on_tick(t)
+
+    def after_tick(self):
+        after = getattr(self.core, "after_tick", None)
+        if after is not None and self._ticked:  # a tick held up did not happen
+            after()
+
+
 class Machine:
     """Gateway and emulator cores of one config in lock-step, with a frame trace."""
 
     def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None, supervised=False,
-                 faults=(), seed=0, key=None, draw_session=None):
+                 faults=(), seed=0, key=None, draw_session=None, gateway_held_up=None, emulator_held_up=None):
+        """`gateway_held_up`, `emulator_held_up`: (start, length) of a hold-up of that core's host."""
         from emulator.core import EmulatorCore
         from gateway.core import GatewayCore
         from gateway.machine import SupervisedGateway
@@ -52,6 +91,8 @@ class Machine:
         gw = core if gateway_silent_after is None else Silenced(core, gateway_silent_after)
         em = self.injector or self.emulator
         em = em if emulator_silent_after is None else Silenced(em, emulator_silent_after)
+        gw = gw if gateway_held_up is None else HeldUp(gw, *gateway_held_up)
+        em = em if emulator_held_up is None else HeldUp(em, *emulator_held_up)
         self.runner.add(gw, period)
         self.runner.add(em, self.emulator.tick_period, phase=period / 2)
         self.frames = []  # (t, sender index, frame)

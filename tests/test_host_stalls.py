@@ -1,0 +1,45 @@
+"""A host that holds one process up for a while, in lock-step: the gateway's watchdogs judge the
+drives and the encoders, not the host. The default machine follows its cue; from 1.5 s one core
+(the gateway, or the emulator standing in for the drives) is held up: it neither ticks nor reads
+the bus, and what arrived meanwhile is handed over with its arrival times once it runs again (a
+held-up gateway sends no SYNC, so the drives sample nothing; held-up drives answer the SYNCs they
+missed in a burst). A hold-up within the feedback timeout is no fault, at any phase of the cycle
+and whichever side it hits; a longer one faults every axis as silent, at zero torque."""
+
+from __future__ import annotations
+
+import pytest
+
+from gateway.axis import AxisState
+from gateway.config import load_preset
+from harness import Machine
+
+CFG = load_preset("motion-base-3dof")
+PERIOD = 1.0 / CFG.cycle_hz
+TIMEOUT = CFG.axes["front"].watchdog.feedback_timeout  # 20 ms
+
+
+def held_up(side: str, start: float, length: float, until: float = 3.0) -> Machine:
+    m = Machine(CFG, **{f"{side}_held_up": (start, length)})
+    m.gateway.enable(0.0)
+    m.run(until)
+    return m
+
+
+@pytest.mark.parametrize("side", ["gateway", "emulator"])
+@pytest.mark.parametrize("phase", [0.01, 0.35, 0.65], ids=lambda p: f"{p:g}-cycle")
+def test_a_hold_up_within_the_feedback_timeout_faults_nothing(side, phase):
+    """Held up for the timeout less two cycles (16 ms), from just after a tick, mid-cycle, or just
+    before the next: every axis stays enabled (nothing judged the late answers a jumping encoder,
+    disagreeing encoders or a following error)."""
+    m = held_up(side, 1.5 + phase * PERIOD, TIMEOUT - 2 * PERIOD)
+    assert {n: (a.state, a.fault_reason) for n, a in m.gateway.axes.items()} == \
+        {n: (AxisState.ENABLED, None) for n in m.gateway.axes}
+
+
+@pytest.mark.parametrize("side", ["gateway", "emulator"])
+def test_a_hold_up_beyond_the_feedback_timeout_faults_every_axis_as_silent_at_zero_torque(side):
+    m = held_up(side, 1.5 + 0.35 * PERIOD, TIMEOUT + 5 * PERIOD)
+    for name, a in m.gateway.axes.items():
+        assert a.state == AxisState.FAULT and "feedback silent" in a.fault_reason, (name, a.fault_reason)
+        assert a.torque == 0.0
