@@ -29,17 +29,17 @@ def held_up(side: str, start: float, length: float, until: float = 3.0) -> Machi
 @pytest.mark.parametrize("side", ["gateway", "emulator"])
 @pytest.mark.parametrize("phase", [0.01, 0.35, 0.65], ids=lambda p: f"{p:g}-cycle")
 def test_a_hold_up_within_the_feedback_timeout_faults_nothing(side, phase):
-    """Held up for the timeout less two cycles (16 ms), from just after a tick, mid-cycle, or just
+    """Held up for the timeout less one cycle (18 ms), from just after a tick, mid-cycle, or just
     before the next: every axis stays enabled (nothing judged the late answers a jumping encoder,
     disagreeing encoders or a following error)."""
-    m = held_up(side, 1.5 + phase * PERIOD, TIMEOUT - 2 * PERIOD)
+    m = held_up(side, 1.5 + phase * PERIOD, TIMEOUT - PERIOD)
     assert {n: (a.state, a.fault_reason) for n, a in m.gateway.axes.items()} == \
         {n: (AxisState.ENABLED, None) for n in m.gateway.axes}
 
 
 @pytest.mark.parametrize("side", ["gateway", "emulator"])
 def test_a_hold_up_beyond_the_feedback_timeout_faults_every_axis_as_silent_at_zero_torque(side):
-    m = held_up(side, 1.5 + 0.35 * PERIOD, TIMEOUT + 5 * PERIOD)
+    m = held_up(side, 1.5 + 0.35 * PERIOD, TIMEOUT + PERIOD)
     for name, a in m.gateway.axes.items():
         assert a.state == AxisState.FAULT and "feedback silent" in a.fault_reason, (name, a.fault_reason)
         assert a.torque == 0.0
