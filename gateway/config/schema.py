@@ -442,7 +442,7 @@ class WatchdogConfig:
                                default=100.0, gt=0.0)
     max_encoder_step: float = q("rad", "fault if an encoder moves between two feedbacks by more than this beyond "
                                 "what the reported speed explains (for the load encoder, which reports none, the "
-                                "speed of its last step, or that plus the motor's change of speed since): a "
+                                "speed of its last step, or that plus half the motor's change of speed since): a "
                                 "jumping or slipping encoder", default=0.01, gt=0.0)
     max_encoder_disagreement: float | None = q(
         "rad", "with a load encoder: fault if motor minus load angle, from its value at enabling and less the "
