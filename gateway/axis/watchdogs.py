@@ -17,6 +17,15 @@ def feedback_silence(t: float, last_feedback_t: float | None, since: float, time
     return None
 
 
+def control_gap(gap: float, timeout: float) -> str | None:
+    """The axis' loop ran `gap` s after its last run: the gateway itself was held up (drives that
+    send on their own, as ODrive's do, were not silent meanwhile), and its torque was not updated."""
+    if gap > timeout + _EPS:
+        return (f"the gateway's loop did not run for {gap:.3f} s (limit watchdog.feedback_timeout {timeout:g} s): "
+                f"the host held it up")
+    return None
+
+
 def stale_samples(age: float, timeout: float) -> str | None:
     """The cycle runs `age` s after the SYNC its drives sampled at (the kernel sends SYNC, and the
     loop fell behind it): samples older than the feedback timeout are as good as none."""
