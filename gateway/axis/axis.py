@@ -244,10 +244,12 @@ class Axis:
     def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
         """The command for this cycle (call after this cycle's feedback, or when it is missing)."""
         dt = self._control_dt(cycle_t, nominal_dt)
-        if self.state == AxisState.ENABLED and self._last_control_cycle is not None:
+        last = self._last_control_cycle
+        if last is not None and cycle_t - last > 2.0 * nominal_dt and self.state == AxisState.ENABLED:
             # a loop held up as long as the feedback timeout is as blind as silent feedback (the
-            # drives' own answers, where they send without SYNC, do not show it)
-            reason = watchdogs.control_gap(cycle_t - self._last_control_cycle, self.cfg.watchdog.feedback_timeout)
+            # drives' own answers, where they send without SYNC, do not show it); the usual cycle
+            # is tested first, on the hot path
+            reason = watchdogs.control_gap(cycle_t - last, self.cfg.watchdog.feedback_timeout)
             if reason is not None:
                 self.fault(reason)
         self._last_control_cycle = cycle_t
