@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from collections import Counter
 from pathlib import Path
@@ -25,22 +24,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from gateway.axis import AxisState  # noqa: E402
 from gateway.config import ConfigError, load_preset  # noqa: E402
+from gateway.monitoring.metrics import reason_kind  # noqa: E402  (faults counted by kind, as the metrics do)
 from harness import Machine  # noqa: E402
 
 LENGTHS_MS = (2, 5, 10, 14, 16, 18, 20, 22, 30, 45, 60, 120)
 PHASES = (0.01, 0.25, 0.5, 0.75, 0.99)  # of the cycle, where the hold-up starts
 
 
-def kind(reason: str) -> str:
-    """A fault reason without its figures: 'feedback silent', 'drive EMCY 0x8130 ...'."""
-    return re.sub(r"(?<![\w.])[-+]?\d+(\.\d+)?(?![\dxX])( ?(ms|s|rad|mrad)\b)?", "…", reason).split(" (")[0]
-
-
 def outcome(cfg, side: str, start: float, length: float) -> list[str]:
     m = Machine(cfg, **{f"{side}_held_up": (start, length)})
     m.gateway.enable(0.0)
     m.run(start + length + 1.0)
-    return sorted({kind(a.fault_reason) for a in m.gateway.axes.values()
+    return sorted({reason_kind(a.fault_reason) for a in m.gateway.axes.values()
                    if a.state == AxisState.FAULT and a.fault_reason})
 
 
@@ -70,9 +65,11 @@ def main() -> int:
                 faulted += bool(found)
                 reasons.update(found)
             rows.append({"hold_up_s": ms * 1e-3, "phases": len(PHASES), "faulted": faulted, "reasons": dict(reasons)})
-        tolerated = [r["hold_up_s"] for r in rows if r["faulted"] == 0]
-        longest = max((x for x in tolerated if all(r["faulted"] == 0 for r in rows if r["hold_up_s"] <= x)),
-                      default=0.0)
+        longest = 0.0  # the longest hold-up below the shortest that faulted at some phase
+        for r in rows:
+            if r["faulted"]:
+                break
+            longest = r["hold_up_s"]
         doc["sides"][side] = {"rows": rows, "longest_tolerated_s": longest}
     if args.json:
         print(json.dumps(doc, indent=2))
