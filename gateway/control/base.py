@@ -1,4 +1,8 @@
-"""What a controller is given and what it returns."""
+"""What a controller is given and what it returns.
+
+Treat a Reference and an AxisFeedback as values: nothing changes one once made. They are not
+frozen because a frozen dataclass costs three times as much to build (2.0 against 0.6 µs), and
+every axis builds several a cycle."""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Reference:
     """Where the axis should be: position (rad), velocity (rad/s), acceleration (rad/s²) at the
     gearbox output. A speed loop reads only velocity and acceleration."""
@@ -16,7 +20,7 @@ class Reference:
     acceleration: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class AxisFeedback:
     """What the gateway knows of an axis this cycle, referred to the gearbox output."""
 
