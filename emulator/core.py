@@ -113,10 +113,14 @@ class EmulatorCore:
 
     def start_enabled(self, axis: str, torque: float, t: float) -> None:
         """Begin a run with this drive already enabled, holding this torque (a run that starts in
-        steady state); a CiA 402 drive also operational and in operation enabled."""
+        steady state); a CiA 402 drive also operational and in operation enabled, an ODrive in
+        closed loop control."""
         self.by_name[axis].start_enabled(torque, t)
+        node = self.by_name[axis].node
         if self.canopen is not None:
-            self.canopen[self.by_name[axis].node].start_operation_enabled()
+            self.canopen[node].start_operation_enabled()
+        if self.odrive is not None:
+            self.odrive[node].start_closed_loop(torque)
 
     def inject_fault(self, axis: str, code: ErrorCode, t: float) -> list[can.Message]:
         """Latch a fault in one drive now; returns the EMCY frame it sends (an ODrive sends none: its

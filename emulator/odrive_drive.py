@@ -38,6 +38,13 @@ class OdriveDrive:
         self._next_torques = 0.0
         self.torque_target = 0.0  # what its controller follows (N·m at the output)
 
+    def start_closed_loop(self, torque: float) -> None:
+        """In closed loop control, torque control, passthrough, following this torque from the start
+        (a run that begins in steady state)."""
+        self.axis_state = AxisState.CLOSED_LOOP_CONTROL
+        self.control_mode, self.input_mode = ControlMode.TORQUE_CONTROL, InputMode.PASSTHROUGH
+        self.torque_target = torque
+
     def on_message(self, msg, t: float) -> list:
         d = self.drive
         d.commanded(t)  # any frame addressed to the axis feeds its watchdog

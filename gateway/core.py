@@ -91,6 +91,13 @@ class GatewayCore:
         for a in self.axes.values():
             a.request_enable(t)
 
+    def start_enabled(self, axis: str, torque: float, t: float) -> None:
+        """Begin a run with this axis (and its drive, as its link knows it) already enabled at this
+        torque: a run that starts in steady state, as the bench's do."""
+        a = self.axes[axis]
+        a.start_enabled(torque, t)
+        self.link.start_enabled(a.node)
+
     def disable(self) -> None:
         for a in self.axes.values():
             a.request_disable()

@@ -163,3 +163,14 @@ def test_the_noise_yardstick_is_pid_with_every_gain_a_trifle_higher_and_nothing_
     assert (y.kp, y.ki, y.kd) == pytest.approx((1.001 * pid.kp, 1.001 * pid.ki, 1.001 * pid.kd), rel=1e-12)
     assert (y.velocity_ff, y.acceleration_ff, y.integral_limit) == (pid.velocity_ff, pid.acceleration_ff,
                                                                    pid.integral_limit)
+
+
+def test_a_case_where_pid_never_ran_is_refused_with_the_reason_not_divided_by_zero():
+    from gateway.bench.library import versus_pid
+    from gateway.bench.scenario import ScenarioRefused
+
+    ran = {"rms_error": 1e-3, "seat_shock_peak": 0.05, "torque_rms": 50.0}
+    assert versus_pid(ran, ran) == {"rms_over_pid": 1.0, "shock_over_pid": 1.0, "torque_over_pid": 1.0}
+    dead = {"rms_error": 0.07, "seat_shock_peak": 0.0, "torque_rms": 0.0}  # an axis faulted at the start
+    with pytest.raises(ScenarioRefused, match="did not run"):
+        versus_pid(ran, dead)

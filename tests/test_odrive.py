@@ -93,6 +93,23 @@ def test_the_default_machine_on_odrives_tracks_like_the_native_one_without_a_loa
         assert runs["odrive"][axis] < 1.3 * native + 2e-4, axis
 
 
+def test_the_bench_s_steady_start_runs_on_odrives_in_closed_loop_from_the_first_estimate():
+    """The bench starts every run in steady state, drives enabled: an ODrive's estimates come
+    before its first heartbeat, and its face must already be in closed loop, or every axis
+    faults at once as "drive left Enabled" and every bench figure is of a dead machine."""
+    from gateway.bench.simulate import simulate
+
+    seen = {}
+    traces = simulate(CFG, 2.0, prepare=lambda gw: seen.setdefault("gateway", gw))
+    for name, a in seen["gateway"].axes.items():
+        assert a.state == AxisState.ENABLED, (name, a.fault_reason)
+        tr = traces[name]
+        late = tr["t"] >= 1.0
+        error = tr["ref_position"][late] - tr["theta_l"][late]
+        assert max(abs(e) for e in error) < 5e-3, name  # following, within about the play
+        assert max(abs(c) for c in tr["command"][late]) > 10.0, name  # and driving it
+
+
 def test_a_gateway_that_dies_leaves_odrives_disarmed_by_their_watchdog_and_braked():
     m = Machine(CFG, gateway_silent_after=1.0)
     m.gateway.enable(0.0)

@@ -20,6 +20,7 @@ from typing import Callable
 
 from gateway.bench.metrics import PERCEPTION, score
 from gateway.bench.motions import FADE, Motion, MotionSource, library as motion_library
+from gateway.bench.scenario import ScenarioRefused
 from gateway.bench.simulate import simulate, zero_play
 from gateway.bench.variants import map_axes, with_controller
 from gateway.config import AxisConfig, ControllerConfig, MachineConfig
@@ -172,6 +173,9 @@ def versus_pid(m: dict, pid: dict) -> dict:
     """A controller's figures over PID's on the same case: tracking, seat shock (the denominator at
     least the perception threshold: two shocks nobody feels are not told apart by their ratio)
     and torque."""
+    if not pid["torque_rms"] > 0.0 or not pid["rms_error"] > 0.0:
+        raise ScenarioRefused("PID commanded no torque (or tracked without error) on a case: its axis did not run "
+                              "(a fault at the start?), so nothing can be compared with it")
     return {"rms_over_pid": m["rms_error"] / pid["rms_error"],
             "shock_over_pid": m["seat_shock_peak"] / max(pid["seat_shock_peak"], PERCEPTION),
             "torque_over_pid": m["torque_rms"] / pid["torque_rms"]}

@@ -71,12 +71,12 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel(),
     cue = MotionCue(cfg) if motion is None else motion
     gateway = GatewayCore(cfg, cue)
     emulator = EmulatorCore(cfg)
-    for name, axis in gateway.axes.items():
+    for name in gateway.axes:
         ref = cue.reference(name, 0.0)
         drive = emulator.by_name[name]
         torque = drive.settle(ref.position, ref.velocity, 0.0)
         emulator.start_enabled(name, torque, 0.0)
-        axis.start_enabled(torque, 0.0)
+        gateway.start_enabled(name, torque, 0.0)
     if prepare is not None:
         prepare(gateway)
     period = 1.0 / cfg.cycle_hz

@@ -59,6 +59,7 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
     loop gains and the play are not tuned: they come from the machine file (and `lashgate
     identify`).
     """
+    from gateway.bench.scenario import ScenarioRefused
     from gateway.tuning.space import TuneError
     from gateway.tuning.tune import tune as run_tune
 
@@ -82,7 +83,7 @@ def tune(config: str | None, axis: str | None, controller_name: str | None, budg
         with drawn:
             result = run_tune(cfg, axis, controller_name, budget=budget, seed=seed, workers=workers,
                               train_seeds=train_seeds, progress=progress, source=config or cfg.name)
-    except TuneError as exc:
+    except (TuneError, ScenarioRefused) as exc:
         fail_usage(str(exc))
     if out_path is not None:
         try:

@@ -48,6 +48,9 @@ class NativeLink:
         """The SYNCs this link sends, one a cycle, in the order they repeat (kernel_sync.py)."""
         return [Sync(k) for k in range(SYNC_COUNTER_SPAN)]
 
+    def start_enabled(self, node: int) -> None:
+        """A run that starts with this drive enabled: nothing to note, its feedback says its state."""
+
 
 _DRIVE_STATE = {s402.Cia402State.OPERATION_ENABLED: DriveState.ENABLED, s402.Cia402State.FAULT: DriveState.FAULT,
                 s402.Cia402State.FAULT_REACTION_ACTIVE: DriveState.FAULT}
@@ -64,6 +67,9 @@ class Cia402Link:
         self.sync = 0  # the alive counter of the last SYNC sent (its lashgate count, mod 256)
         self.cycles = 0
         self.started = False
+
+    def start_enabled(self, node: int) -> None:
+        """A run that starts with this drive enabled: nothing to note, each TPDO1's statusword says."""
 
     # ---------------------------------------------------------------- frames in
     def incoming(self, msg, t: float) -> list:
@@ -161,6 +167,11 @@ class OdriveLink:
         if hb.axis_error:
             return DriveState.FAULT
         return DriveState.ENABLED if hb.axis_state == AxisState.CLOSED_LOOP_CONTROL else DriveState.DISABLED
+
+    def start_enabled(self, node: int) -> None:
+        """A run that starts with this drive in closed loop control: it is taken as Enabled until its
+        first heartbeat says otherwise (its estimates come before that heartbeat)."""
+        self.heartbeats[node] = OdriveHeartbeat(node, 0, AxisState.CLOSED_LOOP_CONTROL, 0, True)
 
     def incoming(self, msg, t: float) -> list:
         self._now = t
