@@ -108,3 +108,12 @@ def test_bench_plot_of_a_position_scenario_is_a_png(tmp_path):
     r = CliRunner().invoke(main, ["bench", "tue-sine", "--plot", str(out)])
     assert r.exit_code == 0, r.output
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_scenario_that_learns_from_the_load_encoder_is_refused_on_a_profile_without_one():
+    """--profile odrive takes the load encoder away: a scenario whose compensators learn from it
+    is refused with the reason and exit 2 (before, a ValueError's traceback)."""
+    result = CliRunner().invoke(main, ["bench", "friction-axis", "--profile", "odrive"])
+    assert result.exit_code == 2, result.output
+    assert "learns the play from the load encoder" in result.output and "native, cia402" in result.output
+    assert "Traceback" not in result.output and not isinstance(result.exception, ValueError)

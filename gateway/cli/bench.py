@@ -27,7 +27,7 @@ def _complete_scenario(ctx, param, incomplete: str):
               help="Draw the scenario's figures to this PNG (needs the 'plot' extra: matplotlib).")
 @click.option("--profile", type=click.Choice(["native", "cia402", "odrive"]), default=None,
               help="Run every machine of the scenario on this drive profile (default: each preset's own; "
-                   "odrive has no load encoder).")
+                   "odrive has no load encoder, so the scenarios whose compensators learn from it are refused).")
 @click.option("--seed", type=click.IntRange(min=0), default=None,
               help="Draw the motions with this seed: 0 is the canonical library, any other draws motions of "
                    "every family that no tuning saw (`library` only; default 0).")

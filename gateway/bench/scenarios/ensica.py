@@ -13,8 +13,9 @@ import dataclasses
 
 from gateway.bench.compare import compare, metric
 from gateway.bench.plots import plot_runs
-from gateway.bench.scenario import scenario
-from gateway.bench.variants import map_axes, only_axis, preset
+from gateway.bench.scenario import ScenarioRefused, scenario
+from gateway.bench.variants import BENCH_PROFILE, map_axes, only_axis, preset
+from gateway.protocol.profiles import PROFILES, profile as drive_profile
 
 DURATION = 10.0
 START = 2.0  # after the fade-in
@@ -27,7 +28,13 @@ MOTOR_SIDE_GAIN = 0.3  # per crossing: one measurement per gap crossing, not per
 
 
 def with_sensor(controller, sensor: str):
-    """The adaptive inverse learning from this sensor (the motor side takes a larger step per crossing)."""
+    """The adaptive inverse learning from this sensor (the motor side takes a larger step per crossing).
+    The load encoder on a bench profile that has none (`--profile odrive`) refuses the scenario."""
+    profile = BENCH_PROFILE.get()
+    if sensor == "load" and profile is not None and not drive_profile(profile).load_encoder:
+        raise ScenarioRefused(f"this scenario's {controller.type} learns the play from the load encoder, which "
+                              f"drives on the {profile} profile do not have (the profiles with one: "
+                              + ", ".join(p for p in PROFILES if drive_profile(p).load_encoder) + ")")
     changes = {"sensor": sensor}
     if sensor == "motor":
         changes["gain"] = MOTOR_SIDE_GAIN
