@@ -175,7 +175,9 @@ def test_silent_drives_fault_the_machine_at_zero_torque(tmp_path, transport):
 def test_a_faulty_drive_faults_its_axis_and_the_others_stop_and_hold(tmp_path, transport):
     d = drive("faulty_drive", tmp_path, transport)
     f = d["after"]
-    assert f["state"] == "fault" and "rear_left" in f["reason"] and "EMCY" in f["reason"]
+    # with the loop's own timing and the axes, so that another axis' fault on a busy host says more
+    assert f["state"] == "fault" and "rear_left" in f["reason"] and "EMCY" in f["reason"], (
+        f.get("reason"), f.get("timing"), f.get("axes"))
     axes = f["axes"]
     assert axes["rear_left"]["state"] == "fault" and axes["rear_left"]["torque"] == 0.0
     for n in ("front", "rear_right"):
