@@ -71,8 +71,11 @@ def test_the_metrics_endpoint_tells_the_running_machine(tmp_path):
     assert cycles > 100 and abs(observations - cycles) <= 1  # the histogram holds one observation a cycle
     assert value(m, "lashgate_input_datagrams", fate="accepted") > 10
     assert value(m, "lashgate_input_datagrams", fate="not_allowed") > 10
-    period = value(m, "lashgate_input_period_seconds")  # the sender's 0.02 s, as the stream's clock finds it
-    assert 0.015 < period < 0.04
+    # the sender's 0.02 s, as the stream's clock finds it; a busy host delays the sender's thread and
+    # bunches its datagrams (once 0.014998 s, beside two busy processes), so the check is a period in
+    # seconds, within a factor of two, not a rate or milliseconds
+    period = value(m, "lashgate_input_period_seconds")
+    assert 0.01 < period < 0.04
     assert value(m, "lashgate_input_latency_seconds") == pytest.approx(2.25 * period, rel=1e-9)
     assert "rebuilt by b-spline" in human
 
