@@ -59,7 +59,8 @@ class GatewayCore:
         self.axes = {  # feedback that answers SYNC is sampled once a cycle; other feedback is timed by arrival
             name: Axis(name, ax, make_controller(ax, self.period), self.codec.position_span(ax.node),
                        self.codec.load_position_span(ax.node), self.period if synchronous else None,
-                       profile(ax.drive.profile).command_delay_cycles * self.period)
+                       profile(ax.drive.profile).command_delay_cycles * self.period,
+                       ax.drive.feedback_period(self.period))
             for name, ax in cfg.axes.items()
         }
         self.by_node = {a.node: a for a in self.axes.values()}

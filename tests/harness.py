@@ -62,12 +62,20 @@ class HeldUp:
             after()
 
 
+def _hold_ups(spec) -> list:
+    """(start, length), or a list of them, or None: the list."""
+    if spec is None:
+        return []
+    return [spec] if isinstance(spec[0], (int, float)) else list(spec)
+
+
 class Machine:
     """Gateway and emulator cores of one config in lock-step, with a frame trace."""
 
     def __init__(self, cfg, gateway_silent_after=None, emulator_silent_after=None, supervised=False,
                  faults=(), seed=0, key=None, draw_session=None, gateway_held_up=None, emulator_held_up=None):
-        """`gateway_held_up`, `emulator_held_up`: (start, length) of a hold-up of that core's host."""
+        """`gateway_held_up`, `emulator_held_up`: (start, length) of a hold-up of that core's host, or
+        a list of them."""
         from emulator.core import EmulatorCore
         from gateway.core import GatewayCore
         from gateway.machine import SupervisedGateway
@@ -91,8 +99,10 @@ class Machine:
         gw = core if gateway_silent_after is None else Silenced(core, gateway_silent_after)
         em = self.injector or self.emulator
         em = em if emulator_silent_after is None else Silenced(em, emulator_silent_after)
-        gw = gw if gateway_held_up is None else HeldUp(gw, *gateway_held_up)
-        em = em if emulator_held_up is None else HeldUp(em, *emulator_held_up)
+        for start, length in _hold_ups(gateway_held_up):
+            gw = HeldUp(gw, start, length)
+        for start, length in _hold_ups(emulator_held_up):
+            em = HeldUp(em, start, length)
         self.runner.add(gw, period)
         self.runner.add(em, self.emulator.tick_period, phase=period / 2)
         self.frames = []  # (t, sender index, frame)

@@ -193,3 +193,21 @@ def test_a_load_that_speeds_up_with_its_motor_over_a_long_sample_interval_is_mot
     assert run(0.0) == [None] * len(syncs)
     jumped = run(0.012)[-1]
     assert jumped is not None and jumped.startswith("load encoder jumped"), jumped
+
+
+def test_over_a_long_interval_the_step_check_allows_what_the_acceleration_can_do_and_no_more():
+    """Motor at rest at both ends of an 80 ms interval (a host held the gateway up): it may have
+    moved a·T²/4 between them (0.16 rad at 100 rad/s²), not more; over the usual 2 ms, nothing
+    is added to the limit."""
+    def run(step: float, interval: float) -> str | None:
+        tr = FeedbackTracker(0.0, 0.0, period=0.002, max_encoder_step=0.01, has_load_encoder=False,
+                             max_acceleration=(100.0, 100.0))
+        for k, ts in enumerate((0.0, 0.002, 0.004, 0.004 + interval)):
+            tr.new_cycle(ts)
+            jump = tr.take_feedback(fb(k, step if k == 3 else 0.0, 0.0), ts + 0.0002, True)[1]
+        return jump
+
+    assert run(0.15, 0.080) is None
+    jumped = run(0.20, 0.080)
+    assert jumped is not None and "jumped +0.2000 rad in 80.0 ms" in jumped and "0.1599 rad its acceleration" in jumped
+    assert run(0.011, 0.002).startswith("motor encoder jumped +0.0110 rad in 2.0 ms (beyond watchdog.max_encoder_step 0.01 rad)")

@@ -10,6 +10,8 @@ feedback or as a loop that did not run."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from gateway.axis import AxisState
@@ -53,3 +55,34 @@ def test_a_hold_up_beyond_the_feedback_timeout_faults_every_axis_at_zero_torque(
     for name, a in m.gateway.axes.items():
         assert a.state == AxisState.FAULT and expected in a.fault_reason, (name, a.fault_reason)
         assert a.torque == 0.0
+
+
+def with_margins(preset: str):
+    """The preset with the margins a test on a busy host gives (the cross-process tests' own):
+    feedback timeout 100 ms, the drives' command timeout 250 ms."""
+    cfg = load_preset(preset)
+    axes = {n: dataclasses.replace(a, watchdog=dataclasses.replace(a.watchdog, feedback_timeout=0.1),
+                                   drive=dataclasses.replace(a.drive, command_timeout=0.25))
+            for n, a in cfg.axes.items()}
+    return dataclasses.replace(cfg, axes=axes)
+
+
+# not the CiA 402 drives held up this long: their TPDOs carry no counter, and the first of a burst
+# of 40 late answers cannot be told from a prompt answer after 39 lost ones, so it is timed by the
+# last SYNC (docs/architecture.md, "Time bases"); within the default feedback timeout it faults nothing
+IN_A_ROW = [(p, side) for p in PRESETS for side in ("gateway", "emulator")
+            if (p, side) != ("motion-base-3dof-cia402", "emulator")]
+
+
+@pytest.mark.parametrize("preset, side", IN_A_ROW)
+def test_hold_ups_in_a_row_within_a_longer_feedback_timeout_fault_nothing(preset, side):
+    """With a feedback timeout of 100 ms, three hold-ups of 80 ms, 30 ms apart. The axes swing
+    between two samples 82 ms apart in a way the speeds at their ends do not tell, and drives held
+    up answer 40 SYNCs in a burst. Nothing faults: the encoder step check allows what the axis'
+    acceleration can do over a long interval (a·T²/4 beyond the limit, acceleration_bound)."""
+    start, length, gap = 1.5, 0.08, 0.03
+    m = Machine(with_margins(preset), **{f"{side}_held_up": [(start + k * (length + gap), length) for k in range(3)]})
+    m.gateway.enable(0.0)
+    m.run(start + 3 * (length + gap) + 0.3)
+    assert {n: (a.state, a.fault_reason) for n, a in m.gateway.axes.items()} == \
+        {n: (AxisState.ENABLED, None) for n in m.gateway.axes}

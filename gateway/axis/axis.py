@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from gateway.axis import watchdogs
 from gateway.axis.cross_check import EncoderCrossCheck
 from gateway.axis.states import AxisEvent, AxisState, AxisStateMachine
-from gateway.axis.tracking import FeedbackTracker
+from gateway.axis.tracking import FeedbackTracker, acceleration_bound
 from gateway.config import AxisConfig
 from gateway.config.schema import AxisModelConfig
 from gateway.control import AxisFeedback, Controller, Reference, TorqueLimiter
@@ -73,7 +73,9 @@ def _tracked(name: str, doc: str) -> property:
 class Axis:
     def __init__(self, name: str, cfg: AxisConfig, controller: Controller,
                  position_span: float = 0.0, load_position_span: float = 0.0, period: float | None = None,
-                 command_delay: float = 0.0):
+                 command_delay: float = 0.0, feedback_period: float | None = None):
+        """`period`: the cycle, where feedback answers SYNC (None: feedback is timed by arrival);
+        `feedback_period`: the interval between two feedbacks when nothing is late (absent: the period)."""
         self.name, self.cfg, self.node = name, cfg, cfg.node
         self.period = period
         self.controller = controller
@@ -85,7 +87,8 @@ class Axis:
         self.stats = AxisStats()
         self.machine = AxisStateMachine(self.stats.fault_reasons)
         self.feedback = FeedbackTracker(position_span, load_position_span, period,
-                                        cfg.watchdog.max_encoder_step, self.has_load_encoder)
+                                        cfg.watchdog.max_encoder_step, self.has_load_encoder,
+                                        acceleration_bound(self.model, cfg.drive), feedback_period)
         self.feedback.feedback_alive, self.feedback.load_alive = self.stats.feedback_alive, self.stats.load_alive
         self.cross_check = EncoderCrossCheck(self.model, cfg.drive, self.encoder_disagreement_limit,
                                              cfg.watchdog.encoder_disagreement_time, command_delay)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections import deque
 
 from gateway.axis.watchdogs import encoder_jump
+from gateway.config.schema import AxisModelConfig, DriveConfig
 from gateway.protocol import DriveFeedback, DriveState, LoadFeedback
 from gateway.protocol.alive import AliveCounter
 
@@ -35,6 +36,16 @@ class Unwrapper:
         return angle + self._offset
 
 
+def acceleration_bound(model: AxisModelConfig, drive: DriveConfig) -> tuple[float, float]:
+    """The most the motor and the load can accelerate (rad/s², output-referred): the drive's peak
+    torque on the motor, and on either side a shaft torque up to twice it (a twist overshoots a
+    torque step twice, and an impact at the end of the play stays below that on these gears), so
+    3·peak/J. Generous on purpose: it only widens the encoder step check over sample intervals
+    longer than the nominal one, where it cannot tell a jump from motion the samples did not see."""
+    peak = 3.0 * drive.peak_torque
+    return peak / model.motor_inertia, peak / model.load_inertia
+
+
 SYNC_HISTORY = 16  # SYNC times kept: the sample interval of an alive step up to 15
 
 
@@ -44,9 +55,15 @@ class FeedbackTracker:
     arrival times'; the SYNC times come with new_cycle)."""
 
     def __init__(self, position_span: float, load_position_span: float, period: float | None,
-                 max_encoder_step: float, has_load_encoder: bool):
+                 max_encoder_step: float, has_load_encoder: bool, max_acceleration: tuple[float, float] = (0.0, 0.0),
+                 feedback_period: float | None = None):
         self.period = period
         self.max_encoder_step = max_encoder_step
+        # the most the motor and the load can accelerate (rad/s², acceleration_bound): over a sample
+        # interval longer than the one feedback comes at when nothing is late (feedback_period, by
+        # default the period), speed changes the samples do not show
+        self.motor_acceleration, self.load_acceleration = max_acceleration
+        self.feedback_period = feedback_period if feedback_period is not None else period
         self.has_load_encoder = has_load_encoder
         self.feedback_alive = AliveCounter()
         self.load_alive = AliveCounter()
@@ -60,6 +77,7 @@ class FeedbackTracker:
         # the load's last speed, by the SYNC-timed and by the nominal sample interval (rad/s)
         self._last_load_speed: tuple[float, float] | None = None
         self._motor_velocity_at_load = 0.0  # the motor's speed when the last load sample was taken
+        self._last_load_interval = (0.0, 0.0)  # the interval the load's last speed was measured over, and the usual one
         self.fresh = False  # FEEDBACK taken since the last SYNC
         self.load_fresh = False  # LOAD_FEEDBACK taken since the last SYNC
         self._syncs: deque[float] = deque(maxlen=SYNC_HISTORY)  # when the last SYNCs went out
@@ -93,7 +111,10 @@ class FeedbackTracker:
             step = position - self.motor_position
             if abs(step - speed * max(dt, 0.0)) > self.max_encoder_step:
                 nominal = self._nominal_interval(counter.step, dt)
-                jump = self._unexplained("motor", step, ((speed, dt), (speed, nominal)))
+                # both ends' speeds are known: motion between them departs from their mean by at most a·T²/4
+                longest, usual = max(dt, nominal), self._usual_interval(counter.step, dt)
+                slack = 0.25 * self.motor_acceleration * max(longest * longest - usual * usual, 0.0)
+                jump = self._unexplained("motor", step, ((speed, dt), (speed, nominal)), slack)
         self.motor_position = position
         self.motor_velocity = fb.velocity
         self.drive_state = fb.state
@@ -121,9 +142,17 @@ class FeedbackTracker:
                 # changes: by what the motor's did since the last load sample (they turn together
                 # through the gear), half of it on average over the interval
                 gain = 0.5 * (self.motor_velocity - self._motor_velocity_at_load)
+                # the last speed is the mean over the last interval: the speed at any moment of this one
+                # differs from it by at most a·(that interval + the time since), a·(P·T + T²/2) over it
+                before, before_usual = self._last_load_interval
+                longest, usual = max(dt, nominal), self._usual_interval(counter.step, dt)
+                slack = self.load_acceleration * max(
+                    before * longest + 0.5 * longest * longest - (before_usual * usual + 0.5 * usual * usual), 0.0)
                 jump = self._unexplained("load", step, ((last_speed[0], dt), (last_speed[1], nominal),
-                                                        (last_speed[0] + gain, dt), (last_speed[1] + gain, nominal)))
+                                                        (last_speed[0] + gain, dt), (last_speed[1] + gain, nominal)),
+                                         slack)
             self._last_load_speed = (step / dt, step / nominal) if dt > 0.0 and nominal > 0.0 else None
+            self._last_load_interval = (max(dt, nominal), self._usual_interval(counter.step, dt))
         self.load_position = position
         self._last_load_t = t
         self._motor_velocity_at_load = self.motor_velocity
@@ -139,16 +168,25 @@ class FeedbackTracker:
         """The sample interval if every SYNC had gone out on time: the alive step times the period."""
         return step * self.period if self.period is not None else measured
 
-    def _unexplained(self, which: str, step: float, hypotheses) -> str | None:
+    def _usual_interval(self, step: int, measured: float) -> float:
+        """The sample interval when nothing is late: the alive step times the feedback period."""
+        return step * self.feedback_period if self.feedback_period is not None else measured
+
+    def _unexplained(self, which: str, step: float, hypotheses, slack: float) -> str | None:
         """The reason of an encoder jump, or None: a step that the speed explains over one of the
         sample intervals that may be true ((speed, interval) each) is motion. The SYNCs' send
         times give one; a host that held the gateway up between a tick and its SYNC's send makes
-        them wrong, and the nominal period gives the other. Motion between them explains it too."""
+        them wrong, and the nominal period gives the other. Motion between them explains it too.
+        `slack`: what the axis' acceleration can add over an interval longer than the nominal one."""
         unexplained = [step - v * max(dt, 0.0) for v, dt in hypotheses]
-        if min(unexplained) <= 0.0 <= max(unexplained) or min(abs(u) for u in unexplained) <= self.max_encoder_step:
+        if (min(unexplained) <= 0.0 <= max(unexplained)
+                or min(abs(u) for u in unexplained) <= self.max_encoder_step + slack):
             return None
         v, dt = min(hypotheses, key=lambda h: abs(step - h[0] * max(h[1], 0.0)))
-        return encoder_jump(which, step, v, dt, self.max_encoder_step)
+        import os, sys
+        if os.environ.get("LG_DEBUG"):
+            print("JUMPDBG", which, step, slack, hypotheses, list(self._syncs)[-8:], self._answered, self._sync_count, self._dbg, file=sys.stderr, flush=True)
+        return encoder_jump(which, step, v, dt, self.max_encoder_step, slack)
 
     def _sample_interval(self, which: str, step: int, arrivals: float, active: bool) -> float:
         """Time between the samples of two frames of one stream (`which`: "motor" or "load") whose
@@ -165,6 +203,7 @@ class FeedbackTracker:
         before = self._answered.get(which)
         now = latest if before is None else min(before + step, latest)
         self._answered[which] = now
+        self._dbg = (which, step, arrivals, before, now, latest)
         if active and latest - now > self.answer_lag_max:
             self.answer_lag_max = latest - now
         if before is None or now <= before or latest - before >= len(self._syncs):

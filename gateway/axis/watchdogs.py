@@ -41,12 +41,15 @@ def enable_overdue(t: float, since: float, timeout: float) -> str | None:
     return None
 
 
-def encoder_jump(which: str, step: float, speed: float, dt: float, limit: float) -> str | None:
-    """A position step the reported speed cannot explain is an encoder fault, not motion."""
+def encoder_jump(which: str, step: float, speed: float, dt: float, limit: float, slack: float = 0.0) -> str | None:
+    """A position step the reported speed cannot explain is an encoder fault, not motion.
+    `slack`: what the axis' acceleration can add to the step over a sample interval longer than
+    the nominal one (a host held the loop up), beyond the limit."""
     unexplained = step - speed * max(dt, 0.0)
-    if abs(unexplained) > limit:
+    if abs(unexplained) > limit + slack:
+        allowed = f" and {slack:.4f} rad its acceleration allows over the long interval" if slack >= 5e-5 else ""
         return (f"{which} encoder jumped {unexplained:+.4f} rad in {dt * 1e3:.1f} ms (beyond "
-                f"watchdog.max_encoder_step {limit:g} rad)")
+                f"watchdog.max_encoder_step {limit:g} rad{allowed})")
     return None
 
 

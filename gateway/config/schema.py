@@ -98,6 +98,11 @@ class DriveConfig:
     velocity_filter: float = q("s", "time constant of the drive's velocity estimate", default=0.001, ge=0.0, le=1.0)
     heartbeat_period: float = q("s", "NMT heartbeat period", default=0.1, gt=0.0, le=60.0)
 
+    def feedback_period(self, cycle: float) -> float:
+        """The interval between two of the drive's feedbacks when nothing is late: its own
+        feedback_rate's (odrive), else the cycle's."""
+        return 1.0 / self.feedback_rate if self.feedback_rate else cycle
+
 
 @dataclass(frozen=True, kw_only=True)
 class EncoderConfig:
