@@ -31,6 +31,10 @@ class EmulatorCore:
         self.by_name = {d.name: d for d in self.drives.values()}
         self.h = 1.0 / cfg.physics_hz
         self._steps = 0  # physics steps taken; time = steps * h
+        # SYNCs answered with the state of a later moment than theirs, by more than a quarter cycle:
+        # the physics had run past them (a runner that ticked before taking the SYNCs waiting)
+        self.late_samples = 0
+        self._late_by = 0.25 / cfg.cycle_hz
         self._next_heartbeat = {n: 0.0 for n in self.drives}
         self.port = Port(self.codec)
         profiles = {ax.drive.profile for ax in cfg.axes.values()}
@@ -67,6 +71,7 @@ class EmulatorCore:
                 out.extend(self.odrive[node].on_message(msg, t))
         elif self.canopen is not None:
             if isinstance(msg, CanopenSync):
+                self._sampled(t)
                 for c in self.canopen.values():
                     out.extend(c.on_sync(t))
             elif isinstance(msg, Cia402Command):
@@ -80,11 +85,17 @@ class EmulatorCore:
             elif isinstance(msg, SdoRequest):
                 out.extend(self.canopen[msg.node].on_sdo(msg.payload))
         elif isinstance(msg, Sync):
+            self._sampled(t)
             for d in self.drives.values():
                 out.extend(d.feedback(t))
         elif isinstance(msg, TorqueCommand):
             out.extend(self.drives[msg.node].on_command(msg, t))
         return self.port.send(out, t)
+
+    def _sampled(self, t: float) -> None:
+        """The drives sample at a SYNC of time `t`: count it if their physics had run past it."""
+        if self.t > t + self._late_by:
+            self.late_samples += 1
 
     def on_tick(self, t: float) -> list[can.Message]:
         self.advance_to(t)

@@ -324,3 +324,34 @@ def test_vcan_lane_in_user_mode_linux(tmp_path):
         reasons = [line.split(": ", 1)[-1] for line in proc.stdout.splitlines() if line.startswith("SKIPPED")]
         pytest.skip(f"in the guest, {last}: {reasons[0] if reasons else 'no reason given'}"
                     + (f" (and {len(reasons) - 1} more alike)" if len(reasons) > 1 else ""))
+
+
+HOLD_UP_FRAMES = r"""
+import time, can
+from gateway.config import BusConfig
+from gateway.runners.bus import open_bus
+from gateway.runners.netns import prepare_loopback
+prepare_loopback()
+cfg = BusConfig(interface="udp_multicast", channel="239.74.163.2")
+receiver, sender = open_bus(cfg), can.Bus(interface="udp_multicast", channel=cfg.channel)
+for k in range(1000):
+    sender.send(can.Message(arbitration_id=0x181, data=k.to_bytes(2, "little"), is_extended_id=False))
+time.sleep(0.3)
+got = 0
+while receiver.recv(0.1) is not None:
+    got += 1
+print(got)
+receiver.shutdown(); sender.shutdown()
+"""
+
+
+def test_a_udp_multicast_bus_keeps_the_frames_of_a_hold_up():
+    """A process held up 200 ms on a 3-axis machine at 500 Hz has some 1,000 frames waiting (its
+    peers' and its own echoes): the socket the gateway opens keeps them all (the default buffer
+    keeps 256, and a drive that never saw a SYNC answers the next as if one cycle had passed)."""
+    if NETNS_SKIP:
+        pytest.skip(NETNS_SKIP)
+    proc = subprocess.run(["unshare", "--net", sys.executable, "-c", HOLD_UP_FRAMES], capture_output=True,
+                          text=True, timeout=60, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert int(proc.stdout.split()[-1]) == 1000

@@ -172,3 +172,52 @@ def test_a_bus_time_core_takes_frames_at_their_bus_time_and_the_gateway_at_their
         assert gap < stall - 0.1, f"taken {gap:.3f} s after the first, it was on the bus {sent_after} s after"
     else:
         assert gap >= stall - 0.01
+
+
+def test_an_emulator_held_up_answers_every_sync_that_waited_with_the_state_at_that_sync(bus):
+    """The emulator's host holds its loop up 150 ms while the gateway goes on sending SYNC and
+    three commands every 2 ms: 300 frames wait (more than one drain took once). Once it runs
+    again the emulator answers each waiting SYNC with its drives' state at that SYNC (its own
+    count of SYNCs answered with a later state stays 0), and none is left unanswered."""
+    import threading
+    import time
+
+    from emulator.core import EmulatorCore
+    from gateway.config import load_preset
+    from gateway.protocol import DriveFeedback, Sync, TorqueCommand
+
+    cfg = load_preset("motion-base-3dof")
+    core = EmulatorCore(cfg)
+    gateway = can.Bus(interface="virtual", channel="runner-test", receive_own_messages=False)
+    runner = RealTimeRunner(core, bus, PERIOD)
+    stop, syncs = threading.Event(), []
+
+    def send():
+        k = 0
+        while not stop.is_set():
+            frames = [Sync(k % 256)] + [TorqueCommand(ax.node, 0.0, False, False, k % 256) for ax in cfg.axes.values()]
+            for f in frames:
+                gateway.send(core.codec.encode(f))
+            syncs.append(k)
+            k += 1
+            time.sleep(PERIOD)
+
+    held = []
+
+    def hold_up_once(t):
+        if t >= 0.2 and not held:
+            held.append(t)
+            time.sleep(0.15)
+
+    th = threading.Thread(target=send)
+    th.start()
+    runner.run(0.6, on_tick=hold_up_once)
+    stop.set()
+    th.join()
+    answers = 0
+    while (f := gateway.recv(0.2)) is not None:
+        msg = core.codec.decode(f)
+        answers += isinstance(msg, DriveFeedback) and msg.node == 1
+    gateway.shutdown()
+    assert held and core.late_samples == 0, core.late_samples
+    assert answers >= len(syncs) - 2, (answers, len(syncs))  # the last SYNCs sent after the run ended

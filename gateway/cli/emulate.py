@@ -100,7 +100,8 @@ def emulate(config: str | None, duration: float, faults: list[tuple[str, float]]
     st = result.stats
     click.echo(f"{st.frames_received} frames received, {st.frames_sent} sent, {core.port.bad_frames} bad; "
                f"{st.ticks} ticks, {st.late_ticks + st.skipped_ticks} late (lateness p99 "
-               f"{st.lateness_percentiles(99)[0] * 1e6:.0f} µs): a late emulator is not real time", err=True)
+               f"{st.lateness_percentiles(99)[0] * 1e6:.0f} µs): a late emulator is not real time; "
+               f"{core.late_samples} SYNCs answered with a later state than theirs", err=True)
     for d in core.drives.values():
         click.echo(f"  {d.name}: {d.state.name.lower()}, {d.counters.commands} commands, "
                    f"{d.counters.watchdog_trips} watchdog trips", err=True)
@@ -110,7 +111,8 @@ def emulate(config: str | None, duration: float, faults: list[tuple[str, float]]
     if as_json:
         click.echo(json.dumps({"frames_received": st.frames_received, "frames_sent": st.frames_sent,
                                "bad_frames": core.port.bad_frames, "ticks": st.ticks,
-                               "late": st.late_ticks + st.skipped_ticks, "injected": injected,
+                               "late": st.late_ticks + st.skipped_ticks, "late_samples": core.late_samples,
+                               "injected": injected,
                                "drives": {d.name: {"state": d.state.name.lower(), "commands": d.counters.commands,
                                                    "watchdog_trips": d.counters.watchdog_trips,
                                                    "command_alive_gaps": d.counters.command_alive_gaps,

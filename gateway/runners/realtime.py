@@ -37,6 +37,7 @@ from gateway.runners.kernel_sync import KernelSync, KernelSyncLost
 from gateway.runners.node import Core, blamed
 
 
+DRAIN_LIMIT = 4096  # frames one drain takes at most: more than the socket holds (bus.RECEIVE_BUFFER), so a flood
 FAILSAFE_CYCLES = 5  # cycles the failsafe frames are sent after a core raised
 MAX_BACKDATE = 1.0  # s: a bus-time core's frame is taken at most this long before its arrival
 RECENT_TICKS = 4096  # ticks whose lateness is kept with their moment: 2 s at 2 kHz, for what came before a fault
@@ -253,12 +254,17 @@ class RealTimeRunner:
             if self._done(now, until, stop):
                 break
             if now >= next_tick:
-                if now - next_tick > self.late_threshold:
+                if self.bus_time:
+                    # every frame on the bus before this moment waits in the socket now: a core in
+                    # bus time takes them first, or its tick would carry its physics past a SYNC
+                    # still waiting, which it would then answer with a later state than the SYNC's
+                    self._drain()
+                elif now - next_tick > self.late_threshold:
                     # the loop itself was held up (the host, a slow request): what arrived meanwhile
                     # is taken first, so a core does not judge its peers silent for our delay
                     self._drain()
                     now = self.now()
-                self._tick(now, now - next_tick)
+                self._tick(now, (self.now() if self.bus_time else now) - next_tick)
                 next_tick += self.period
                 if next_tick < now + 0.5 * self.period:  # late by more than half a period: skip to
                     # the first grid point at least half a period ahead, so two ticks (two SYNCs) never
@@ -337,9 +343,11 @@ class RealTimeRunner:
             self._on_tick(now)
             st.job_work.record(self.now() - began)
 
-    def _drain(self, limit: int = 256) -> None:
-        """Take the frames already waiting (at most `limit`), without blocking."""
-        for _ in range(limit):
+    def _drain(self) -> None:
+        """Take the frames waiting, without blocking, until none is (at most DRAIN_LIMIT: a flood).
+        After a host held the loop up, that is every frame of the hold-up the socket kept
+        (RECEIVE_BUFFER in bus.py), also when the host holds the loop up again while it drains."""
+        for _ in range(DRAIN_LIMIT):
             if not self._receive(0.0):
                 return
 
