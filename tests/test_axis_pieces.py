@@ -111,7 +111,7 @@ def test_the_tracker_unwraps_and_is_complete_only_with_the_load_frame():
 def test_the_cross_check_faults_a_stuck_load_encoder_after_its_time_but_not_a_transient():
     model = AxisModelConfig(motor_inertia=0.1, load_inertia=10.0, stiffness=1e5, backlash=0.004)
     cc = EncoderCrossCheck(model, DriveConfig(rated_torque=100.0, peak_torque=200.0), limit=0.005, allowed_time=0.01)
-    cc.mark(0.0, 0.0, 0.0, 0.0)
+    cc.mark(0.0, 0.0, 0.0)
     dt = 0.002
     for k in range(4):  # 6 mrad apart for 8 ms: within the allowed time
         assert cc.update(0.0, 0.0, 0.006, 0.0, dt) is None, k
@@ -211,3 +211,35 @@ def test_over_a_long_interval_the_step_check_allows_what_the_acceleration_can_do
     jumped = run(0.20, 0.080)
     assert jumped is not None and "jumped +0.2000 rad in 80.0 ms" in jumped and "0.1599 rad its acceleration" in jumped
     assert run(0.011, 0.002).startswith("motor encoder jumped +0.0110 rad in 2.0 ms (beyond watchdog.max_encoder_step 0.01 rad)")
+
+
+def test_the_motor_s_acceleration_is_taken_over_the_time_between_its_samples():
+    """After a hold-up the next sample is 80 ms after the last: the motor's 0.3 rad/s more is
+    3.75 rad/s² (the encoder cross-check takes what accelerated the motor from it), not 0.3 rad/s
+    over the loop's capped step of two cycles (75 rad/s², which on the default machine's 41.6
+    kg·m² is a phantom 3 kN·m of shaft torque)."""
+    tr = FeedbackTracker(0.0, 0.0, period=0.002, max_encoder_step=1.0, has_load_encoder=False)
+    for k, (ts, v) in enumerate(((0.0, 0.0), (0.002, 0.0), (0.004, 0.0), (0.084, 0.3))):
+        tr.new_cycle(ts)
+        tr.take_feedback(fb(k, 0.0, v), ts + 0.0002, True)
+    assert tr.motor_acceleration == pytest.approx(0.3 / 0.080)
+
+
+def test_an_answer_twenty_cycles_behind_is_still_timed_by_the_syncs_it_answers():
+    """SYNC 4 went out 24 ms after SYNC 3 (a host held the gateway up), and the drive, held up in
+    turn, answers it only after SYNC 24: its sample is timed 24 ms after the last, not by the
+    nominal period, however far behind it comes."""
+    speed = 1.0
+    tr = FeedbackTracker(0.0, 0.0, period=0.002, max_encoder_step=0.01, has_load_encoder=True)
+    syncs = [0.0, 0.002, 0.004, 0.006, 0.030] + [0.030 + 0.002 * k for k in range(1, 21)]
+    reasons = []
+    for k, ts in enumerate(syncs):
+        tr.new_cycle(ts)
+        if k <= 3:
+            tr.take_feedback(fb(k, speed * ts, speed), ts + 0.0002, True)
+            reasons.append(tr.take_load_feedback(LoadFeedback(1, speed * ts, k), ts + 0.0002, True)[1])
+    arrival = syncs[-1] + 0.0005
+    reasons.append(tr.take_feedback(fb(4, speed * syncs[4], speed), arrival, True)[1])
+    reasons.append(tr.take_load_feedback(LoadFeedback(1, speed * syncs[4], 4), arrival, True)[1])
+    assert reasons == [None] * 6
+    assert tr.answer_lag_max == 20

@@ -308,7 +308,7 @@ class Axis:
                  else reference.position - self.motor_position)
         following = watchdogs.following_error(self.speed_loop, error, wd.max_position_error, wd.max_speed_error)
         # the cross-check runs every enabled cycle, also one that faults: its lag state stays continuous
-        disagreement = self.cross_check.update(self.torque, self.motor_velocity, self.motor_position,
+        disagreement = self.cross_check.update(self.torque, self.feedback.motor_acceleration, self.motor_position,
                                                self.load_position if self.has_load_encoder else None, dt)
         reason = following or disagreement
         if reason is not None:
@@ -328,7 +328,7 @@ class Axis:
         return Reference(ref.position + self.approach, ref.velocity + closing, ref.acceleration)
 
     def _mark_twist(self) -> None:
-        self.cross_check.mark(self.torque, self.motor_velocity, self.motor_position,
+        self.cross_check.mark(self.torque, self.motor_position,
                               self.load_position if self.has_load_encoder else None)
 
     def _score(self, ref: Reference) -> None:

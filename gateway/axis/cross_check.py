@@ -26,27 +26,26 @@ class EncoderCrossCheck:
         self._twist0: float | None = None  # motor − load angle when the axis enabled
         self._applied_torque = 0.0  # the drive's torque, as the command through its delay and lag
         self._disagreeing = 0.0  # s the encoders have disagreed for
-        self._last_velocity = 0.0
 
-    def mark(self, torque: float, motor_velocity: float, motor_position: float, load_position: float | None) -> None:
+    def mark(self, torque: float, motor_position: float, load_position: float | None) -> None:
         """The encoders' relative zero at enabling (both are incremental)."""
         self._applied_torque = torque
-        self._last_velocity = motor_velocity
         self._twist0 = (motor_position - load_position - torque / self.model.stiffness
                         if load_position is not None else None)
 
-    def update(self, torque: float, motor_velocity: float, motor_position: float, load_position: float | None,
+    def update(self, torque: float, motor_acceleration: float, motor_position: float, load_position: float | None,
                dt: float) -> str | None:
-        """One enabled cycle (`torque`: last cycle's command); the reason to fault, or None."""
+        """One enabled cycle (`torque`: last cycle's command; `motor_acceleration`: between the
+        motor's last two samples, over the time between them, which a host's hold-up makes longer
+        than the cycle); the reason to fault, or None."""
         model = self.model
-        acceleration = (motor_velocity - self._last_velocity) / dt if dt > 0.0 else 0.0
-        self._last_velocity = motor_velocity
+        acceleration = motor_acceleration
         applied = self._applied_torque
         tau = self.tau
         self._applied_torque += (torque - applied) * (1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0)
         if self._twist0 is None:
             if load_position is not None:
-                self.mark(torque, motor_velocity, motor_position, load_position)
+                self.mark(torque, motor_position, load_position)
             return None
         shaft_torque = applied - model.motor_inertia * acceleration
         residual = motor_position - load_position - self._twist0 - shaft_torque / model.stiffness

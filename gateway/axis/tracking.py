@@ -46,7 +46,10 @@ def acceleration_bound(model: AxisModelConfig, drive: DriveConfig) -> tuple[floa
     return peak / model.motor_inertia, peak / model.load_inertia
 
 
-SYNC_HISTORY = 16  # SYNC times kept: the sample interval of an alive step up to 15
+# SYNC times kept: a frame is timed by the SYNCs it answers up to this many cycles behind the last one
+# (0.5 s at 500 Hz, beyond any feedback timeout worth having; with fewer, a drive answering a hold-up's
+# backlog 16 cycles behind was timed by the nominal period, though those SYNCs had gone out late)
+SYNC_HISTORY = 256
 
 
 class FeedbackTracker:
@@ -62,7 +65,7 @@ class FeedbackTracker:
         # the most the motor and the load can accelerate (rad/s², acceleration_bound): over a sample
         # interval longer than the one feedback comes at when nothing is late (feedback_period, by
         # default the period), speed changes the samples do not show
-        self.motor_acceleration, self.load_acceleration = max_acceleration
+        self.max_motor_acceleration, self.max_load_acceleration = max_acceleration
         self.feedback_period = feedback_period if feedback_period is not None else period
         self.has_load_encoder = has_load_encoder
         self.feedback_alive = AliveCounter()
@@ -70,6 +73,8 @@ class FeedbackTracker:
         self._unwrap_motor = Unwrapper(position_span)
         self._unwrap_load = Unwrapper(load_position_span)
         self.motor_position = self.motor_velocity = 0.0
+        # the motor's acceleration between its last two samples, over the time between them (rad/s²)
+        self.motor_acceleration = 0.0
         self.load_position: float | None = None
         self.drive_state: DriveState | None = None
         self.last_feedback_t: float | None = None
@@ -113,8 +118,9 @@ class FeedbackTracker:
                 nominal = self._nominal_interval(counter.step, dt)
                 # both ends' speeds are known: motion between them departs from their mean by at most a·T²/4
                 longest, usual = max(dt, nominal), self._usual_interval(counter.step, dt)
-                slack = 0.25 * self.motor_acceleration * max(longest * longest - usual * usual, 0.0)
+                slack = 0.25 * self.max_motor_acceleration * max(longest * longest - usual * usual, 0.0)
                 jump = self._unexplained("motor", step, ((speed, dt), (speed, nominal)), slack)
+        self.motor_acceleration = (fb.velocity - self.motor_velocity) / dt if last_t is not None and dt > 0.0 else 0.0
         self.motor_position = position
         self.motor_velocity = fb.velocity
         self.drive_state = fb.state
@@ -146,7 +152,7 @@ class FeedbackTracker:
                 # differs from it by at most a·(that interval + the time since), a·(P·T + T²/2) over it
                 before, before_usual = self._last_load_interval
                 longest, usual = max(dt, nominal), self._usual_interval(counter.step, dt)
-                slack = self.load_acceleration * max(
+                slack = self.max_load_acceleration * max(
                     before * longest + 0.5 * longest * longest - (before_usual * usual + 0.5 * usual * usual), 0.0)
                 jump = self._unexplained("load", step, ((last_speed[0], dt), (last_speed[1], nominal),
                                                         (last_speed[0] + gain, dt), (last_speed[1] + gain, nominal)),
