@@ -189,9 +189,6 @@ class FeedbackTracker:
                 or min(abs(u) for u in unexplained) <= self.max_encoder_step + slack):
             return None
         v, dt = min(hypotheses, key=lambda h: abs(step - h[0] * max(h[1], 0.0)))
-        import os, sys
-        if os.environ.get("LG_DEBUG"):
-            print("JUMPDBG", which, step, slack, hypotheses, list(self._syncs)[-8:], self._answered, self._sync_count, self._dbg, file=sys.stderr, flush=True)
         return encoder_jump(which, step, v, dt, self.max_encoder_step, slack)
 
     def _sample_interval(self, which: str, step: int, arrivals: float, active: bool) -> float:
@@ -209,7 +206,6 @@ class FeedbackTracker:
         before = self._answered.get(which)
         now = latest if before is None else min(before + step, latest)
         self._answered[which] = now
-        self._dbg = (which, step, arrivals, before, now, latest)
         if active and latest - now > self.answer_lag_max:
             self.answer_lag_max = latest - now
         if before is None or now <= before or latest - before >= len(self._syncs):
