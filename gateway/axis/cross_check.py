@@ -39,7 +39,6 @@ class EncoderCrossCheck:
         motor's last two samples, over the time between them, which a host's hold-up makes longer
         than the cycle); the reason to fault, or None."""
         model = self.model
-        acceleration = motor_acceleration
         applied = self._applied_torque
         tau = self.tau
         self._applied_torque += (torque - applied) * (1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0)
@@ -47,7 +46,7 @@ class EncoderCrossCheck:
             if load_position is not None:
                 self.mark(torque, motor_position, load_position)
             return None
-        shaft_torque = applied - model.motor_inertia * acceleration
+        shaft_torque = applied - model.motor_inertia * motor_acceleration
         residual = motor_position - load_position - self._twist0 - shaft_torque / model.stiffness
         if abs(residual) <= self.limit:
             self._disagreeing = 0.0

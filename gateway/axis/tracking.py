@@ -141,6 +141,7 @@ class FeedbackTracker:
             # no speed is reported for the load: its last step, at constant speed, is what it explains
             step = position - self.load_position
             nominal = self._nominal_interval(counter.step, dt)
+            longest, usual = max(dt, nominal), self._usual_interval(counter.step, dt)
             last_speed = self._last_load_speed
             if (last_speed is not None and check_step
                     and abs(step - last_speed[0] * max(dt, 0.0)) > self.max_encoder_step):  # the usual case first
@@ -151,14 +152,13 @@ class FeedbackTracker:
                 # the last speed is the mean over the last interval: the speed at any moment of this one
                 # differs from it by at most a·(that interval + the time since), a·(P·T + T²/2) over it
                 before, before_usual = self._last_load_interval
-                longest, usual = max(dt, nominal), self._usual_interval(counter.step, dt)
                 slack = self.max_load_acceleration * max(
                     before * longest + 0.5 * longest * longest - (before_usual * usual + 0.5 * usual * usual), 0.0)
                 jump = self._unexplained("load", step, ((last_speed[0], dt), (last_speed[1], nominal),
                                                         (last_speed[0] + gain, dt), (last_speed[1] + gain, nominal)),
                                          slack)
             self._last_load_speed = (step / dt, step / nominal) if dt > 0.0 and nominal > 0.0 else None
-            self._last_load_interval = (max(dt, nominal), self._usual_interval(counter.step, dt))
+            self._last_load_interval = (longest, usual)
         self.load_position = position
         self._last_load_t = t
         self._motor_velocity_at_load = self.motor_velocity
