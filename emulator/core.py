@@ -2,7 +2,11 @@
 
 on_frame(frame, t) and on_tick(t) return the frames the drives put on the bus: FEEDBACK (and
 LOAD_FEEDBACK) in answer to SYNC, EMCY on faults, heartbeats. Physics is integrated on a fixed
-grid of 1/physics_hz up to the time of each call, so it always runs finer than the bus cycle.
+grid of 1/physics_hz, so it always runs finer than the bus cycle, up to the time of each call that
+needs it: a SYNC (the drives sample), a change of a drive's state, or a tick with the physics a
+cycle behind. A COMMAND that only queues a torque reference (it acts at its own time, within the
+steps) and a tick that changes nothing leave it to the next. Whoever reads the plant between calls
+steps it first (advance_to).
 """
 
 from __future__ import annotations
@@ -62,8 +66,9 @@ class EmulatorCore:
         self._steps = target
 
     def on_frame(self, frame: can.Message, t: float) -> list[can.Message]:
-        self.advance_to(t)
         msg = self.port.receive(frame)
+        if not self._only_queues(msg):
+            self.advance_to(t)
         out: list = []
         if self.odrive is not None:
             node = getattr(msg, "node", None)
@@ -92,13 +97,23 @@ class EmulatorCore:
             out.extend(self.drives[msg.node].on_command(msg, t))
         return self.port.send(out, t)
 
+    def _only_queues(self, msg) -> bool:
+        """A native COMMAND that only queues its drive's torque reference, at its own time: the
+        physics that reference acts on is stepped when it is next needed (the next SYNC's sample, or
+        a tick), and steps exactly as it would have from here."""
+        if self.canopen is not None or self.odrive is not None or not isinstance(msg, TorqueCommand):
+            return False
+        drive = self.drives.get(msg.node)
+        return drive is not None and drive.only_queues(msg)
+
     def _sampled(self, t: float) -> None:
         """The drives sample at a SYNC of time `t`: count it if their physics had run past it."""
         if self.t > t + self._late_by:
             self.late_samples += 1
 
     def on_tick(self, t: float) -> list[can.Message]:
-        self.advance_to(t)
+        if self._tick_needs_physics(t):
+            self.advance_to(t)
         out: list = []
         for node, d in self.drives.items():
             emergencies = d.check_watchdog(t)
@@ -121,6 +136,15 @@ class EmulatorCore:
                            else Heartbeat(node, NmtState.OPERATIONAL))
                 self._next_heartbeat[node] = t + period
         return self.port.send(out, t)
+
+    def _tick_needs_physics(self, t: float) -> bool:
+        """A tick steps the physics to its time where a drive's state may change in it (a command
+        watchdog trips; the CiA 402 and ODrive faces read and follow the drive), or where the physics
+        stands a cycle or more behind (no SYNC came to step it). Otherwise the next SYNC steps it, in
+        one call of the kernel instead of two, to the same state."""
+        if self.canopen is not None or self.odrive is not None or t - self.t >= self.tick_period:
+            return True
+        return any(d.watchdog_expired(t) for d in self.drives.values())
 
     def start_enabled(self, axis: str, torque: float, t: float) -> None:
         """Begin a run with this drive already enabled, holding this torque (a run that starts in

@@ -73,6 +73,12 @@ class DriveModel:
         self.motor_torque = self.actuator.torque
         self.last_command_t = t
 
+    def only_queues(self, cmd: TorqueCommand) -> bool:
+        """This command only queues a torque reference, to act at its own time (the drive stays
+        enabled): the physics need not be brought up to the command's arrival first."""
+        return (self.state == DriveState.ENABLED and cmd.enable and not self.safe_torque_off
+                and math.isfinite(cmd.torque))
+
     def on_command(self, cmd: TorqueCommand, t: float) -> list[Emergency]:
         """Apply a native command frame. Returns the EMCY messages it causes."""
         self.counters.command_alive.take(cmd.alive)
@@ -128,9 +134,13 @@ class DriveModel:
         self.actuator.command(t, torque)
         return []
 
+    def watchdog_expired(self, t: float) -> bool:
+        """The command watchdog trips at time t (check_watchdog faults the drive)."""
+        return (self.state == DriveState.ENABLED and self.last_command_t is not None
+                and t - self.last_command_t > self.cfg.drive.command_timeout + 1e-9)
+
     def check_watchdog(self, t: float) -> list[Emergency]:
-        if (self.state == DriveState.ENABLED and self.last_command_t is not None
-                and t - self.last_command_t > self.cfg.drive.command_timeout + 1e-9):
+        if self.watchdog_expired(t):
             self.watchdog_tripped = True
             self.counters.watchdog_trips += 1
             return self._fault(ErrorCode.COMMAND_TIMEOUT)

@@ -259,6 +259,7 @@ class FaultInjector:
         if f.kind == "stale_alive":
             drive.alive_frozen = True
         elif f.kind == "stuck_encoder":
+            self.core.advance_to(t)  # stuck at the angle of this moment
             enc = self._encoder(drive, f["which"])
             angle = drive.plant.theta_m if f["which"] == "motor" else drive.plant.theta_l
             enc.stuck_at = enc.quantise(angle)

@@ -110,6 +110,7 @@ class Machine:
 
     def run(self, until, on_tick=None):
         self.runner.run_until(until, on_tick)
+        self.emulator.advance_to(until)  # the physics at `until` for the checks that read it (steps on demand)
 
     def decoded(self, since=0.0, sender=None):
         codec = self.gateway.codec

@@ -332,3 +332,29 @@ def test_the_default_machine_s_grid_counts_the_bounces_a_finer_grid_counts(defau
     assert len(grid) > 20  # the run crosses the play
     assert len(grid) == len(finer)
     assert max(abs(a - b) for a, b in zip(grid, finer)) < 2e-3  # the same contacts, within a cycle
+
+
+def test_physics_stepped_on_demand_answers_as_physics_stepped_at_every_call(default_cfg, monkeypatch):
+    """The emulator steps its physics where it is needed (a SYNC's sample, a drive's change of
+    state, a tick with the physics a cycle behind), not at every COMMAND and tick: a session from
+    an unbalanced rest on the brakes through enabling, motion, one drive's commands lost while SYNC
+    flows (its command watchdog trips between two SYNCs), and the gateway's silence answers with
+    the frames, bit for bit, and ends in the state, that stepping at every call gives."""
+    from emulator.core import EmulatorCore
+    from harness import Machine
+
+    def session():
+        m = Machine(default_cfg, gateway_silent_after=1.2, faults=["loss:p=1,dir=in,axis=rear_left@0.7"])
+        for d in m.emulator.drives.values():
+            d.plant.settle(0.08)  # off the springs' balance: the brakes hold a torque until enabling
+        m.gateway.enable(0.0)
+        m.run(1.4)
+        frames = [(t, f.arbitration_id, bytes(f.data)) for t, sender, f in m.frames if sender == 1]
+        return frames, [(d.state, d.brake_on, d.plant.theta_l, d.plant.omega_m) for d in m.emulator.drives.values()]
+
+    on_demand = session()
+    monkeypatch.setattr(EmulatorCore, "_only_queues", lambda self, msg: False)
+    monkeypatch.setattr(EmulatorCore, "_tick_needs_physics", lambda self, t: True)
+    every_call = session()
+    assert len(on_demand[0]) > 1000
+    assert on_demand == every_call
