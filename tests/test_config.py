@@ -77,6 +77,12 @@ def controller_is(value: str):
     (lambda s: s.replace("rated_torque = 514.0\n", ""), "axis.front.drive.rated_torque", "missing"),
     (lambda s: s.replace("cycle_hz = 500.0", "cycle_hz = nan"), "cycle_hz", "finite"),
     (lambda s: s.replace("motor_counts_per_rev = 4096", "motor_counts_per_rev = 4096.5"), "axis.front.encoder.motor_counts_per_rev", "whole number"),
+    # numbers no machine has, which the models built from them would overflow on (a gear ratio of
+    # 1e308 gave the motor encoder a quantum of 0 at the output: a ZeroDivisionError in the emulator)
+    (lambda s: s.replace("gear_ratio = 204.0", "gear_ratio = 1e308", 1), "axis.front.drive.gear_ratio", "magnitude <= 1e+09"),
+    (lambda s: s.replace("spring_rate = ", "spring_rate = 1e10 #", 1), "axis.front.load.gravity.spring_rate", "magnitude <= 1e+09"),
+    (lambda s: s.replace("motor_counts_per_rev = 4096", "motor_counts_per_rev = 4294967297"),
+     "axis.front.encoder.motor_counts_per_rev", "magnitude <= 4294967296"),
 ])
 def test_config_errors_name_the_file_the_key_and_what_was_expected(tmp_path, edit, key, expected):
     path = write(tmp_path, edit(PRESET))

@@ -55,3 +55,13 @@ def test_schema_command_prints_units_and_bounds_and_json():
     keys = json.loads(r.output)
     assert any(k["name"] == "backlash" and k["unit"] == "rad" for k in keys)
     assert CliRunner().invoke(main, ["config", "schema", "no-such-section"]).exit_code == 2
+
+
+def test_the_reference_gives_the_largest_magnitude_the_loader_takes_where_a_key_sets_no_lower_bound():
+    keys = {(k.section, k.name): k for k in reference()}
+    drive = "[axis.NAME.drive]"
+    assert keys[drive, "gear_ratio"].bounds == "> 0, <= 1e+09"
+    assert keys["[axis.NAME.encoder]", "motor_counts_per_rev"].bounds == ">= 4, <= 4294967296"
+    assert keys["", "cycle_hz"].bounds == "> 0, <= 4000"  # its own bound is lower
+    unbounded = [k for k in keys.values() if k.kind == "number" and "magnitude <= 1e+09" in k.bounds]
+    assert unbounded, "a number with no lower bound shows the magnitude it may have"

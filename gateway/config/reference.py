@@ -12,7 +12,7 @@ import typing
 from dataclasses import dataclass
 from typing import Iterator, get_args, get_origin, get_type_hints
 
-from gateway.config.schema import AxisConfig, ControllerConfig, MachineConfig
+from gateway.config.schema import LARGEST_NUMBER, LARGEST_WHOLE_NUMBER, AxisConfig, ControllerConfig, MachineConfig
 
 
 @dataclass(frozen=True)
@@ -48,11 +48,18 @@ def _default(f: dataclasses.Field) -> str:
     return ""
 
 
-def _bounds(meta) -> str:
+def _bounds(meta, hint) -> str:
+    """The bounds the loader holds a number to: its own, and the largest magnitude any may have
+    where its own upper bound is not lower."""
     parts = []
     for key, sign in (("ge", ">="), ("gt", ">"), ("le", "<=")):
         if meta.get(key) is not None:
             parts.append(f"{sign} {meta[key]:g}")
+    largest = {float: LARGEST_NUMBER, int: LARGEST_WHOLE_NUMBER}.get(hint)
+    if largest is not None and (meta.get("le") is None or meta["le"] > largest):
+        low = max((meta[k] for k in ("ge", "gt") if meta.get(k) is not None), default=None)
+        limit = f"{largest:g}" if hint is float else str(largest)
+        parts.append(f"<= {limit}" if low is not None and low >= -largest else f"magnitude <= {limit}")
     return ", ".join(parts)
 
 
@@ -79,7 +86,7 @@ def _walk(cls, path: str, label: str = "") -> Iterator[Key]:
             continue
         required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
         yield Key(section, f.name, _kind(hint), meta.get("unit", ""), "required" if required else _default(f),
-                  _bounds(meta), meta.get("doc", ""))
+                  _bounds(meta, hint), meta.get("doc", ""))
     for sub, name in nested:
         yield from _walk(sub, name, label)
 

@@ -10,6 +10,14 @@ from dataclasses import dataclass, field
 from typing import Literal, Optional
 
 
+# The largest magnitude a configured number may have, whatever its own bounds: no quantity of a
+# motion base comes near it in SI units (stiffness, the largest, is 1e5 to 1e8 N·m/rad; a 32-bit
+# encoder counts 2^32 a revolution), and beyond it the models built from the numbers overflow (a
+# gear ratio of 1e308 makes the motor encoder's quantum at the output 0) instead of refusing.
+LARGEST_NUMBER = 1e9
+LARGEST_WHOLE_NUMBER = 2**32
+
+
 def q(unit: str, doc: str, *, default=None, ge: float | None = None, gt: float | None = None,
       le: float | None = None, required: bool = False):
     """A configured quantity: unit, meaning and bounds (ge: >=, gt: >, le: <=)."""
