@@ -302,6 +302,51 @@ def test_the_slow_lanes_loop_holds_7_5_ms_of_loop_delay(tmp_path):
     assert any(state == "FAULT" for state, _ in lost.values()), lost
 
 
+@pytest.mark.vcan
+def test_the_runner_s_frames_on_the_socketcan_socket_itself_are_python_can_s_frames():
+    """On SocketCAN the real-time runner reads and writes the bus' own socket (gateway/runners/
+    frame_io.py), without python-can's poll and clock reads per frame: what it sends arrives
+    through python-can's recv on another socket, ID, flags and data intact; what python-can
+    sends, it reads, in order, with the kernel's timestamps; with nothing waiting it says so at
+    once, and a wait still waits."""
+    if not IN_GUEST:
+        pytest.skip("needs SocketCAN vcan0: runs inside the UML guest (test_vcan_lane_in_user_mode_linux)")
+    import time
+
+    import can
+
+    from gateway.runners.frame_io import FrameIO
+
+    with can.Bus(interface="socketcan", channel="vcan0") as ours, \
+            can.Bus(interface="socketcan", channel="vcan0") as theirs:
+        io = FrameIO(ours)
+        assert io.direct
+        frames = [can.Message(arbitration_id=0x181 + k % 3, data=bytes([k, 0xA5, k ^ 0xFF]), is_extended_id=False)
+                  for k in range(60)]
+        frames += [can.Message(arbitration_id=0x1ABCDE, data=b"\x01\x02", is_extended_id=True),
+                   can.Message(arbitration_id=0x701, is_remote_frame=True, dlc=1, is_extended_id=False)]
+        for f in frames:
+            io.send(f)
+        heard = [theirs.recv(2.0) for _ in frames]
+        assert all(h is not None for h in heard)
+        assert [(h.arbitration_id, h.is_extended_id, h.is_remote_frame, bytes(h.data)) for h in heard] == \
+               [(f.arbitration_id, f.is_extended_id, f.is_remote_frame, bytes(f.data)) for f in frames]
+        assert io.recv(0.0) is None  # our own frames do not come back to us
+        for f in frames:
+            theirs.send(f)
+        time.sleep(0.2)  # vcan delivers at once: every frame waits in our socket now
+        read = []
+        while len(read) <= len(frames) and (got := io.recv(0.0)) is not None:
+            read.append(got)
+        assert [(r.arbitration_id, r.is_extended_id, r.is_remote_frame, bytes(r.data)) for r in read] == \
+               [(f.arbitration_id, f.is_extended_id, f.is_remote_frame, bytes(f.data)) for f in frames]
+        assert all(abs(r.timestamp - time.time()) < 60.0 for r in read) and read[0].channel == "vcan0"
+        assert [r.timestamp for r in read] == sorted(r.timestamp for r in read)
+        t0 = time.monotonic()
+        assert io.recv(0.0) is None and time.monotonic() - t0 < 0.05
+        assert io.recv(0.3) is None and time.monotonic() - t0 >= 0.25
+
+
 def test_vcan_lane_in_user_mode_linux(tmp_path):
     """Boot the UML guest (tests/crossproc/uml-lane) and run the vcan tests above in it. They pass,
     or each says, from the gateway's own count, that the guest could not keep their real time."""

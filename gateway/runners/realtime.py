@@ -32,6 +32,7 @@ from typing import Callable
 
 import can
 
+from gateway.runners.frame_io import FrameIO
 from gateway.runners.histogram import DurationHistogram
 from gateway.runners.kernel_sync import KernelSync, KernelSyncLost
 from gateway.runners.node import Core, blamed
@@ -169,6 +170,7 @@ class RealTimeRunner:
                  clock: Callable[[], float] = time.monotonic, log: can.Listener | None = None,
                  channel: str | None = None, kernel_sync: KernelSync | None = None):
         self.core, self.bus, self.period = core, bus, period
+        self.io = FrameIO(bus)  # the bus' frames, in and out (straight on the socket on SocketCAN)
         # SYNC from the kernel's broadcast manager: the core ticks on each one (kernel_sync.py)
         self.kernel_sync = kernel_sync
         # with it, the gateway (itself, or inside a job: the master session.py hands the kernel's
@@ -200,7 +202,7 @@ class RealTimeRunner:
     def _send(self, frames: list[can.Message], t: float) -> None:
         for f in frames:
             try:
-                self.bus.send(f)
+                self.io.send(f)
             except can.CanError as exc:
                 self.stats.send_errors += 1
                 self.stats.last_send_error = str(exc)
@@ -355,7 +357,7 @@ class RealTimeRunner:
         """Wait up to `timeout` for one frame and hand it to the core; False if none came."""
         st = self.stats
         try:
-            frame = self.bus.recv(timeout=timeout)
+            frame = self.io.recv(timeout)
         except (can.CanError, OSError) as exc:  # e.g. the interface went down: count, wait, go on
             st.receive_errors += 1
             st.last_receive_error = str(exc)
