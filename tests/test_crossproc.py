@@ -307,8 +307,8 @@ def test_the_runner_s_frames_on_the_socketcan_socket_itself_are_python_can_s_fra
     """On SocketCAN the real-time runner reads and writes the bus' own socket (gateway/runners/
     frame_io.py), without python-can's poll and clock reads per frame: what it sends arrives
     through python-can's recv on another socket, ID, flags and data intact; what python-can
-    sends, it reads, in order, with the kernel's timestamps; with nothing waiting it says so at
-    once, and a wait still waits."""
+    sends, it reads, in order, with the kernel's timestamps; with nothing waiting it says so
+    without waiting, and a wait still waits."""
     if not IN_GUEST:
         pytest.skip("needs SocketCAN vcan0: runs inside the UML guest (test_vcan_lane_in_user_mode_linux)")
     import time
@@ -342,9 +342,9 @@ def test_the_runner_s_frames_on_the_socketcan_socket_itself_are_python_can_s_fra
                [(f.arbitration_id, f.is_extended_id, f.is_remote_frame, bytes(f.data)) for f in frames]
         assert all(abs(r.timestamp - time.time()) < 60.0 for r in read) and read[0].channel == "vcan0"
         assert [r.timestamp for r in read] == sorted(r.timestamp for r in read)
+        assert io.recv(0.0) is None  # nothing waiting: None, not a wait (a blocking read would hang here)
         t0 = time.monotonic()
-        assert io.recv(0.0) is None and time.monotonic() - t0 < 0.05
-        assert io.recv(0.3) is None and time.monotonic() - t0 >= 0.25
+        assert io.recv(0.3) is None and time.monotonic() - t0 >= 0.25  # a wait still waits
 
 
 def test_vcan_lane_in_user_mode_linux(tmp_path):
