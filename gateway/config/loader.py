@@ -14,8 +14,8 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
-from gateway.config.schema import (LARGEST_NUMBER, LARGEST_WHOLE_NUMBER, AxisConfig, AxisModelConfig,
-                                   ControllerConfig, MachineConfig)
+from gateway.config.schema import (AxisConfig, AxisModelConfig, ControllerConfig, MachineConfig,
+                                   largest_magnitude)
 from gateway.protocol.model import TORQUE_PERMILLE
 from gateway.protocol.profiles import PROFILES, id_collisions, profile
 from gateway.resources import preset_names, preset_path
@@ -126,19 +126,17 @@ class _Builder:
         if hint is int:
             if isinstance(value, bool) or not isinstance(value, int):
                 self.fail(key, f"expected a whole number{in_unit}, got {_describe(value)}")
-            largest = LARGEST_WHOLE_NUMBER
         elif hint is float:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 self.fail(key, f"expected a number{in_unit}, got {_describe(value)}")
             value = float(value)
             if not math.isfinite(value):
                 self.fail(key, f"expected a finite number{in_unit}, got {value!r}")
-            largest = LARGEST_NUMBER
         else:  # pragma: no cover - a schema type the loader does not know
             self.fail(key, f"unsupported schema type {hint!r}")
+        largest, written = largest_magnitude(hint)
         if abs(value) > largest:
-            self.fail(key, f"expected a magnitude <= {largest:{'g' if hint is float else 'd'}}{in_unit} (the largest any number may have), "
-                           f"got {value!r}")
+            self.fail(key, f"expected a magnitude <= {written}{in_unit} (the largest any number may have), got {value!r}")
         ge, gt, le = meta.get("ge"), meta.get("gt"), meta.get("le")
         if ge is not None and value < ge:
             self.fail(key, f"expected a value >= {ge:g}{in_unit}, got {value!r}")

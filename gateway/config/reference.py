@@ -12,7 +12,7 @@ import typing
 from dataclasses import dataclass
 from typing import Iterator, get_args, get_origin, get_type_hints
 
-from gateway.config.schema import LARGEST_NUMBER, LARGEST_WHOLE_NUMBER, AxisConfig, ControllerConfig, MachineConfig
+from gateway.config.schema import AxisConfig, ControllerConfig, MachineConfig, largest_magnitude
 
 
 @dataclass(frozen=True)
@@ -55,11 +55,11 @@ def _bounds(meta, hint) -> str:
     for key, sign in (("ge", ">="), ("gt", ">"), ("le", "<=")):
         if meta.get(key) is not None:
             parts.append(f"{sign} {meta[key]:g}")
-    largest = {float: LARGEST_NUMBER, int: LARGEST_WHOLE_NUMBER}.get(hint)
-    if largest is not None and (meta.get("le") is None or meta["le"] > largest):
+    magnitude = largest_magnitude(hint)
+    if magnitude is not None and (meta.get("le") is None or meta["le"] > magnitude[0]):
+        largest, written = magnitude
         low = max((meta[k] for k in ("ge", "gt") if meta.get(k) is not None), default=None)
-        limit = f"{largest:g}" if hint is float else str(largest)
-        parts.append(f"<= {limit}" if low is not None and low >= -largest else f"magnitude <= {limit}")
+        parts.append(f"<= {written}" if low is not None and low >= -largest else f"magnitude <= {written}")
     return ", ".join(parts)
 
 

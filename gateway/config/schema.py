@@ -18,6 +18,16 @@ LARGEST_NUMBER = 1e9
 LARGEST_WHOLE_NUMBER = 2**32
 
 
+def largest_magnitude(hint) -> tuple[float | int, str] | None:
+    """(the largest magnitude the loader takes for a number of this type, as the reference and the
+    errors write it), or None for a type that is not a number."""
+    if hint is float:
+        return LARGEST_NUMBER, f"{LARGEST_NUMBER:g}"
+    if hint is int:
+        return LARGEST_WHOLE_NUMBER, str(LARGEST_WHOLE_NUMBER)
+    return None
+
+
 def q(unit: str, doc: str, *, default=None, ge: float | None = None, gt: float | None = None,
       le: float | None = None, required: bool = False):
     """A configured quantity: unit, meaning and bounds (ge: >=, gt: >, le: <=)."""

@@ -3,7 +3,7 @@
 python-can opens, configures and closes the bus. On SocketCAN its `recv` and `send` poll the
 socket with `select` and read the clock for every frame, before the one system call that moves
 the frame: on a host that costs a few µs, but a User-Mode Linux guest (the vcan lane of the tests)
-traps every system call, at 25 to 60 µs each, and a 3-axis cycle moves ten frames each way. So on
+traps every system call, at 20 to 60 µs each, and a 3-axis cycle moves ten frames each way. So on
 a SocketCAN bus without software filters, frames are read and written on the bus's own socket,
 made non-blocking, with python-can's own frame packing and parsing (`build_can_frame`,
 `capture_message`); only a wait for a frame (a positive timeout) still goes through `recv`. Every
