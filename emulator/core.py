@@ -47,6 +47,7 @@ class EmulatorCore:
                         if profiles == {"cia402"} else None)
         # the CANSimple face of each drive on the ODrive profile (None: another protocol)
         self.odrive = {n: OdriveDrive(d) for n, d in self.drives.items()} if profiles == {"odrive"} else None
+        self._native = self.canopen is None and self.odrive is None  # the native protocol's drives
         periods = [o.estimate_period for o in (self.odrive or {}).values() if o.estimate_period]
         self.tick_period = min([1.0 / cfg.cycle_hz] + periods)  # a drive with its own rate ticks at it
         for d in self.drives.values():  # compile the physics now (or load it from numba's cache), not in the first cycle
@@ -101,7 +102,7 @@ class EmulatorCore:
         """A native COMMAND that only queues its drive's torque reference, at its own time: the
         physics that reference acts on is stepped when it is next needed (the next SYNC's sample, or
         a tick), and steps exactly as it would have from here."""
-        if self.canopen is not None or self.odrive is not None or not isinstance(msg, TorqueCommand):
+        if not self._native or not isinstance(msg, TorqueCommand):
             return False
         drive = self.drives.get(msg.node)
         return drive is not None and drive.only_queues(msg)
@@ -142,7 +143,7 @@ class EmulatorCore:
         watchdog trips; the CiA 402 and ODrive faces read and follow the drive), or where the physics
         stands a cycle or more behind (no SYNC came to step it). Otherwise the next SYNC steps it, in
         one call of the kernel instead of two, to the same state."""
-        if self.canopen is not None or self.odrive is not None or t - self.t >= self.tick_period:
+        if not self._native or t - self.t >= self.tick_period:
             return True
         return any(d.watchdog_expired(t) for d in self.drives.values())
 
