@@ -88,6 +88,33 @@ def test_a_stall_of_one_or_two_periods_never_bunches_two_ticks(bus, stall):
     assert st.skipped_ticks >= 1 and st.ticks + st.skipped_ticks == pytest.approx(0.1 / PERIOD, abs=1)
 
 
+class FrameRecorder(TickRecorder):
+    def __init__(self):
+        super().__init__()
+        self.frames: list[float] = []
+
+    def on_frame(self, frame, t):
+        self.frames.append(t)
+        return []
+
+
+def test_frames_taken_together_never_hold_up_the_tick(bus):
+    """After a frame the runner takes the ones waiting with it without a wait; a flood of them
+    (here 500, 50 ms of the clock's reads) still yields to the tick at its deadline, and every
+    frame is taken."""
+    core = FrameRecorder()
+    with can.Bus(interface="virtual", channel="runner-test", receive_own_messages=False) as sender:
+        for n in range(500):
+            sender.send(can.Message(arbitration_id=0x700 + n % 8, data=bytes([n % 256]), is_extended_id=False))
+    runner = RealTimeRunner(core, bus, PERIOD, clock=ScriptedClock())
+    runner.run(0.1)
+    assert len(core.frames) == 500 and runner.stats.frames_received == 500
+    steps = np.diff(core.ticks)
+    assert core.frames[-1] > 10 * PERIOD, "the flood lasted many periods"
+    assert np.all(steps <= PERIOD + 0.0003 + 1e-12), f"a tick held up {steps.max() * 1e3:.2f} ms by the frames"
+    assert runner.stats.late_ticks == 0
+
+
 def test_the_histogram_percentiles_are_the_samples_to_a_bin():
     rng = random.Random(1)
     samples = [rng.expovariate(1 / 0.0004) for _ in range(20000)] + [0.02, 0.3]

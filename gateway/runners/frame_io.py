@@ -6,13 +6,15 @@ the frame: on a host that costs a few µs, but a User-Mode Linux guest (the vcan
 traps every system call, at 20 to 60 µs each, and a 3-axis cycle moves ten frames each way. So on
 a SocketCAN bus without software filters, frames are read and written on the bus's own socket,
 made non-blocking, with python-can's own frame packing and parsing (`build_can_frame`,
-`capture_message`); only a wait for a frame (a positive timeout) still goes through `recv`. Every
-other interface, and a bus with filters python-can applies itself, goes through `recv` and `send`.
+`capture_message`); a wait for a frame (a positive timeout) is one `select` on that socket, without
+the clock read python-can's `recv` adds to it. Every other interface, and a bus with filters
+python-can applies itself, goes through `recv` and `send`.
 """
 
 from __future__ import annotations
 
 import errno
+import select
 
 import can
 
@@ -66,8 +68,15 @@ class FrameIO:
 
     def recv(self, timeout: float) -> can.Message | None:
         """The next frame, waiting up to `timeout` s for one (0: only one already waiting), or None."""
-        if self._socket is None or timeout > 0.0:
+        if self._socket is None:
             return self.bus.recv(timeout=timeout)
+        if timeout > 0.0:
+            try:
+                ready, _, _ = select.select([self._socket], [], [], timeout)
+            except OSError as error:  # as python-can's recv raises it (the interface went down)
+                raise can.CanOperationError(f"Failed to receive: {error.strerror}", error.errno) from error
+            if not ready:
+                return None
         try:
             msg = self._capture(self._socket, False)
         except can.CanOperationError as exc:

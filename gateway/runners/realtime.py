@@ -1,7 +1,7 @@
 """Real-time runner: one core on a python-can Bus, paced by a monotonic clock.
 
-The loop waits on bus.recv until the next deadline, feeds every frame to the core and sends what
-it returns; at each deadline it ticks the core, sends the cycle's frames (the SYNC first), and
+The loop waits for a frame until the next deadline (FrameIO), feeds every frame to the core and
+sends what it returns, then takes the frames that came with it without waiting again; at each deadline it ticks the core, sends the cycle's frames (the SYNC first), and
 only then calls the job's on_tick (input, control socket, notify: their time is measured, and
 kept off the SYNC's path). It measures its own lateness (how long after its
 deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer full), receive failures (an
@@ -189,6 +189,8 @@ class RealTimeRunner:
         self.failure: str | None = None  # why the core failed, once it has
         self.bus_time = bool(getattr(core, "bus_time", False))  # frames at their bus time (see above)
         self._last_frame_t = 0.0
+        self._wall_offset = 0.0  # wall-clock time minus core time, read at every tick of a bus-time core
+        self._arrival = 0.0  # core time the last frame was taken at, before any backdating
         self._after_tick = getattr(core, "after_tick", None)
 
     def now(self) -> float:
@@ -227,6 +229,7 @@ class RealTimeRunner:
                     raise BusOpenError(f"the kernel cannot send SYNC: {exc}") from exc
             self._t0 = self.clock()
             self._epoch = time.time()
+            self._wall_offset = self._epoch
             self._cpu0 = time.process_time()
         if self.failure is not None:
             raise CoreFailure(self.failure)
@@ -257,6 +260,7 @@ class RealTimeRunner:
                 break
             if now >= next_tick:
                 if self.bus_time:
+                    self._wall_offset = time.time() - now  # the frames' ages until the next tick (_receive)
                     # every frame on the bus before this moment waits in the socket now: a core in
                     # bus time takes them first, or its tick would carry its physics past a SYNC
                     # still waiting, which it would then answer with a later state than the SYNC's
@@ -276,7 +280,12 @@ class RealTimeRunner:
                     next_tick += missed * self.period
                 self._next_tick = next_tick  # a later run() resumes here, also after an exception
                 continue
-            self._receive(max(0.0, next_tick - now))
+            if self._receive(max(0.0, next_tick - now)):
+                # the frames that came with it (the drives answer a SYNC together) are taken without
+                # a wait, while the tick is not due: each a read of the socket, not a clock read and
+                # a wait as well (which a User-Mode Linux guest traps at 20 to 60 µs a call)
+                while self._arrival < next_tick and self._receive(0.0):
+                    pass
 
     def _loop_on_kernel_sync(self, until: float | None, stop: threading.Event | None,
                              on_tick: Callable[[float], None] | None) -> None:
@@ -365,12 +374,13 @@ class RealTimeRunner:
             return False
         if frame is None:
             return False
-        t = self.now()
+        t = self._arrival = self.now()
         stamp = frame.timestamp
         if self.bus_time and stamp:
-            # the frame's age on the wall clock (both ends read time.time(), so no clock offset),
-            # taken back from core time; never before an earlier frame, and never by more than a second
-            age = min(max(time.time() - stamp, 0.0), MAX_BACKDATE)
+            # the frame's age on the wall clock (the stamp is the wall clock's; the wall clock now is
+            # core time plus the offset read at the last tick, one clock read a cycle instead of one
+            # a frame), taken back from core time; never before an earlier frame, never by over a second
+            age = min(max(self._wall_offset + t - stamp, 0.0), MAX_BACKDATE)
             t = max(t - age, self._last_frame_t)
             self._last_frame_t = t
         st.frames_received += 1
