@@ -77,13 +77,16 @@ class GatewayCore:
         self.records: list | None = None  # [] to have each cycle's references noted for a recording
         self.foreign_master_frames = 0  # SYNC or COMMAND frames on our IDs that we did not send
         self.last_foreign_master: str | None = None
-        # our SYNC and COMMAND frames of the last 64 cycles, so that an echo of one, even taken late
-        # on a busy host, is not taken for another master (the port drops such echoes undecoded)
+        # on a transport that echoes, our SYNC and COMMAND frames of the last 64 cycles, so that an
+        # echo of one, even taken late on a busy host, is not taken for another master (the port
+        # drops such echoes undecoded); on one that does not, every frame on our IDs that comes in
+        # is another master's, also one equal to a frame of ours (none is remembered)
         kinds = {m.name for m in self.codec.protocol.messages}
         master_ids = frozenset(self.codec.frame_id(kind, node) for kind, node in
                                ([("SYNC", 0)] if "SYNC" in kinds else [])
                                + [(self.link.command_kind, a.node) for a in self.axes.values()])
-        self.port = Port(self.codec, OwnFrames(master_ids, 64 * (len(self.axes) + 1)))
+        self.port = Port(self.codec, OwnFrames(master_ids, 64 * (len(self.axes) + 1))
+                         if cfg.bus.echoes_own_frames else None)
 
     # -------------------------------------------------------------- requests
     def enable(self, t: float) -> None:

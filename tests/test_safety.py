@@ -3,6 +3,7 @@ Enable=0, and a second master or a second sender of one node is seen."""
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 import can
@@ -230,16 +231,38 @@ def test_another_master_faults_every_axis_with_the_reason(kind):
         assert a.state == AxisState.FAULT and a.fault_reason.startswith("another master on the bus"), a.fault_reason
 
 
+def on_udp_multicast(cfg):
+    """The machine on udp_multicast, the transport that echoes every frame to its sender."""
+    return dataclasses.replace(cfg, bus=dataclasses.replace(cfg.bus, interface="udp_multicast",
+                                                            channel="239.74.163.2"))
+
+
+def _master_ids(m):
+    return {m.gateway.codec.frame_id("SYNC")} | {m.gateway.codec.frame_id("COMMAND", a.node)
+                                                 for a in m.gateway.axes.values()}
+
+
 def test_the_gateways_own_echo_is_not_another_master():
-    m = Machine(CFG)
-    ids = {m.gateway.codec.frame_id("SYNC")} | {m.gateway.codec.frame_id("COMMAND", a.node)
-                                                for a in m.gateway.axes.values()}
-    m.runner.add(Echo(ids), 1.0)
+    m = Machine(on_udp_multicast(CFG))
+    m.runner.add(Echo(_master_ids(m)), 1.0)
     m.gateway.enable(0.0)
     m.run(2.0)
     assert m.gateway.foreign_master_frames == 0
     assert m.gateway.port.echoes > 0  # known by their bytes and dropped before decoding
     assert all(a.state == AxisState.ENABLED for a in m.gateway.axes.values())
+
+
+def test_on_a_transport_that_does_not_echo_a_copy_of_our_own_frame_is_another_master():
+    """SocketCAN and the virtual bus never loop a frame back to its sender: a frame equal to one
+    the gateway just sent is another node's (a second master repeating ours), not an echo."""
+    m = Machine(CFG)
+    assert not CFG.bus.echoes_own_frames
+    m.runner.add(Echo(_master_ids(m)), 1.0, phase=0.5)
+    m.gateway.enable(0.0)
+    m.run(0.5)
+    assert m.gateway.foreign_master_frames >= 1 and m.gateway.port.echoes == 0
+    for a in m.gateway.axes.values():
+        assert a.state == AxisState.FAULT and a.fault_reason.startswith("another master on the bus"), a.fault_reason
 
 
 class LateEcho(Echo):
@@ -262,7 +285,7 @@ class LateEcho(Echo):
 def test_an_echo_cycles_late_of_frames_that_repeat_exactly_is_not_another_master():
     """CiA 402's RPDO1 has no counter: a drive held disabled gets the same frame every cycle, and
     an echo three cycles late brings back several copies sent before the first came back."""
-    cfg = load_preset("motion-base-3dof-cia402")
+    cfg = on_udp_multicast(load_preset("motion-base-3dof-cia402"))
     m = Machine(cfg)
     codec = m.gateway.codec
     ids = {codec.frame_id("RPDO1", a.node) for a in m.gateway.axes.values()}

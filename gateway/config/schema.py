@@ -52,6 +52,13 @@ class BusConfig:
         "kernel (socketcan; native or CiA 402 drives), the gateway's cycle then following each SYNC it sees",
         default="gateway")
 
+    @property
+    def echoes_own_frames(self) -> bool:
+        """The transport loops every frame back to its sender: udp_multicast does; python-can's
+        virtual bus and SocketCAN, as lashgate opens them, do not (SocketCAN's own-message
+        reception is off)."""
+        return self.interface == "udp_multicast"
+
 
 @dataclass(frozen=True, kw_only=True)
 class ShaftConfig:
