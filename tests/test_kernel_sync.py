@@ -268,3 +268,32 @@ def test_a_loop_that_fell_behind_the_kernels_sync_by_more_than_the_feedback_time
                for state, reason in behind.values()), behind
     kept = _held_up_with_drives(bus, tmp_path, 0.1)
     assert all(state == "ENABLED" for state, _ in kept.values()), kept
+
+
+def test_frames_that_keep_the_loop_busy_are_not_a_stall_that_excuses_the_kernels_silence(bus):
+    """Under kernel SYNC the runner also takes the frames that came together without a wait, but
+    only while it would still listen: a flood of frames (here 500, 50 ms of the scripted clock's
+    reads) with no SYNC among them is time the loop listened, and counts as the kernel's silence."""
+    import re
+
+    from gateway.runners.kernel_sync import KernelSyncLost
+
+    class Clock:  # advances 0.1 ms every read
+        t = 100.0
+
+        def __call__(self):
+            self.t += 0.0001
+            return self.t
+
+    cfg = load_preset("motion-base-3dof")
+    gw = GatewayCore(cfg, MotionCue(cfg))
+    with can.Bus(interface="virtual", channel="kernel-sync-test") as sender:
+        for n in range(500):
+            sender.send(can.Message(arbitration_id=0x700 + n % 8, data=bytes([n % 256]), is_extended_id=False))
+    kernel = _TestKernel(bus, gw.sync_sequence(), PERIOD, loss_timeout=3 * PERIOD)
+    runner = RealTimeRunner(gw, bus, PERIOD, clock=Clock(), kernel_sync=kernel)
+    with pytest.raises(CoreFailure, match="no SYNC from the kernel") as lost:
+        runner.run(1.0)
+    silence = float(re.search(r"kernel's broadcast manager for ([0-9.]+) s", str(lost.value)).group(1))
+    assert silence >= 0.045, f"{silence} s: the flood's time was excused as the loop's own stall"
+    assert runner.stats.frames_received == 500

@@ -312,7 +312,11 @@ class RealTimeRunner:
                     raise KernelSyncLost(lost)
             wait = self.period if until is None else max(0.0, min(self.period, until - now))
             listen_until = self.now() + wait
-            self._receive(wait)
+            if self._receive(wait):
+                # the frames that came with it, without a wait, while the loop would still listen
+                # (a kernel SYNC among them ticks the core in _receive, in its order)
+                while self._arrival < listen_until and self._receive(0.0):
+                    pass
 
     def _tick_on(self, now: float, stamp: float) -> None:
         """A kernel SYNC came: tick the core now, without its own SYNC (the kernel sent it). Its
