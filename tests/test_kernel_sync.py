@@ -276,8 +276,6 @@ def test_frames_that_keep_the_loop_busy_are_not_a_stall_that_excuses_the_kernels
     reads) with no SYNC among them is time the loop listened, and counts as the kernel's silence."""
     import re
 
-    from gateway.runners.kernel_sync import KernelSyncLost
-
     class Clock:  # advances 0.1 ms every read
         t = 100.0
 
