@@ -1,8 +1,9 @@
 """Real-time runner: one core on a python-can Bus, paced by a monotonic clock.
 
 The loop waits for a frame until the next deadline (FrameIO), feeds every frame to the core and
-sends what it returns, then takes the frames that came with it without waiting again; at each deadline it ticks the core, sends the cycle's frames (the SYNC first), and
-only then calls the job's on_tick (input, control socket, notify: their time is measured, and
+sends what it returns, then takes the frames that came with it without waiting again; at each
+deadline it ticks the core, sends the cycle's frames (the SYNC first), and only then calls the
+job's on_tick (input, control socket, notify: their time is measured, and
 kept off the SYNC's path). It measures its own lateness (how long after its
 deadline each tick ran) and counts send failures (e.g. ENOBUFS, transmit buffer full), receive failures (an
 interface that went down) and error frames (bus-off) instead of dying on them; the cores'
@@ -280,12 +281,7 @@ class RealTimeRunner:
                     next_tick += missed * self.period
                 self._next_tick = next_tick  # a later run() resumes here, also after an exception
                 continue
-            if self._receive(max(0.0, next_tick - now)):
-                # the frames that came with it (the drives answer a SYNC together) are taken without
-                # a wait, while the tick is not due: each a read of the socket, not a clock read and
-                # a wait as well (which a User-Mode Linux guest traps at 20 to 60 µs a call)
-                while self._arrival < next_tick and self._receive(0.0):
-                    pass
+            self._receive_together(max(0.0, next_tick - now), next_tick)
 
     def _loop_on_kernel_sync(self, until: float | None, stop: threading.Event | None,
                              on_tick: Callable[[float], None] | None) -> None:
@@ -312,11 +308,7 @@ class RealTimeRunner:
                     raise KernelSyncLost(lost)
             wait = self.period if until is None else max(0.0, min(self.period, until - now))
             listen_until = self.now() + wait
-            if self._receive(wait):
-                # the frames that came with it, without a wait, while the loop would still listen
-                # (a kernel SYNC among them ticks the core in _receive, in its order)
-                while self._arrival < listen_until and self._receive(0.0):
-                    pass
+            self._receive_together(wait, listen_until)  # a kernel SYNC among them ticks the core, in order
 
     def _tick_on(self, now: float, stamp: float) -> None:
         """A kernel SYNC came: tick the core now, without its own SYNC (the kernel sent it). Its
@@ -365,6 +357,16 @@ class RealTimeRunner:
         for _ in range(DRAIN_LIMIT):
             if not self._receive(0.0):
                 return
+
+    def _receive_together(self, timeout: float, until: float) -> None:
+        """Wait up to `timeout` for a frame, then take those that came with it (the drives answer a
+        SYNC together) without a wait, while the last one was taken before core time `until` (the
+        tick, or the end of the listening): each a read of the socket, not a clock read and a wait
+        as well (which a User-Mode Linux guest traps at 20 to 60 µs a call). A flood so stays time
+        the loop spent on its frames, never a hold-up of the next tick."""
+        if self._receive(timeout):
+            while self._arrival < until and self._receive(0.0):
+                pass
 
     def _receive(self, timeout: float) -> bool:
         """Wait up to `timeout` for one frame and hand it to the core; False if none came."""
