@@ -276,20 +276,13 @@ def test_frames_that_keep_the_loop_busy_are_not_a_stall_that_excuses_the_kernels
     reads) with no SYNC among them is time the loop listened, and counts as the kernel's silence."""
     import re
 
-    class Clock:  # advances 0.1 ms every read
-        t = 100.0
-
-        def __call__(self):
-            self.t += 0.0001
-            return self.t
+    from tests.test_realtime_runner import ScriptedClock, send_flood  # the clock advances 0.1 ms every read
 
     cfg = load_preset("motion-base-3dof")
     gw = GatewayCore(cfg, MotionCue(cfg))
-    with can.Bus(interface="virtual", channel="kernel-sync-test") as sender:
-        for n in range(500):
-            sender.send(can.Message(arbitration_id=0x700 + n % 8, data=bytes([n % 256]), is_extended_id=False))
+    send_flood("kernel-sync-test", 500)
     kernel = _TestKernel(bus, gw.sync_sequence(), PERIOD, loss_timeout=3 * PERIOD)
-    runner = RealTimeRunner(gw, bus, PERIOD, clock=Clock(), kernel_sync=kernel)
+    runner = RealTimeRunner(gw, bus, PERIOD, clock=ScriptedClock(), kernel_sync=kernel)
     with pytest.raises(CoreFailure, match="no SYNC from the kernel") as lost:
         runner.run(1.0)
     silence = float(re.search(r"kernel's broadcast manager for ([0-9.]+) s", str(lost.value)).group(1))

@@ -88,6 +88,13 @@ def test_a_stall_of_one_or_two_periods_never_bunches_two_ticks(bus, stall):
     assert st.skipped_ticks >= 1 and st.ticks + st.skipped_ticks == pytest.approx(0.1 / PERIOD, abs=1)
 
 
+def send_flood(channel: str, count: int) -> None:
+    """`count` frames on a virtual bus' channel, outside every protocol ID, waiting for its readers."""
+    with can.Bus(interface="virtual", channel=channel, receive_own_messages=False) as sender:
+        for n in range(count):
+            sender.send(can.Message(arbitration_id=0x700 + n % 8, data=bytes([n % 256]), is_extended_id=False))
+
+
 class FrameRecorder(TickRecorder):
     def __init__(self):
         super().__init__()
@@ -103,9 +110,7 @@ def test_frames_taken_together_never_hold_up_the_tick(bus):
     (here 500, 50 ms of the clock's reads) still yields to the tick at its deadline, and every
     frame is taken."""
     core = FrameRecorder()
-    with can.Bus(interface="virtual", channel="runner-test", receive_own_messages=False) as sender:
-        for n in range(500):
-            sender.send(can.Message(arbitration_id=0x700 + n % 8, data=bytes([n % 256]), is_extended_id=False))
+    send_flood("runner-test", 500)
     runner = RealTimeRunner(core, bus, PERIOD, clock=ScriptedClock())
     runner.run(0.1)
     assert len(core.frames) == 500 and runner.stats.frames_received == 500
