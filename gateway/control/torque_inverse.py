@@ -31,6 +31,11 @@ feed-forward. The position loop follows zd with the motor-side
 feed-forward Ĵm·z̈d + ĉm·żd + F̂m·sgn(żd) + T̂s (the loop's own feed-forward gains are not used),
 plus, where `inertia` is enabled, ΔĴ·ÿd from the on-line inertia correction (inertia_correction.py),
 which also scales the model's Coulomb frictions F̂l and F̂m, in T̂s and in the feed-forward alike.
+Where the compensation has faded on weak swings, a `preload` keeps the shaft torque on its flank at
+what it has carried there while the predicted torque dwells near zero without reversing (at a
+reversal of the velocity the load's friction flips; on a cabin heavier than its springs were set
+for the torque drops without reversing, and a gear fed exactly the prediction floated off its
+flank and landed).
 """
 
 from __future__ import annotations
@@ -93,6 +98,10 @@ class TorqueInverse(CompensatedPosition):
             self.inertia.reset()
         self.static.reset()
         self._friction_scale, self._model = 1.0, self.m  # the model with the correction's friction scale
+        self.preload_torque = 0.0  # N·m the feed-forward added last cycle to hold the flank
+        self._pressed = 0  # the flank the preload holds (+1, −1; 0: none yet)
+        self._pressed_peak = 0.0  # N·m: the most torque on that flank since it was taken
+        self._pressed_time = 0.0  # s since it was taken
 
     def _scaled_model(self):
         """The model, its Coulomb frictions scaled as the on-line correction has learnt (as it is
@@ -166,7 +175,7 @@ class TorqueInverse(CompensatedPosition):
         """(motor-side reference, feed-forward, the flank the torque says: ±1, 0 crossing) from the
         reference and what the estimate and the loop had learnt by the last cycle."""
         c, m, est = self.cfg, self._scaled_model(), self.estimate
-        self.static.step(self.loop_output, dt)  # what the loop held last cycle, the weight the model missed
+        self.static.step(self._held(), dt)  # what the loop held last cycle, the weight the model missed
         ts = self.predicted_shaft_torque(reference)
         # the load's Coulomb friction steps where the reference's velocity reverses: that step is not
         # a rate to extrapolate (it would flip the flank for a torque that never reverses), it is
@@ -190,6 +199,7 @@ class TorqueInverse(CompensatedPosition):
         if c.weak_torque > 0.0:
             self._fade(ahead, dt)
             s *= self.authority
+        preload = self._preload(ts, reach, dt) if c.preload > 0.0 else 0.0
         half = 0.5 * est.play
         offset = est.centre + reach * (half * s + ts * est.compliance)
         ramp = self.offset_ramp
@@ -202,12 +212,47 @@ class TorqueInverse(CompensatedPosition):
         motor_coulomb = reach * m.motor_coulomb * math.tanh(motor.velocity / m.coulomb_speed)
         coulomb = (reach - 1.0) * m.load_coulomb * load_sign  # faded: none
         feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
-                       + motor_coulomb + ts + coulomb)
+                       + motor_coulomb + ts + coulomb + preload)
         if self.inertia is not None:  # the loop's output last cycle: the inertia (and friction) the model missed
-            correction = self.inertia.step(reference, self.loop_output, self.compensation, dt,
+            correction = self.inertia.step(reference, self._held(), self.compensation, dt,
                                            friction_fed=motor_coulomb + reach * m.load_coulomb * load_sign)
             feedforward += correction * reference.acceleration
         return motor, feedforward, side
+
+    def _preload(self, ts: float, reach: float, dt: float) -> float:
+        """The torque added to the feed-forward so that the shaft keeps the torque it has carried on the
+        flank it is pressed on (σ), up to P = `preload`: F − σ·T̂s while σ·T̂s is under F, with F the
+        smaller of P and the most σ·T̂s has been since σ was taken less r = min(P, band)/2. It lets
+        go by a smooth step as the predicted torque reverses, fully where it is r past zero the
+        other way; there σ changes and F starts from what the torque is then, so the term is
+        continuous. It takes hold only on a flank kept for half of fade_time (fully after all of
+        it), so a torque that reverses faster than that is let go at each reversal, never held.
+        It applies where the compensation has faded (1 − authority) and the fade on fast
+        reversals has not (reach): where the inverse crosses the play, it places the crossing
+        itself."""
+        c = self.cfg
+        release = 0.5 * min(c.preload, c.band)
+        if not self._pressed or self._pressed * ts <= -release:
+            self._pressed = 1 if ts >= 0.0 else -1
+            self._pressed_peak = self._pressed_time = 0.0
+        self._pressed_time += dt
+        sigma = self._pressed
+        u = sigma * ts
+        self._pressed_peak = max(self._pressed_peak, u)
+        floor = min(c.preload, self._pressed_peak - release)
+        extra = 0.0
+        if u < floor:
+            held = smooth_rise(self._pressed_time / (0.5 * c.fade_time) - 1.0)
+            extra = sigma * (floor - u) * smooth_rise((u + release) / release) * held * reach * (1.0 - self.authority)
+        self.preload_torque = extra
+        return extra
+
+    def _held(self) -> float | None:
+        """What the feed-forward missed last cycle: the loop's output, plus the preload the
+        feed-forward added beyond the model (the loop gives it back, and it is no weight)."""
+        if self.loop_output is None:
+            return None
+        return self.loop_output + self.preload_torque
 
     def _learn(self, reference: Reference, feedback: AxisFeedback, side: int, dt: float) -> None:
         """The feedback's part: the torque observer and the play estimate (on the flank the torque
