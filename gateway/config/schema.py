@@ -394,9 +394,10 @@ class TorqueInverseConfig:
                                "anticipation places in time, not broadband turbulence (0: the frequency alone "
                                "decides)", default=0.0, ge=0.0)
     preload: float = q("N·m", "where the compensation has faded out on weak swings, the feed-forward keeps "
-                       "at least this much shaft torque on the flank the gear rests on while the predicted "
-                       "torque dwells near zero without reversing past the hysteresis (it lets go smoothly "
-                       "as the torque reverses): a gear held on its flank does not float and land (0: none)",
+                       "the shaft torque a flank has carried, up to this much, while the predicted torque "
+                       "dwells near zero without reversing (it lets go smoothly as the torque reverses, and "
+                       "takes hold only on a flank kept for half of fade_time): a gear held on its flank "
+                       "does not float and land (0: none)",
                        default=0.0, ge=0.0, le=50.0)
     crossing_time: float = q("s", "the band widens so that a crossing at the present torque rate takes at "
                              "least this long (bounds the motor's acceleration across the gap)", default=0.0,
