@@ -78,6 +78,7 @@ class TorqueInverse(CompensatedPosition):
         self.observer = observer_for(cfg.model, cfg.adaptation.filter_time, dt)
         self.inertia = InertiaCorrection(cfg.inertia, cfg.model) if cfg.inertia.enabled else None
         self.static = StaticTorque(cfg.static_torque_time, cfg.max_static_torque)
+        self._release = 0.5 * min(cfg.preload, cfg.band)  # N·m: r, the preload's release (see _preload)
         self.reset_shaper()
 
     def reset_shaper(self) -> None:
@@ -230,8 +231,7 @@ class TorqueInverse(CompensatedPosition):
         It applies where the compensation has faded (1 − authority) and the fade on fast
         reversals has not (reach): where the inverse crosses the play, it places the crossing
         itself."""
-        c = self.cfg
-        release = 0.5 * min(c.preload, c.band)
+        c, release = self.cfg, self._release
         if not self._pressed or self._pressed * ts <= -release:
             self._pressed = 1 if ts >= 0.0 else -1
             self._pressed_peak = self._pressed_time = 0.0
