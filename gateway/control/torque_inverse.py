@@ -176,7 +176,8 @@ class TorqueInverse(CompensatedPosition):
         """(motor-side reference, feed-forward, the flank the torque says: ±1, 0 crossing) from the
         reference and what the estimate and the loop had learnt by the last cycle."""
         c, m, est = self.cfg, self._scaled_model(), self.estimate
-        self.static.step(self._held(), dt)  # what the loop held last cycle, the weight the model missed
+        held = self._held()  # last cycle's, before this cycle's preload is worked out
+        self.static.step(held, dt)  # what the loop held last cycle, the weight the model missed
         ts = self.predicted_shaft_torque(reference)
         # the load's Coulomb friction steps where the reference's velocity reverses: that step is not
         # a rate to extrapolate (it would flip the flank for a torque that never reverses), it is
@@ -215,7 +216,7 @@ class TorqueInverse(CompensatedPosition):
         feedforward = (m.motor_inertia * motor.acceleration + m.motor_viscous * motor.velocity
                        + motor_coulomb + ts + coulomb + preload)
         if self.inertia is not None:  # the loop's output last cycle: the inertia (and friction) the model missed
-            correction = self.inertia.step(reference, self._held(), self.compensation, dt,
+            correction = self.inertia.step(reference, held, self.compensation, dt,
                                            friction_fed=motor_coulomb + reach * m.load_coulomb * load_sign)
             feedforward += correction * reference.acceleration
         return motor, feedforward, side
