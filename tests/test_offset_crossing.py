@@ -39,8 +39,9 @@ def test_a_small_fast_motion_near_a_reversal_is_tracked_better_than_pid(amplitud
 
 
 def test_the_held_out_case_that_found_it_is_no_worse_than_pid():
-    """The second tiny motion of the library seed 12 draws (12.9 mrad at 3.83 Hz on a 27 mrad tilt), the case no tuning saw
-    where the inverse lost to PID; and with the old limit it still loses (so this test can fail)."""
+    """The second tiny motion of the library seed 12 draws (12.9 mrad at 3.83 Hz on a 27 mrad
+    tilt), the case no tuning saw where the inverse lost to PID; and with the old limit it still
+    loses (so this test can fail)."""
     case = next(c for c in cases(PLAY, seed=12) if c.name.startswith("tiny-12.9mrad"))
     now, before = _against_pid(case, TI, dataclasses.replace(TI, max_offset_acceleration=2.0))
     assert max(now.values()) < 1.0
