@@ -69,6 +69,19 @@ def test_filters_start_in_steady_state():
     assert lag.step(-2.0) == pytest.approx(-2.0)
 
 
+@pytest.mark.parametrize("den", [[1.0], [0.01, 1.0], [1e-4, 0.02, 1.0], [1e-6, 3e-4, 0.03, 1.0]])
+def test_each_filter_order_steps_as_the_general_form(den):
+    """The orders the controllers run are unrolled: bit for bit the general form's arithmetic."""
+    num = [0.5 * (k + 1) for k in range(len(den))]
+    fast = DiscreteFilter.from_continuous(num, den, 0.002)
+    general = DiscreteFilter.from_continuous(num, den, 0.002)
+    fast.reset(0.3)
+    general.reset(0.3)
+    xs = [math.sin(0.37 * k) + 0.1 * (k % 7) for k in range(200)]
+    assert [fast.step(x) for x in xs] == [general._step_any(x) for x in xs]
+    assert fast.state == general.state
+
+
 def test_switching_weight_is_eq_3_1():
     assert switching_weight(0.0, 0.0, 165.0) == 0.0
     assert switching_weight(-82.5, 0.0, 165.0) == pytest.approx(0.5)

@@ -173,13 +173,14 @@ class Axis:
         state = self.machine.state
         active = state is AxisState.ENABLED or state is AxisState.ENABLING
         if self._took(*self.feedback.take_feedback(fb, t, active)) and self.active:
-            reason = watchdogs.drive_report(self.state is AxisState.ENABLED, fb.state, fb.watchdog_tripped)
+            reason = watchdogs.drive_report(self.machine.state is AxisState.ENABLED, fb.state, fb.watchdog_tripped)
             if reason is not None:
                 self.fault(reason)
 
     def on_load_feedback(self, lf: LoadFeedback, t: float) -> None:
         self.stats.load_feedback += 1
-        self._took(*self.feedback.take_load_feedback(lf, t, self.active))
+        state = self.machine.state
+        self._took(*self.feedback.take_load_feedback(lf, t, state is AxisState.ENABLED or state is AxisState.ENABLING))
 
     def _took(self, taken: bool, jump: str | None) -> bool:
         """What the tracker said of a frame: a duplicated node or an encoder jump faults."""
@@ -246,9 +247,12 @@ class Axis:
 
     def control(self, reference: Reference, cycle_t: float, nominal_dt: float) -> TorqueCommand:
         """The command for this cycle (call after this cycle's feedback, or when it is missing)."""
+        # every cycle of every axis: the state and the feedback are read off the machine and the
+        # tracker directly, not through the properties above
+        machine, feedback = self.machine, self.feedback
         dt = self._control_dt(cycle_t, nominal_dt)
         last = self._last_control_cycle
-        if last is not None and cycle_t - last > 2.0 * nominal_dt and self.state == AxisState.ENABLED:
+        if last is not None and cycle_t - last > 2.0 * nominal_dt and machine.state is AxisState.ENABLED:
             # a loop held up as long as the feedback timeout is as blind as silent feedback (the
             # drives' own answers, where they send without SYNC, do not show it); the usual cycle
             # is tested first, on the hot path
@@ -258,18 +262,19 @@ class Axis:
         self._last_control_cycle = cycle_t
         self.reference = reference
         self.commanded = True
-        if self.state == AxisState.ENABLING and self.drive_state == DriveState.ENABLED:
+        if machine.state is AxisState.ENABLING and feedback.drive_state == DriveState.ENABLED:
             self._engage(reference)
         if self.approach:
             reference = self._approached(reference, dt)
             self.reference = reference
         enable = fault_reset = False
         torque = 0.0
-        if self.state == AxisState.ENABLED:
+        if machine.state is AxisState.ENABLED:
             self._check_enabled(reference, dt)
-        if self.state == AxisState.ENABLED:
-            fb = AxisFeedback(self.motor_position, self.motor_velocity, self.load_position, self.torque,
-                              self.feedback.complete)
+        state = machine.state
+        if state is AxisState.ENABLED:
+            fb = AxisFeedback(feedback.motor_position, feedback.motor_velocity, feedback.load_position, self.torque,
+                              feedback.complete)
             try:
                 torque = self.limiter.apply(self.controller.step(reference, fb, dt), dt)
                 enable = True
@@ -277,13 +282,15 @@ class Axis:
                 self.fault(f"controller failed: {exc}")
                 torque = 0.0
             self._score(reference)
-        elif self.state == AxisState.ENABLING:
+        elif state is AxisState.ENABLING:
             enable = True
-        elif self._reset_pending and self.machine.fire(AxisEvent.RESET):
+        elif self._reset_pending and machine.fire(AxisEvent.RESET):
             fault_reset, self._reset_pending = True, False
         self.torque = torque
-        self.stats.peak_torque = max(self.stats.peak_torque, abs(torque))
-        self.stats.commands += 1
+        stats = self.stats
+        if torque > stats.peak_torque or -torque > stats.peak_torque:
+            stats.peak_torque = abs(torque)
+        stats.commands += 1
         return TorqueCommand(self.node, torque, enable, fault_reset, self.next_alive())
 
     def next_alive(self) -> int:
@@ -303,13 +310,13 @@ class Axis:
 
     def _check_enabled(self, reference: Reference, dt: float) -> None:
         """The watchdogs of an enabled cycle: following error, then the encoders' agreement."""
-        wd = self.cfg.watchdog
-        error = (reference.velocity - self.motor_velocity if self.speed_loop
-                 else reference.position - self.motor_position)
+        wd, fb = self.cfg.watchdog, self.feedback
+        error = (reference.velocity - fb.motor_velocity if self.speed_loop
+                 else reference.position - fb.motor_position)
         following = watchdogs.following_error(self.speed_loop, error, wd.max_position_error, wd.max_speed_error)
         # the cross-check runs every enabled cycle, also one that faults: its lag state stays continuous
-        disagreement = self.cross_check.update(self.torque, self.feedback.motor_acceleration, self.motor_position,
-                                               self.load_position if self.has_load_encoder else None, dt)
+        disagreement = self.cross_check.update(self.torque, fb.motor_acceleration, fb.motor_position,
+                                               fb.load_position if self.has_load_encoder else None, dt)
         reason = following or disagreement
         if reason is not None:
             self.fault(reason)
@@ -332,13 +339,15 @@ class Axis:
                               self.load_position if self.has_load_encoder else None)
 
     def _score(self, ref: Reference) -> None:
+        fb = self.feedback
         if self.speed_loop:
-            e = ref.velocity - self.motor_velocity
+            e = ref.velocity - fb.motor_velocity
         else:
-            measured = self.load_position if self.load_position is not None else self.motor_position
-            e = ref.position - measured
+            measured = fb.load_position
+            e = ref.position - (measured if measured is not None else fb.motor_position)
         self.error = e
         s = self.stats
         s.error_sq_sum += e * e
         s.error_samples += 1
-        s.error_peak = max(s.error_peak, abs(e))
+        if e > s.error_peak or -e > s.error_peak:
+            s.error_peak = abs(e)

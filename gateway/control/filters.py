@@ -56,6 +56,10 @@ class DiscreteFilter:
         self.b, self.a = [float(v) for v in b], [float(v) for v in a]
         self.state = [0.0] * (len(self.a) - 1)
         self.dc_gain = sum(self.b) / sum(self.a)
+        # the step of this order, chosen once: the orders the controllers run are unrolled (the same
+        # arithmetic, in the same order, as the general one)
+        order = len(self.state)
+        self.step = self._step_first if order == 1 else self._step_second if order == 2 else self._step_any
 
     @classmethod
     def from_continuous(cls, num, den, dt: float) -> "DiscreteFilter":
@@ -68,17 +72,26 @@ class DiscreteFilter:
         self.state = [sum(self.b[k] * x - self.a[k] * y for k in range(i + 1, n + 1)) for i in range(n)]
 
     def step(self, x: float) -> float:
+        """The output for input x (one sample on). Each filter's instance runs the unrolled form of
+        its order (set in __init__); this is the general one."""
+        return self._step_any(x)
+
+    def _step_first(self, x: float) -> float:
+        b, a, s = self.b, self.a, self.state
+        y = b[0] * x + s[0]
+        s[0] = b[1] * x - a[1] * y + 0.0
+        return y
+
+    def _step_second(self, x: float) -> float:
+        b, a, s = self.b, self.a, self.state
+        y = b[0] * x + s[0]
+        s[0] = b[1] * x - a[1] * y + s[1]
+        s[1] = b[2] * x - a[2] * y + 0.0
+        return y
+
+    def _step_any(self, x: float) -> float:
         b, a, s = self.b, self.a, self.state
         n = len(s)
-        if n == 1:  # the orders the controllers run, unrolled (the same arithmetic, in the same order)
-            y = b[0] * x + s[0]
-            s[0] = b[1] * x - a[1] * y + 0.0
-            return y
-        if n == 2:
-            y = b[0] * x + s[0]
-            s[0] = b[1] * x - a[1] * y + s[1]
-            s[1] = b[2] * x - a[2] * y + 0.0
-            return y
         y = b[0] * x + (s[0] if s else 0.0)
         for i in range(n):
             s[i] = b[i + 1] * x - a[i + 1] * y + (s[i + 1] if i + 1 < n else 0.0)

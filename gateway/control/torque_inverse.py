@@ -65,8 +65,14 @@ def smooth_step(x: float) -> float:
 
 
 def smooth_rise(u: float) -> float:
-    """0 at u ≤ 0, 1 at u ≥ 1, smooth_step between."""
-    return 0.5 * (smooth_step(2.0 * u - 1.0) + 1.0)
+    """0 at u ≤ 0, 1 at u ≥ 1, smooth_step between: (S(2u − 1) + 1)/2, written out (it runs
+    several times a cycle on every axis)."""
+    x = 2.0 * u - 1.0
+    if x >= 1.0:
+        return 1.0
+    if x <= -1.0:
+        return 0.0
+    return 0.5 * (0.5 * x * (3.0 - x * x) + 1.0)
 
 
 class TorqueInverse(CompensatedPosition):
