@@ -4,10 +4,13 @@
 
 Each side runs the default machine in lock-step with the built-in emulator; the gateway core's
 calls (on_tick, on_frame, and after_tick where the revision has it) are timed with the process
-clock, the best of `runs` runs of `seconds` simulated seconds. REV (default HEAD~1) is checked out into a temporary git worktree;
-the two sides take turns, `rounds` times, each in its own process, so both see the same machine.
-Prints µs per axis-cycle (the gateway's, and the whole lock-step's, emulator and bus included)
-and the ratio of this checkout to REV. Figures only; nothing here asserts a time.
+clock, the best of `runs` runs of `seconds` simulated seconds. The process clock is a system call
+(about 0.8 µs on a virtual machine) and each timed call reads it twice: what the timing counts for
+a method that does nothing (timing.timer_cost) is taken off every timed call, and the figure as
+timed is printed beside. REV (default HEAD~1) is checked out into a temporary git worktree; the two
+sides take turns, `rounds` times, each in its own process, so both see the same machine. Prints µs
+per axis-cycle (the gateway's, and the whole lock-step's, emulator and bus included) and the ratio
+of this checkout to REV. Figures only; nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -27,20 +30,25 @@ sys.path[:0] = [root, sys.argv[4]]  # the revision's gateway, this checkout's ti
 from gateway.bench.simulate import simulate
 from gateway.config import load_preset
 from gateway.core import GatewayCore
-from timing import time_spent_in
+from timing import time_spent_in, timer_cost
 seconds, runs = float(sys.argv[2]), int(sys.argv[3])
 cfg = load_preset("motion-base-3dof")
 simulate(cfg, 0.3)  # warm up (and load the emulator's compiled physics)
-total = gateway = math.inf
-calls = tuple(n for n in ("on_tick", "on_frame", "after_tick") if hasattr(GatewayCore, n))  # after_tick: since 288a9e9
+total = gateway = net = math.inf
+methods = tuple(n for n in ("on_tick", "on_frame", "after_tick") if hasattr(GatewayCore, n))  # after_tick: since 288a9e9
+cost = timer_cost(time.process_time)  # what the timing adds to each call it times
 for _ in range(runs):
-    with time_spent_in(GatewayCore, calls, time.process_time) as spent:
+    with time_spent_in(GatewayCore, methods, time.process_time) as spent:
         t0 = time.process_time()
         simulate(cfg, seconds)
-        total = min(total, time.process_time() - t0)
+        total = min(total, time.process_time() - t0 - spent[1] * cost)
     gateway = min(gateway, spent[0])
+    net = min(net, spent[0] - spent[1] * cost)
+    timed = spent[1]
 axis_cycles = seconds * cfg.cycle_hz * len(cfg.axes)
-print(json.dumps({"gateway_us": gateway / axis_cycles * 1e6, "total_us": total / axis_cycles * 1e6}))
+print(json.dumps({"gateway_us": net / axis_cycles * 1e6, "timed_us": gateway / axis_cycles * 1e6,
+                  "total_us": total / axis_cycles * 1e6, "timer_cost_us": cost * 1e6,
+                  "timed_per_axis_cycle": timed / axis_cycles}))
 """
 
 
@@ -68,10 +76,13 @@ def main() -> int:
     except RevisionError as exc:
         print(f"gateway_cpu: {exc}", file=sys.stderr)
         return 2
-    best = {side: {k: min(f[k] for f in runs) for k in ("gateway_us", "total_us")} for side, runs in figures.items()}
+    keys = ("gateway_us", "timed_us", "total_us", "timer_cost_us")
+    best = {side: {k: min(f[k] for f in runs) for k in keys} for side, runs in figures.items()}
     for side, label in (("baseline", args.against), ("this", "this checkout")):
-        print(f"{label:14s} gateway core {best[side]['gateway_us']:6.1f} µs per axis-cycle, "
-              f"whole lock-step {best[side]['total_us']:6.1f} µs")
+        b = best[side]
+        print(f"{label:14s} gateway core {b['gateway_us']:6.1f} µs per axis-cycle ({b['timed_us']:.1f} as timed, "
+              f"{figures[side][0]['timed_per_axis_cycle']:.2f} timed calls at {b['timer_cost_us']:.2f} µs each), "
+              f"whole lock-step {b['total_us']:6.1f} µs")
     print(f"this / {args.against}: gateway {best['this']['gateway_us'] / best['baseline']['gateway_us']:.3f}x, "
           f"lock-step {best['this']['total_us'] / best['baseline']['total_us']:.3f}x")
     return 0

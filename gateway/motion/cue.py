@@ -30,9 +30,10 @@ class AxisCue:
         s = ds = dds = 0.0
         for a, w, ph, sin_ph in self.sines:
             x = w * t + ph
-            s += a * (math.sin(x) - sin_ph)  # starts at zero: the fade then keeps it smooth
+            sin_x = math.sin(x)
+            s += a * (sin_x - sin_ph)  # starts at zero: the fade then keeps it smooth
             ds += a * w * math.cos(x)
-            dds -= a * w * w * math.sin(x)
+            dds -= a * w * w * sin_x
         f, df, ddf = self._fade(t)
         value = f * s
         rate = df * s + f * ds
