@@ -68,6 +68,19 @@ def test_the_canonical_library_spans_what_other_seeds_draw():
     assert max(float(np.sqrt(np.mean(m.acceleration ** 2))) for m in canonical["turbulence"]) >= np.percentile(strength, 90)
 
 
+def test_the_canonical_library_holds_the_tiny_motions_corner():
+    """A tiny motion's offset crosses the play and the shaft's twist under the torque it asks, and
+    both grow with its size and its pace: the canonical library holds one as strong (rms
+    acceleration) and as fast as any draw's. (Seed 12 drew 3 plays at 3.83 Hz, beyond every tiny
+    motion the tuning had seen, and there the inverse lost to PID on all three figures.)"""
+    def strength(m):
+        return float(np.sqrt(np.mean(m.acceleration ** 2)))
+    drawn = [m for seed in range(1, 41) for m in library(PLAY, seed) if m.family == "tiny"]
+    canonical = [m for m in library(PLAY, 0) if m.family == "tiny"]
+    assert max(map(strength, canonical)) >= max(map(strength, drawn))
+    assert max(map(_pace, canonical)) >= max(map(_pace, drawn))
+
+
 def test_the_mismatch_grid_changes_the_plant_and_never_the_controllers_model():
     case = next(c for c in cases(PLAY) if c.plant is not None and c.plant.name == "stiffness -30%")
     machine = case.machine(CFG)

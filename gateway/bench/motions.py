@@ -209,8 +209,9 @@ def library(play: float = 4.3633e-3, seed: int = 0) -> list[Motion]:
     """The bench's motion library. Seed 0 is the canonical library (the bench's and a tuning's);
     any other seed draws other motions of every family (tones, tilt frequencies, turbulence
     phases, onset times and sizes, tiny amplitudes): cases a tuning did not see. The canonical
-    library spans what the draws span (the fast tones and fast tiny motions among them), so that
-    a tuning is not judged on held-out motions faster than any it was tuned on."""
+    library spans what the draws span (the fast tones and fast tiny motions among them, and the
+    tiny motions' corner, as large and as fast as any draw), so that a tuning is not judged on
+    held-out motions faster than any it was tuned on."""
     if seed == 0:
         return [
             multisine("bench-cue", [(0.12, 0.35, 0.0), (0.03, 1.3, 0.7)],
@@ -230,6 +231,7 @@ def library(play: float = 4.3633e-3, seed: int = 0) -> list[Motion]:
             tiny(2.0 * play, 1.0),
             tiny(0.5 * play, 3.0),
             tiny(1.5 * play, 3.6, tilt=0.03, tilt_hz=0.12),
+            tiny(3.0 * play, 4.0),  # the draws' corner: the largest and the fastest at once
         ]
     rng = random.Random(seed)
     u = rng.uniform
