@@ -83,7 +83,8 @@ def main() -> int:
         print(f"{label:14s} gateway core {b['gateway_us']:6.1f} µs per axis-cycle ({b['timed_us']:.1f} as timed, "
               f"{figures[side][0]['timed_per_axis_cycle']:.2f} timed calls at {b['timer_cost_us']:.2f} µs each), "
               f"whole lock-step {b['total_us']:6.1f} µs")
-    print(f"this / {args.against}: gateway {best['this']['gateway_us'] / best['baseline']['gateway_us']:.3f}x, "
+    print(f"this / {args.against}: gateway {best['this']['gateway_us'] / best['baseline']['gateway_us']:.3f}x "
+          f"({best['this']['timed_us'] / best['baseline']['timed_us']:.3f}x as timed), "
           f"lock-step {best['this']['total_us'] / best['baseline']['total_us']:.3f}x")
     return 0
 
