@@ -80,8 +80,10 @@ def costs() -> dict:
 
 
 def core_cost(work: Path, seconds: float = 3.0) -> dict:
-    """µs of CPU per cycle in the gateway's and the emulator's cores, lock-step on the lane's machine."""
-    from timing import time_spent_in  # benchmarks/timing.py
+    """µs of CPU per cycle in the gateway's and the emulator's cores, lock-step on the lane's machine:
+    as timed, and less what the timing itself costs on each timed call (timing.timer_cost: here
+    each read of the process clock is a trapped system call)."""
+    from timing import time_spent_in, timer_cost  # benchmarks/timing.py
     from emulator.core import EmulatorCore
     from gateway.bench.simulate import simulate
     from gateway.config import load_config
@@ -92,13 +94,19 @@ def core_cost(work: Path, seconds: float = 3.0) -> dict:
     path.write_text(path.read_text().replace('interface = "socketcan"', 'interface = "virtual"'))
     cfg = load_config(path)
     simulate(cfg, 0.3)  # warm up (the emulator's kernel compiled or loaded)
-    best = {"gateway": float("inf"), "emulator": float("inf")}
+    cost = timer_cost(time.process_time, calls=2000)
+    keys = ("gateway", "emulator", "gateway_as_timed", "emulator_as_timed")
+    best = dict.fromkeys(keys, float("inf"))
     for _ in range(3):
         with time_spent_in(GatewayCore, ("on_tick", "on_frame", "after_tick"), time.process_time) as g, \
                 time_spent_in(EmulatorCore, ("on_tick", "on_frame"), time.process_time) as e:
             simulate(cfg, seconds)
-        best = {"gateway": min(best["gateway"], g[0]), "emulator": min(best["emulator"], e[0])}
-    return {k: v / (seconds * cfg.cycle_hz) * 1e6 for k, v in best.items()}
+        run = {"gateway": g[0] - g[1] * cost, "emulator": e[0] - e[1] * cost,
+               "gateway_as_timed": g[0], "emulator_as_timed": e[0]}
+        best = {k: min(best[k], run[k]) for k in keys}
+    cycles = seconds * cfg.cycle_hz
+    return {**{k: v / cycles * 1e6 for k, v in best.items()}, "timer_cost": cost * 1e6,
+            "gateway_timed_calls": g[1] / cycles, "emulator_timed_calls": e[1] / cycles}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -177,8 +185,10 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="lashgate-guest-cost-") as tmp:
         work = Path(tmp)
         cores = core_cost(work / "cores")
-        print(f"the cores' own work, lock-step (the gateway enabled, on its cue): gateway {cores['gateway']:.0f} µs, emulator {cores['emulator']:.0f} µs "
-              "of CPU per cycle")
+        print(f"the cores' own work, lock-step (the gateway enabled, on its cue): gateway {cores['gateway']:.0f} µs, "
+              f"emulator {cores['emulator']:.0f} µs of CPU per cycle (as timed {cores['gateway_as_timed']:.0f} and "
+              f"{cores['emulator_as_timed']:.0f} µs: {cores['gateway_timed_calls']:.1f} and "
+              f"{cores['emulator_timed_calls']:.1f} timed calls per cycle at {cores['timer_cost']:.1f} µs each)")
         r = session(work / "session", args.seconds)
         print(f"parked session, {r['cycles']} cycles (late {r['late_cycles']}), gateway exit {r['gateway_returncode']}:")
         for name in ("gateway", "emulator"):
