@@ -81,8 +81,11 @@ def costs() -> dict:
 
 def core_cost(work: Path, seconds: float = 3.0) -> dict:
     """µs of CPU per cycle in the gateway's and the emulator's cores, lock-step on the lane's machine:
-    as timed, and less what the timing itself costs on each timed call (timing.timer_cost: here
-    each read of the process clock is a trapped system call)."""
+    both together with nothing timed inside the run (the whole lock-step, its runner included);
+    then each core's, as timed and less what the timing itself costs on each timed call
+    (timing.timer_cost). In the guest each read of the process clock is a trapped system call of
+    tens of µs and the clock advances in coarse ticks, so the split is rough: the untimed total
+    is the figure to trust."""
     from timing import time_spent_in, timer_cost  # benchmarks/timing.py
     from emulator.core import EmulatorCore
     from gateway.bench.simulate import simulate
@@ -95,15 +98,19 @@ def core_cost(work: Path, seconds: float = 3.0) -> dict:
     cfg = load_config(path)
     simulate(cfg, 0.3)  # warm up (the emulator's kernel compiled or loaded)
     cost = timer_cost(time.process_time, calls=2000)
-    keys = ("gateway", "emulator", "gateway_as_timed", "emulator_as_timed")
+    keys = ("gateway", "emulator", "gateway_as_timed", "emulator_as_timed", "both_untimed")
     best = dict.fromkeys(keys, float("inf"))
+    for _ in range(3):  # both cores together, nothing timed inside: one clock read on each side of the run
+        c0 = time.process_time()
+        simulate(cfg, seconds)
+        best["both_untimed"] = min(best["both_untimed"], time.process_time() - c0)
     for _ in range(3):
         with time_spent_in(GatewayCore, ("on_tick", "on_frame", "after_tick"), time.process_time) as g, \
                 time_spent_in(EmulatorCore, ("on_tick", "on_frame"), time.process_time) as e:
             simulate(cfg, seconds)
         run = {"gateway": g[0] - g[1] * cost, "emulator": e[0] - e[1] * cost,
                "gateway_as_timed": g[0], "emulator_as_timed": e[0]}
-        best = {k: min(best[k], run[k]) for k in keys}
+        best = {k: min(best[k], run[k]) if k in run else best[k] for k in keys}
     cycles = seconds * cfg.cycle_hz
     return {**{k: v / cycles * 1e6 for k, v in best.items()}, "timer_cost": cost * 1e6,
             "gateway_timed_calls": g[1] / cycles, "emulator_timed_calls": e[1] / cycles}
@@ -185,8 +192,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="lashgate-guest-cost-") as tmp:
         work = Path(tmp)
         cores = core_cost(work / "cores")
-        print(f"the cores' own work, lock-step (the gateway enabled, on its cue): gateway {cores['gateway']:.0f} µs, "
-              f"emulator {cores['emulator']:.0f} µs of CPU per cycle (as timed {cores['gateway_as_timed']:.0f} and "
+        print(f"the cores' own work, lock-step (the gateway enabled, on its cue): {cores['both_untimed']:.0f} µs of "
+              f"CPU per cycle together, untimed; split by timing each call: gateway {cores['gateway']:.0f} µs, "
+              f"emulator {cores['emulator']:.0f} µs (as timed {cores['gateway_as_timed']:.0f} and "
               f"{cores['emulator_as_timed']:.0f} µs: {cores['gateway_timed_calls']:.1f} and "
               f"{cores['emulator_timed_calls']:.1f} timed calls per cycle at {cores['timer_cost']:.1f} µs each)")
         r = session(work / "session", args.seconds)
