@@ -110,7 +110,8 @@ def core_cost(work: Path, seconds: float = 3.0) -> dict:
             simulate(cfg, seconds)
         run = {"gateway": g[0] - g[1] * cost, "emulator": e[0] - e[1] * cost,
                "gateway_as_timed": g[0], "emulator_as_timed": e[0]}
-        best = {k: min(best[k], run[k]) if k in run else best[k] for k in keys}
+        for k, v in run.items():
+            best[k] = min(best[k], v)
     cycles = seconds * cfg.cycle_hz
     return {**{k: v / cycles * 1e6 for k, v in best.items()}, "timer_cost": cost * 1e6,
             "gateway_timed_calls": g[1] / cycles, "emulator_timed_calls": e[1] / cycles}

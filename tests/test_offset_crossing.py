@@ -28,10 +28,11 @@ def _against_pid(case: Case, *controllers) -> list[dict[str, float]]:
 
 @pytest.mark.parametrize("amplitude, hz", [(2.0, 4.0), (3.0, 3.83)])
 def test_a_small_fast_motion_near_a_reversal_is_tracked_better_than_pid(amplitude, hz):
-    """Tiny motions of the library's draw (2 and 3 plays at up to 4 Hz, reversals 125 ms apart), past
-    the canonical library's fastest: the inverse tracks with at most 0.7 of PID's error and takes
-    less torque and no more shock. With the offset's acceleration at 2 rad/s² (the offset needs
-    137 ms to cross 9.4 mrad) it had 1.4 to 1.6 times PID's error, shock and 1.2 times its torque."""
+    """Tiny motions of the library's draw (2 and 3 plays at up to 4 Hz, reversals 125 ms apart),
+    past what the canonical library held when the limit was set: the inverse tracks with at most
+    0.7 of PID's error and takes less torque and no more shock. With the offset's acceleration at
+    2 rad/s² (the offset needs 137 ms to cross 9.4 mrad) it had 1.4 to 1.6 times PID's error,
+    shock and 1.2 times its torque."""
     [ratios] = _against_pid(Case(tiny(amplitude * PLAY, hz)), TI)
     assert ratios["rms_error"] < 0.7, ratios
     assert ratios["seat_shock_peak"] < 1.0, ratios

@@ -98,8 +98,7 @@ class FeedbackTracker:
         return self.feedback_alive.two_sources or self.load_alive.two_sources
 
     def _taken(self, counter: AliveCounter, alive: int) -> bool:
-        # duplicate_node, written out: this runs for every feedback frame
-        return counter.take(alive) and not (self.feedback_alive.two_sources or self.load_alive.two_sources)
+        return counter.take(alive) and not self.duplicate_node
 
     def take_feedback(self, fb: DriveFeedback, t: float, check_step: bool) -> tuple[bool, str | None]:
         """(taken, the reason of an unexplained motor encoder step or None). `check_step`: the
