@@ -155,8 +155,9 @@ class GatewayCore:
 
     # ------------------------------------------------------------------ core
     def on_tick(self, t: float) -> list[can.Message]:
-        if self.records is not None and self.cycles:
-            self._note_cycle()
+        records = self.records
+        if records is not None and self.cycles:
+            self._note_cycle(records)
         out: list = []
         for a in self.axes.values():
             a.check(t)
@@ -187,14 +188,14 @@ class GatewayCore:
             if a.state == AxisState.ENABLED:
                 a.prepare(self._reference(a), self.cycle_t, self.period)
 
-    def _note_cycle(self) -> None:
+    def _note_cycle(self, records: list) -> None:
         """What the last cycle was asked (gateway.protocol.recording), stamped with its time."""
         state = getattr(self.references, "state", None)
         enabled = {a.node for a in self.axes.values() if a.state == AxisState.ENABLED}
         frames = [machine_frame(getattr(state, "value", None), enabled, self.cycles - 1)]
         for a in self.axes.values():
             frames += reference_frames(a.node, a.reference.position, a.reference.velocity, a.reference.acceleration)
-        self.records.append((self.cycle_t, frames))
+        records.append((self.cycle_t, frames))
 
     def _send(self, msgs: list, t: float) -> list[can.Message]:
         return self.port.send(self.link.outgoing(msgs), t)

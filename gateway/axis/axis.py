@@ -17,7 +17,6 @@ number.
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass, field
 
 from gateway.axis import watchdogs
@@ -64,10 +63,6 @@ class AxisStats:
     @property
     def rms_error(self) -> float:
         return math.sqrt(self.error_sq_sum / self.error_samples) if self.error_samples else 0.0
-
-
-def _tracked(name: str, doc: str) -> property:
-    return property(operator.attrgetter("feedback." + name), doc=doc)
 
 
 class Axis:
@@ -117,14 +112,45 @@ class Axis:
         return self.machine.state in (AxisState.ENABLING, AxisState.ENABLED)
 
     # what the feedback tracker holds, read through the axis
-    motor_position = _tracked("motor_position", "rad at the output, unwrapped")
-    motor_velocity = _tracked("motor_velocity", "rad/s at the output")
-    load_position = _tracked("load_position", "rad, unwrapped; None without a load encoder")
-    drive_state = _tracked("drive_state", "the drive's last reported DriveState, or None")
-    last_feedback_t = _tracked("last_feedback_t", "when the last FEEDBACK was taken")
-    fresh = _tracked("fresh", "FEEDBACK taken since the last SYNC")
-    feedback_lag_max = _tracked("answer_lag_max", "the most cycles a feedback frame came behind the SYNC it answered")
-    duplicate_node = _tracked("duplicate_node", "two senders answer for this node: its values are no longer taken")
+    @property
+    def motor_position(self) -> float:
+        """Rad at the output, unwrapped."""
+        return self.feedback.motor_position
+
+    @property
+    def motor_velocity(self) -> float:
+        """Rad/s at the output."""
+        return self.feedback.motor_velocity
+
+    @property
+    def load_position(self) -> float | None:
+        """Rad, unwrapped; None without a load encoder."""
+        return self.feedback.load_position
+
+    @property
+    def drive_state(self) -> DriveState | None:
+        """The drive's last reported DriveState, or None."""
+        return self.feedback.drive_state
+
+    @property
+    def last_feedback_t(self) -> float | None:
+        """When the last FEEDBACK was taken."""
+        return self.feedback.last_feedback_t
+
+    @property
+    def fresh(self) -> bool:
+        """FEEDBACK taken since the last SYNC."""
+        return self.feedback.fresh
+
+    @property
+    def feedback_lag_max(self) -> int:
+        """The most cycles a feedback frame came behind the SYNC it answered."""
+        return self.feedback.answer_lag_max
+
+    @property
+    def duplicate_node(self) -> bool:
+        """Two senders answer for this node: its values are no longer taken."""
+        return self.feedback.duplicate_node
 
     @property
     def ready(self) -> bool:
@@ -214,10 +240,12 @@ class Axis:
         """The time watchdogs; call once per cycle."""
         if not self.active:
             return
-        wd = self.cfg.watchdog
-        reason = watchdogs.feedback_silence(t, self.last_feedback_t, self._since, wd.feedback_timeout)
+        wd, since = self.cfg.watchdog, self._since
+        if since is None:
+            raise RuntimeError(f"axis {self.name}: active with no time it started enabling")
+        reason = watchdogs.feedback_silence(t, self.last_feedback_t, since, wd.feedback_timeout)
         if reason is None and self.state == AxisState.ENABLING:
-            reason = watchdogs.enable_overdue(t, self._since, wd.enable_timeout)
+            reason = watchdogs.enable_overdue(t, since, wd.enable_timeout)
         if reason is not None:
             self.fault(reason)
 

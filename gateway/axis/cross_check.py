@@ -42,12 +42,14 @@ class EncoderCrossCheck:
         applied = self._applied_torque
         tau = self.tau
         self._applied_torque += (torque - applied) * (1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0)
-        if self._twist0 is None:
-            if load_position is not None:
-                self.mark(torque, motor_position, load_position)
+        twist0 = self._twist0
+        if load_position is None:  # no load encoder: nothing to check against
+            return None
+        if twist0 is None:
+            self.mark(torque, motor_position, load_position)
             return None
         shaft_torque = applied - model.motor_inertia * motor_acceleration
-        residual = motor_position - load_position - self._twist0 - shaft_torque / model.stiffness
+        residual = motor_position - load_position - twist0 - shaft_torque / model.stiffness
         if abs(residual) <= self.limit:
             self._disagreeing = 0.0
             return None

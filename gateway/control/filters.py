@@ -56,10 +56,7 @@ class DiscreteFilter:
         self.b, self.a = [float(v) for v in b], [float(v) for v in a]
         self.state = [0.0] * (len(self.a) - 1)
         self.dc_gain = sum(self.b) / sum(self.a)
-        # the step of this order, chosen once: the orders the controllers run are unrolled (the same
-        # arithmetic, in the same order, as the general one)
-        order = len(self.state)
-        self.step = self._step_first if order == 1 else self._step_second if order == 2 else self._step_any
+        self._order = len(self.state)
 
     @classmethod
     def from_continuous(cls, num, den, dt: float) -> "DiscreteFilter":
@@ -72,8 +69,13 @@ class DiscreteFilter:
         self.state = [sum(self.b[k] * x - self.a[k] * y for k in range(i + 1, n + 1)) for i in range(n)]
 
     def step(self, x: float) -> float:
-        """The output for input x (one sample on). Each filter's instance runs the unrolled form of
-        its order (set in __init__); this is the general one."""
+        """The output for input x (one sample on). The orders the controllers run are unrolled (the
+        same arithmetic, in the same order, as the general form)."""
+        order = self._order
+        if order == 1:
+            return self._step_first(x)
+        if order == 2:
+            return self._step_second(x)
         return self._step_any(x)
 
     def _step_first(self, x: float) -> float:

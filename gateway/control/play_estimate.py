@@ -53,7 +53,7 @@ def resolve_sensor(sensor: str, has_load_encoder: bool) -> str:
 
 
 class PlayEstimate:
-    def __init__(self, play: float, cfg: PlayAdaptationConfig, model: DriveModelConfig | None,
+    def __init__(self, play: float, cfg: PlayAdaptationConfig, model: DriveModelConfig,
                  has_load_encoder: bool, dt: float, gravity=None):
         self.cfg, self.model = cfg, model
         self._twist_filter = lag(cfg.filter_time, dt)
@@ -83,7 +83,7 @@ class PlayEstimate:
     def compliance(self) -> float:
         """The shaft's twist per N·m of load-side torque: the flank fit's once it has one (held within
         a factor of two of the model's), else 1/k̂s."""
-        model = 1.0 / self.model.stiffness if self.model is not None else 0.0
+        model = 1.0 / self.model.stiffness
         fit = self.flank_fit.compliance if self.flank_fit is not None and self.flank_fit.result is not None else None
         if fit is None:
             return model
@@ -109,31 +109,32 @@ class PlayEstimate:
             k = min(1.0, self.cfg.leakage * dt)
             self.plus += k * (self.nominal / 2.0 - self.plus)
             self.minus += k * (-self.nominal / 2.0 - self.minus)
-        if self.flank_fit is not None:
+        fit = self.flank_fit
+        if fit is not None:
             if fb.load_position is not None:
-                self._fit_flanks(fb, static_torque)
+                self._fit_flanks(fit, fb, fb.load_position, static_torque)
             self._project()
             return
         contact = self._contact_side(shaft_torque)
-        twist = None
-        if self.sensor == "load" and fb.load_position is not None:
-            # the measured twist through the same lag as the torque estimate, so the two line up
-            twist = self._twist_filter.step(fb.motor_position - fb.load_position) if self._twist_primed else \
-                self._prime_twist(fb.motor_position - fb.load_position)
         if self.sensor == "load":
-            if contact and contact == side and fb.load_position is not None:
-                if self.cfg.error == "tracking":
-                    e = tracking_error  # Amara & Bordeneuve-Guibé: Δd̂s = Kb·(yd − y)
-                else:
-                    e = twist - self.side_offset(side) - shaft_torque / self.model.stiffness
-                if abs(e) > self.cfg.dead_band:
-                    self._move(side, self.cfg.gain * e)
+            load = fb.load_position
+            if load is not None:
+                # the measured twist through the same lag as the torque estimate, so the two line up
+                twist = self._twist_filter.step(fb.motor_position - load) if self._twist_primed else \
+                    self._prime_twist(fb.motor_position - load)
+                if contact and contact == side:
+                    if self.cfg.error == "tracking":
+                        e = tracking_error  # Amara & Bordeneuve-Guibé: Δd̂s = Kb·(yd − y)
+                    else:
+                        e = twist - self.side_offset(side) - shaft_torque / self.model.stiffness
+                    if abs(e) > self.cfg.dead_band:
+                        self._move(side, self.cfg.gain * e)
         else:
             self._watch_crossing(contact, fb, shaft_torque)
         self._project()
 
-    def _fit_flanks(self, fb: AxisFeedback, static_torque: float) -> None:
-        motor, load = fb.motor_position, fb.load_position
+    def _fit_flanks(self, fit: FlankFit, fb: AxisFeedback, load: float, static_torque: float) -> None:
+        motor = fb.motor_position
         last = self._last_positions
         if not fb.fresh and last is not None:
             # a frame of this cycle came late: last cycle's position would put a step into the load's
@@ -145,8 +146,7 @@ class PlayEstimate:
         torque, twist = self._load_torque.step(load, motor - load)
         # T_L + T̂0 sorts and gates the sample; the fit takes T_L alone (gateway.control.flank_fit)
         if abs(torque + static_torque) > self.cfg.fit_threshold and fb.fresh:
-            self.flank_fit.add(torque, twist, static_torque)
-        fit = self.flank_fit
+            fit.add(torque, twist, static_torque)
         if fit.busy:
             fit.step()
         elif self._t >= self._next_fit:

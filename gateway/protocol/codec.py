@@ -39,7 +39,7 @@ class Codec:
         self._lengths: dict[int, int] = {}
         self._decoders: dict[int, tuple[str, int, Callable]] = {}  # configured IDs only
         self._requests: dict[int, tuple[str, int, Callable]] = {}  # remote frames: the requests of an ID
-        self._encoders: dict[tuple[type, int], tuple[int, int, Callable]] = {}
+        self._encoders: dict[tuple[type, int], tuple[int, int, Callable | None]] = {}
         for spec in protocol.messages:
             if spec.remote:
                 for node in self.scalings if spec.per_node else [0]:
@@ -139,12 +139,13 @@ class Codec:
     def encode(self, msg: Message, timestamp: float = 0.0) -> can.Message:
         """The frame of a typed message. Raises EncodeError if a value does not fit its signal."""
         cls = type(msg)
-        entry = self._encoders.get((cls, getattr(msg, "node", 0)))
+        node = getattr(msg, "node", 0)
+        entry = self._encoders.get((cls, node))
         if entry is None:
             spec = getattr(cls, "WIRE", None)
             if spec is None or spec not in self.protocol.messages:
                 raise EncodeError(f"not a {self.protocol.name} message: {msg!r}")
-            raise EncodeError(f"{spec.name}: node {msg.node} is not configured")
+            raise EncodeError(f"{spec.name}: node {node} is not configured")
         frame_id, length, encode = entry
         if encode is None:  # a request: a remote frame asking for `length` bytes
             return can.Message(arbitration_id=frame_id, is_remote_frame=True, is_extended_id=False,

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, dataclass_transform
 
 _TWO_PI = 2.0 * math.pi
 
@@ -74,7 +74,7 @@ class Conversion:
     constants: Callable[[NodeScaling | None], dict] = lambda s: {}
     wraps: bool = False
     needs: Callable[[NodeScaling | None], str | None] = lambda s: None
-    enum: type | None = None
+    enum: type[IntEnum] | None = None
 
 
 INTEGER = Conversion("integer", "{v}", "round({x})")
@@ -164,6 +164,7 @@ class MessageSpec:
         raise KeyError(f"{self.name} has no signal {name!r}")
 
 
+@dataclass_transform(field_specifiers=(dataclasses.field, signal))
 def wire_message(name: str, ident: int, length: int, *, sender: str, comment: str, remote: bool = False):
     """Class decorator: make the class a slotted dataclass and attach its MessageSpec as `WIRE`.
 

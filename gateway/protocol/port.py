@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import can
 
 from gateway.protocol.codec import Codec
@@ -37,7 +39,7 @@ class Port:
             self.foreign_frames += 1
         return msg
 
-    def send(self, msgs: list[Message], t: float) -> list[can.Message]:
+    def send(self, msgs: Sequence[Message], t: float) -> list[can.Message]:
         frames = [self.codec.encode(m, t) for m in msgs]
         self.frames_out += len(frames)
         if self.own is not None:

@@ -42,7 +42,7 @@ class LockStep:
         self.link = link
         self._rng = random.Random(link.seed)
         self._nodes: list[_Node] = []
-        self._queue: list[tuple[float, int, int, object]] = []
+        self._queue: list[tuple[float, int, int, can.Message | None]] = []
         self._seq = 0
         self._last_due: dict[tuple[int, int], float] = {}  # (sender, receiver) -> its last frame's delivery
         self.t = 0.0
@@ -56,7 +56,7 @@ class LockStep:
         self._push(phase, idx, None)
         return idx
 
-    def _push(self, t: float, idx: int, frame: object) -> None:
+    def _push(self, t: float, idx: int, frame: can.Message | None) -> None:
         heapq.heappush(self._queue, (t, self._seq, idx, frame))
         self._seq += 1
 
