@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from gateway import __version__
+from gateway.build_info import describe
 from gateway.cli.analyze import analyze
 from gateway.cli.bench import bench
 from gateway.cli.busload import busload
@@ -23,7 +24,7 @@ from gateway.cli.tune import tune
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="lashgate")
+@click.version_option(__version__, prog_name="lashgate", message="%(prog)s %(version)s\n" + describe())
 @click.option("--verbose", "-v", count=True, help="More log messages: -v info, -vv debug (to stderr).")
 @click.option("--quiet", "-q", is_flag=True, help="Log errors only.")
 def main(verbose: int, quiet: bool) -> None:

@@ -1,0 +1,46 @@
+"""How this installation's control path was built: compiled with mypyc, or pure Python and why.
+
+A wheel's build (.build/compile_hook.py) compiles the per-cycle modules from the same sources and
+notes the outcome in gateway/_build.json; a source checkout or an editable install has no such
+note and runs its sources.
+"""
+
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+import json
+from pathlib import Path
+
+_NOTE = Path(__file__).resolve().parent / "_build.json"
+
+
+def build_info() -> dict:
+    """{"compiled": [module names], "pure": None or why-kind, "why_not": None or a sentence,
+    "loaded": the compiled modules that import as extensions here}."""
+    try:
+        info = json.loads(_NOTE.read_text())
+    except FileNotFoundError:
+        info = {"compiled": [], "pure": "source", "why_not": "a source checkout or an editable install runs its sources"}
+    except (OSError, ValueError) as exc:
+        info = {"compiled": [], "pure": "unknown", "why_not": f"{_NOTE} is unreadable: {exc}"}
+    info["loaded"] = [name for name in info.get("compiled", []) if _is_extension(name)]
+    return info
+
+
+def _is_extension(name: str) -> bool:
+    spec = importlib.util.find_spec(name)
+    origin = spec.origin if spec is not None else None
+    return origin is not None and origin.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))
+
+
+def describe(info: dict | None = None) -> str:
+    """One line for people: what runs each cycle."""
+    info = build_info() if info is None else info
+    compiled, loaded = info.get("compiled", []), info["loaded"]
+    if compiled and len(loaded) == len(compiled):
+        return f"control path: compiled with mypyc ({len(compiled)} modules)"
+    if compiled:
+        return (f"control path: only {len(loaded)} of its {len(compiled)} compiled modules load as compiled "
+                "(a source file shadows the build?)")
+    return f"control path: pure Python ({info.get('why_not')})"

@@ -1,0 +1,93 @@
+"""The compiled control path (a wheel's mypyc build, .build/compile_hook.py) is the source, bit for bit.
+
+The suite imports the checkout's sources. Where the environment also has lashgate installed from a
+wheel (the README's `pip install '.[test]'` does that), these tests run that installation in a
+fresh interpreter that cannot see the checkout, and hold it to the sources: the same lock-step
+traces on the presets whose controllers differ, and every module the build says it compiled
+loads as compiled.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gateway.build_info import describe
+
+CHECKOUT = Path(__file__).resolve().parents[1]
+
+# (preset, simulated seconds): the torque inverse with a load encoder, the ODrive's without one,
+# and the 6-axis machine's mix of controllers
+RUNS = (("motion-base-3dof", 2.0), ("motion-base-3dof-odrive", 1.0), ("motion-base-6dof", 0.5))
+
+_HASH = """
+import hashlib
+from gateway.bench.simulate import simulate
+from gateway.config import load_preset
+def traces_hash(runs):
+    h = hashlib.sha256()
+    for preset, seconds in runs:
+        traces = simulate(load_preset(preset), seconds)
+        for name in sorted(traces):
+            for channel in sorted(traces[name].data):
+                h.update(traces[name].data[channel].tobytes())
+            h.update(repr(traces[name].contacts).encode())
+    return h.hexdigest()
+"""
+
+_INSTALLED = _HASH + """
+import json, sys
+import gateway
+from gateway.build_info import build_info, describe
+info = build_info()
+out = {"location": gateway.__file__, "info": info, "describe": describe(info)}
+if "--hash" in sys.argv:
+    out["hash"] = traces_hash(%r)
+print(json.dumps(out))
+""" % (RUNS,)
+
+
+def _installed(*args: str) -> dict:
+    """The installed lashgate, in an isolated interpreter (-I: neither the checkout nor PYTHONPATH on
+    its path), run from outside the checkout."""
+    done = subprocess.run([sys.executable, "-I", "-c", _INSTALLED, *args], capture_output=True, text=True,
+                          cwd="/", timeout=600)
+    if done.returncode != 0 and "No module named 'gateway'" in done.stderr:
+        pytest.skip("lashgate is not installed in this environment (only the checkout is on the path)")
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _installed_build() -> dict:
+    found = _installed()
+    if Path(found["location"]).resolve().is_relative_to(CHECKOUT):
+        pytest.skip("the installed lashgate is this checkout (an editable install): no build to compare")
+    info = found["info"]
+    assert info["pure"] != "failed", f"the wheel's mypyc build failed: {info.get('detail')}"
+    if not info["compiled"]:
+        pytest.skip(f"the installed lashgate is pure Python: {info['why_not']}")
+    return found
+
+
+def test_every_module_the_build_compiled_loads_compiled():
+    found = _installed_build()
+    info = found["info"]
+    assert info["loaded"] == info["compiled"], found["describe"]
+    assert "compiled with mypyc" in found["describe"]
+
+
+def test_the_compiled_control_path_runs_exactly_as_its_sources():
+    _installed_build()
+    installed = _installed("--hash")["hash"]
+    namespace: dict = {}
+    exec(_HASH, namespace)
+    assert installed == namespace["traces_hash"](RUNS)
+
+
+def test_a_checkout_says_it_runs_its_sources():
+    """The suite's own import is the checkout's: pure Python, and the line says so."""
+    assert describe().startswith("control path: pure Python (a source checkout")
