@@ -24,6 +24,8 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+from importlib.util import module_from_spec, spec_from_file_location
+from pathlib import Path
 
 from hatchling.builders.hooks.plugin.interface import BuildHookInterface
 
@@ -63,6 +65,7 @@ class CompileHook(BuildHookInterface):
             info = self._pure("toolchain", "no Python headers (Python.h; on Debian: apt install python3-dev)")
         else:
             info = self._compile(modules, build_data)
+        info["source_digest"] = _build_info(self.root).source_digest(Path(self.root))
         marker = os.path.join(self._work, "_build.json")
         with open(marker, "w") as f:
             json.dump(info, f, indent=1)
@@ -115,3 +118,11 @@ def _pure(kind: str, why: str) -> dict:
     """kind: asked (LASHGATE_PURE), toolchain (no C compiler or Python headers, or the C
     build broke), failed (mypyc refused the sources: the tests fail on it)."""
     return {"compiled": [], "pure": kind, "why_not": why.splitlines()[0], "detail": why}
+
+
+def _build_info(root: str):
+    """gateway/build_info.py, loaded by its path (importing the package would need its dependencies)."""
+    spec = spec_from_file_location("lashgate_build_info", os.path.join(root, "gateway", "build_info.py"))
+    module = module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

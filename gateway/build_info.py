@@ -7,12 +7,41 @@ note and runs its sources.
 
 from __future__ import annotations
 
+import hashlib
 import importlib.machinery
 import importlib.util
 import json
 from pathlib import Path
 
 _NOTE = Path(__file__).resolve().parent / "_build.json"
+# what a wheel is built from (the packages, the DBC, the presets), for source_digest; not what a
+# build or a run leaves beside it
+_PACKAGES, _DATA = ("gateway", "emulator"), ("dbc/lashgate.dbc", "config")
+_NOT_SOURCE = ("__pycache__", "_data")
+
+
+def source_digest(root: Path) -> str:
+    """sha256 over every file a wheel is built from in the checkout at `root` (path and content),
+    so an installation can tell whether it was built from exactly these sources. The build hook
+    loads this module by its path, so it needs nothing but the standard library."""
+    files = []
+    for top in _PACKAGES + _DATA:
+        path = root / top
+        found = [path] if path.is_file() else sorted(path.rglob("*"))
+        for f in found:
+            inside = f.relative_to(root)
+            if (f.is_file() and not any(part in _NOT_SOURCE for part in inside.parts)
+                    and f.suffix not in (".pyc", ".so") and f.name != _NOTE.name):
+                files.append((inside.as_posix(), f))
+    h = hashlib.sha256()
+    for name, f in files:
+        h.update(name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def built_from(info: dict, root: Path) -> bool:
+    """The installation `info` describes was built from the checkout at `root`, as it stands."""
+    return info.get("source_digest") is not None and info["source_digest"] == source_digest(root)
 
 
 def build_info() -> dict:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from gateway.build_info import describe
+from gateway.build_info import built_from, describe, source_digest
 
 CHECKOUT = Path(__file__).resolve().parents[1]
 
@@ -42,13 +42,15 @@ def traces_hash(runs):
 _INSTALLED = _HASH + """
 import json, sys
 import gateway
-from gateway.build_info import build_info, describe
+from pathlib import Path
+from gateway.build_info import build_info, built_from, describe
 info = build_info()
 out = {"location": gateway.__file__, "info": info, "describe": describe(info)}
+out["built_from_checkout"] = built_from(info, Path(%r))
 if "--hash" in sys.argv:
     out["hash"] = traces_hash(%r)
 print(json.dumps(out))
-""" % (RUNS,)
+""" % (str(CHECKOUT), RUNS)
 
 
 def _installed(*args: str) -> dict:
@@ -70,6 +72,8 @@ def _installed_build() -> dict:
     assert info["pure"] != "failed", f"the wheel's mypyc build failed: {info.get('detail')}"
     if not info["compiled"]:
         pytest.skip(f"the installed lashgate is pure Python: {info['why_not']}")
+    assert found["built_from_checkout"], ("the installed lashgate was built from other sources than this "
+                                          "checkout's: install it again (pip install .)")
     return found
 
 
@@ -91,3 +95,26 @@ def test_the_compiled_control_path_runs_exactly_as_its_sources():
 def test_a_checkout_says_it_runs_its_sources():
     """The suite's own import is the checkout's: pure Python, and the line says so."""
     assert describe().startswith("control path: pure Python (a source checkout")
+
+
+def test_the_source_digest_follows_what_a_wheel_is_built_from(tmp_path):
+    """A build knows the sources it was built from: any change to a package file, the DBC or a
+    preset changes the digest; what a build or a run leaves beside them does not."""
+    for name in ("gateway/core.py", "emulator/drive.py", "dbc/lashgate.dbc", "config/motion-base-3dof.toml"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(f"# {name}\n")
+    info = {"source_digest": source_digest(tmp_path)}
+    assert built_from(info, tmp_path)
+    (tmp_path / "gateway" / "__pycache__").mkdir()
+    (tmp_path / "gateway" / "__pycache__" / "core.cpython-311.pyc").write_bytes(b"\0")
+    (tmp_path / "gateway" / "core.cpython-311-x86_64-linux-gnu.so").write_bytes(b"\0")
+    (tmp_path / "tests").mkdir()
+    (tmp_path / "tests" / "test_x.py").write_text("")
+    assert built_from(info, tmp_path)
+    for name in ("gateway/core.py", "dbc/lashgate.dbc", "config/motion-base-3dof.toml"):
+        original = (tmp_path / name).read_text()
+        (tmp_path / name).write_text(original + "# edited\n")
+        assert not built_from(info, tmp_path), name
+        (tmp_path / name).write_text(original)
+        assert built_from(info, tmp_path)
+    assert not built_from({"source_digest": None}, tmp_path)

@@ -33,6 +33,29 @@ from gateway.runners.netns import prepare_loopback  # noqa: E402
 from gateway.runners import kernel_sync as kernel_sync_runner  # noqa: E402
 
 CHANNELS = {"udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
+
+_PROBE = """
+import json
+from pathlib import Path
+from gateway.build_info import build_info, built_from
+info = build_info()
+print(json.dumps({"compiled": bool(info["compiled"]) and info["loaded"] == info["compiled"],
+                  "built_from_checkout": built_from(info, Path(%r))}))
+""" % str(ROOT)
+
+
+def lashgate_command() -> tuple[list[str], str]:
+    """How the sessions start lashgate, and what that is: the installed build, as a user runs it,
+    where it is a compiled build of exactly this checkout (`python -I`: the checkout is not on its
+    path); else the checkout's sources."""
+    probe = subprocess.run([sys.executable, "-I", "-c", _PROBE], capture_output=True, text=True, cwd="/")
+    found = json.loads(probe.stdout.strip().splitlines()[-1]) if probe.returncode == 0 else {}
+    if found.get("compiled") and found.get("built_from_checkout"):
+        return [sys.executable, "-I", "-m", "gateway"], "the installed compiled build of this checkout"
+    return [sys.executable, "-m", "gateway"], "this checkout's sources"
+
+
+LASHGATE, LASHGATE_IS = lashgate_command()
 UDP_PORT = 47310
 
 
@@ -135,7 +158,7 @@ class Session:
         self.sock = work / "lashgate.sock"
         self.log = work / "session.log" if log else None
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        py = [sys.executable, "-m", "gateway"]
+        py = LASHGATE
         self.emulator = subprocess.Popen(py + ["emulate", "--config", str(self.cfg), "--json", *emulate_args],
                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         time.sleep(0.5)
@@ -439,7 +462,7 @@ def can_setpoints(s: Session, args) -> dict:
     follow, SIGTERM. Records the front reference's peak while running, from the gateway's log."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     rate = 50.0 if args.slow else 100.0  # the UML guest's one slow CPU runs all four senders here
-    sender = subprocess.Popen([sys.executable, "-m", "gateway", "send-motion", "--config", str(s.cfg),
+    sender = subprocess.Popen(LASHGATE + ["send-motion", "--config", str(s.cfg),
                                "--rate", f"{rate:g}"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     rogue = Rogue(s.cfg, 1.0 / rate)
@@ -527,6 +550,7 @@ def main() -> int:
     finally:
         s.kill_all()
     doc["timeline"] = s.timeline
+    doc["lashgate"] = LASHGATE_IS
     print(json.dumps(doc, default=str))
     return 0
 
