@@ -66,7 +66,7 @@ def _installed(*args: str) -> dict:
 
 def _installed_build() -> dict:
     found = _installed()
-    if Path(found["location"]).resolve().is_relative_to(CHECKOUT):
+    if Path(found["location"]).resolve() == (CHECKOUT / "gateway" / "__init__.py").resolve():
         pytest.skip("the installed lashgate is this checkout (an editable install): no build to compare")
     info = found["info"]
     assert info["pure"] != "failed", f"the wheel's mypyc build failed: {info.get('detail')}"
