@@ -19,14 +19,25 @@ class TorqueActuator:
         self.delay, self.lag, self.peak = delay, lag, peak_torque
         self.queue = np.zeros((8, 2))  # (time, reference) rows waiting, the first `waiting` of them
         self.waiting = 0
-        self.x = np.zeros(ph.ACT_STATE)
+        self.x: np.ndarray = np.zeros(ph.ACT_STATE)
         self.p = np.array([lag, peak_torque], dtype=float)
         self._decay_h: float | None = None
         self._decay = 0.0
 
-    torque = ph.state_field(ph.ACT_TORQUE, "Tm, the motor torque")
-    reference = ph.state_field(ph.ACT_REFERENCE, "the saturated reference now in effect")
-    saturated = ph.state_field(ph.ACT_SATURATED, "the reference is clipped at the peak torque", bool)
+    @property
+    def torque(self) -> float:
+        """Tm, the motor torque."""
+        return float(self.x[ph.ACT_TORQUE])
+
+    @property
+    def reference(self) -> float:
+        """The saturated reference now in effect."""
+        return float(self.x[ph.ACT_REFERENCE])
+
+    @property
+    def saturated(self) -> bool:
+        """The reference is clipped at the peak torque."""
+        return bool(self.x[ph.ACT_SATURATED])
 
     def command(self, t: float, torque_ref: float) -> None:
         """A new torque reference arrived at time t."""

@@ -54,17 +54,6 @@ def plant_state() -> np.ndarray:
     return np.zeros(PLANT_STATE)
 
 
-def state_field(index: int, doc: str, kind: type = float, writable: bool = False) -> property:
-    """A named view of one entry of an object's state array `x` (as float, bool or int)."""
-    def get(self):
-        return kind(self.x[index])
-
-    def put(self, value) -> None:
-        self.x[index] = value
-
-    return property(get, put if writable else None, doc=doc)
-
-
 # ----------------------------------------------------------------------------- the shaft
 @njit(cache=True)
 def shaft_torque(x, p, theta_d, omega_d, h):

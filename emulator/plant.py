@@ -23,18 +23,22 @@ from emulator.load import LoadTorque
 COULOMB_SPEED = ph.COULOMB_SPEED
 
 
-def _state(index: int, doc: str) -> property:
-    return ph.state_field(index, doc, writable=True)
-
-
 class Shaft:
     """The shaft's view of the plant: its model's constants and contact state."""
 
-    in_contact = ph.state_field(ph.IN_CONTACT, "the gap is closed", bool)
-    gap_position = ph.state_field(ph.GAP_POSITION, "where inside the gap the shaft sits (θb), rad")
+    @property
+    def in_contact(self) -> bool:
+        """The gap is closed."""
+        return bool(self.x[ph.IN_CONTACT])
+
+    @property
+    def gap_position(self) -> float:
+        """Where inside the gap the shaft sits (θb), rad."""
+        return float(self.x[ph.GAP_POSITION])
 
     def __init__(self, plant: "TwoMassPlant"):
-        self.x, self._p = plant.x, plant.p
+        self.x: np.ndarray = plant.x
+        self._p: np.ndarray = plant.p
         self.ks, self.cs, self.alpha = float(plant.p[ph.KS]), float(plant.p[ph.CS]), float(plant.p[ph.ALPHA])
 
     def reset(self, theta_d: float) -> None:
@@ -47,22 +51,132 @@ class Shaft:
 class TwoMassPlant:
     MAX_CONTACTS = 100_000
 
-    theta_m = _state(ph.THETA_M, "motor angle at the output, rad")
-    omega_m = _state(ph.OMEGA_M, "motor speed at the output, rad/s")
-    theta_l = _state(ph.THETA_L, "load angle, rad")
-    omega_l = _state(ph.OMEGA_L, "load speed, rad/s")
-    t = _state(ph.TIME, "the plant's time, s")
-    shaft_torque = _state(ph.SHAFT_TORQUE, "Ts of the last step, N·m")
-    load_torque = _state(ph.LOAD_TORQUE, "Td + Tg of the last step, N·m")
-    motor_accel = _state(ph.MOTOR_ACCEL, "rad/s²")
-    load_accel = _state(ph.LOAD_ACCEL, "rad/s²")
-    time_in_gap = _state(ph.TIME_IN_GAP, "s spent with the gap open")
-    brake_torque = _state(ph.BRAKE_TORQUE, "the holding brake's torque on the motor, last step, N·m")
-    stop_torque = _state(ph.STOP_TORQUE, "the end stops' torque on the load, last step, N·m")
-    impact_speed = _state(ph.IMPACT_SPEED, "the fastest the load has met an end stop, rad/s")
+    @property
+    def theta_m(self) -> float:
+        """Motor angle at the output, rad."""
+        return float(self.x[ph.THETA_M])
 
-    impacts = ph.state_field(ph.IMPACTS, "how many times the load met an end stop", int)
-    braked = ph.state_field(ph.BRAKE_STUCK, "the brake holds the motor at rest", bool)
+    @theta_m.setter
+    def theta_m(self, value: float) -> None:
+        self.x[ph.THETA_M] = value
+
+    @property
+    def omega_m(self) -> float:
+        """Motor speed at the output, rad/s."""
+        return float(self.x[ph.OMEGA_M])
+
+    @omega_m.setter
+    def omega_m(self, value: float) -> None:
+        self.x[ph.OMEGA_M] = value
+
+    @property
+    def theta_l(self) -> float:
+        """Load angle, rad."""
+        return float(self.x[ph.THETA_L])
+
+    @theta_l.setter
+    def theta_l(self, value: float) -> None:
+        self.x[ph.THETA_L] = value
+
+    @property
+    def omega_l(self) -> float:
+        """Load speed, rad/s."""
+        return float(self.x[ph.OMEGA_L])
+
+    @omega_l.setter
+    def omega_l(self, value: float) -> None:
+        self.x[ph.OMEGA_L] = value
+
+    @property
+    def t(self) -> float:
+        """The plant's time, s."""
+        return float(self.x[ph.TIME])
+
+    @t.setter
+    def t(self, value: float) -> None:
+        self.x[ph.TIME] = value
+
+    @property
+    def shaft_torque(self) -> float:
+        """Ts of the last step, N·m."""
+        return float(self.x[ph.SHAFT_TORQUE])
+
+    @shaft_torque.setter
+    def shaft_torque(self, value: float) -> None:
+        self.x[ph.SHAFT_TORQUE] = value
+
+    @property
+    def load_torque(self) -> float:
+        """Td + Tg of the last step, N·m."""
+        return float(self.x[ph.LOAD_TORQUE])
+
+    @load_torque.setter
+    def load_torque(self, value: float) -> None:
+        self.x[ph.LOAD_TORQUE] = value
+
+    @property
+    def motor_accel(self) -> float:
+        """Rad/s²."""
+        return float(self.x[ph.MOTOR_ACCEL])
+
+    @motor_accel.setter
+    def motor_accel(self, value: float) -> None:
+        self.x[ph.MOTOR_ACCEL] = value
+
+    @property
+    def load_accel(self) -> float:
+        """Rad/s²."""
+        return float(self.x[ph.LOAD_ACCEL])
+
+    @load_accel.setter
+    def load_accel(self, value: float) -> None:
+        self.x[ph.LOAD_ACCEL] = value
+
+    @property
+    def time_in_gap(self) -> float:
+        """S spent with the gap open."""
+        return float(self.x[ph.TIME_IN_GAP])
+
+    @time_in_gap.setter
+    def time_in_gap(self, value: float) -> None:
+        self.x[ph.TIME_IN_GAP] = value
+
+    @property
+    def brake_torque(self) -> float:
+        """The holding brake's torque on the motor, last step, N·m."""
+        return float(self.x[ph.BRAKE_TORQUE])
+
+    @brake_torque.setter
+    def brake_torque(self, value: float) -> None:
+        self.x[ph.BRAKE_TORQUE] = value
+
+    @property
+    def stop_torque(self) -> float:
+        """The end stops' torque on the load, last step, N·m."""
+        return float(self.x[ph.STOP_TORQUE])
+
+    @stop_torque.setter
+    def stop_torque(self, value: float) -> None:
+        self.x[ph.STOP_TORQUE] = value
+
+    @property
+    def impact_speed(self) -> float:
+        """The fastest the load has met an end stop, rad/s."""
+        return float(self.x[ph.IMPACT_SPEED])
+
+    @impact_speed.setter
+    def impact_speed(self, value: float) -> None:
+        self.x[ph.IMPACT_SPEED] = value
+
+    @property
+    def impacts(self) -> int:
+        """How many times the load met an end stop."""
+        return int(self.x[ph.IMPACTS])
+
+    @property
+    def braked(self) -> bool:
+        """The brake holds the motor at rest."""
+        return bool(self.x[ph.BRAKE_STUCK])
 
     def __init__(self, cfg: PlantConfig, load: LoadConfig):
         self.cfg = cfg
@@ -70,7 +184,7 @@ class TwoMassPlant:
         self.cm, self.cl = cfg.motor_viscous, cfg.load_viscous
         self.fm, self.fl = cfg.motor_coulomb, cfg.load_coulomb
         s = cfg.shaft
-        self.x = ph.plant_state()
+        self.x: np.ndarray = ph.plant_state()
         self.p = np.zeros(ph.PLANT_PARAMS)
         model = ph.SHAFT_MODELS[s.model] if s.backlash else ph.SPRING_DAMPER
         for i, v in ((ph.JM, self.jm), (ph.JL, self.jl), (ph.CM, self.cm), (ph.CL, self.cl), (ph.FM, self.fm),
