@@ -15,7 +15,9 @@ their figures come from the service's own summary. Prints p50/p99/max, the gatew
 difference, and the CPU the gateway spends beyond the twin per axis-cycle (its own work: the
 transport's cost is in both). --realtime runs both with the same real-time set-up, `[realtime]`
 (SCHED_FIFO 80, memory locked, the garbage collector quiet), which the service, the emulator and
-the twin's two processes apply (root or CAP_SYS_NICE and CAP_IPC_LOCK). Figures only: nothing here asserts a time.
+the twin's two processes apply (root or CAP_SYS_NICE and CAP_IPC_LOCK). The service and the emulator
+run the installed compiled build where it is this checkout's, else the checkout's sources (the
+first line says which; tests/crossproc/driver.py). Figures only: nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -175,7 +177,7 @@ def main() -> int:
                     help="both sides with the real-time set-up (SCHED_FIFO 80, memory locked, collector quiet)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    from tests.crossproc.driver import CHANNELS
+    from tests.crossproc.driver import CHANNELS, LASHGATE_IS
 
     args.channel = args.channel or CHANNELS[args.interface]
     args.hz = args.hz or (200.0 if args.slow else 500.0)
@@ -208,12 +210,12 @@ def main() -> int:
            "gateway_late_cycles": g["late_cycles"], "gateway_cycles": g["cycles"],
            "gateway_cpu_per_cycle_s": g["cpu_per_cycle_s"], "gateway_cpu_share": g["cpu_per_cycle_s"] * args.hz,
            "gateway_cpu_beyond_bare_per_axis_cycle_s": cpu_beyond / args.axes,
-           "machine_state": g["machine_state"]}
+           "machine_state": g["machine_state"], "lashgate": LASHGATE_IS}
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
     print(f"{args.interface}, {args.axes} axes at {args.hz:g} Hz, {args.seconds:g} s each"
-          + (f"; real-time set-up: {doc['realtime']}" if args.realtime else ""))
+          + (f"; real-time set-up: {doc['realtime']}" if args.realtime else "") + f"; the service runs {LASHGATE_IS}")
     for key, label in (("bare_latency", "bare python-can twin: frame in to out"),
                        ("gateway_latency", "gateway: FEEDBACK in to COMMAND out"),
                        ("bare_lateness", "bare python-can twin: cycle lateness"),
