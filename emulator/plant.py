@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import ClassVar
 
 import numpy as np
 
@@ -49,7 +50,7 @@ class Shaft:
 
 
 class TwoMassPlant:
-    MAX_CONTACTS = 100_000
+    MAX_CONTACTS: ClassVar[int] = 100_000
 
     @property
     def theta_m(self) -> float:
