@@ -6,9 +6,9 @@ modules from the very same sources. The wheel then carries both: Python imports 
 before the source beside it. Nothing is reimplemented and nothing behaves differently (the tests
 hold the installed build to the source's traces, bit for bit); a cycle takes about half the CPU.
 
-Without a C compiler, or with LASHGATE_PURE=1 in the environment, the wheel is pure Python and
-the build prints why. An editable install (`pip install -e .`) is never compiled: an extension
-built from a file would keep running after the file is edited.
+Without a C compiler or Python's headers, or with LASHGATE_PURE=1 in the environment, the wheel
+is pure Python and the build prints why. An editable install (`pip install -e .`) is never
+compiled: an extension built from a file would keep running after the file is edited.
 
 Either way the wheel carries `gateway/_build.json`: which modules are compiled, or why none is
 (gateway.build_info reads it; `lashgate --version` prints it).
