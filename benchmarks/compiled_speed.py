@@ -27,7 +27,7 @@ MEASURE = r"""
 import json, math, sys, time
 sys.path.append(sys.argv[3])  # this checkout's timing helper (after the side's own gateway)
 import gateway.bench.simulate as lockstep
-from gateway.build_info import describe
+from gateway.build_info import build_info, describe, runs_compiled
 from gateway.config import load_preset
 from gateway.core import GatewayCore
 from timing import time_spent_in, timer_cost
@@ -61,7 +61,8 @@ for _ in range(runs):
         lockstep.simulate(cfg, seconds)
     core = min(core, spent[0] - spent[1] * cost)
 axis_cycles = seconds * len(cfg.axes) * cfg.cycle_hz
-print(json.dumps({"describe": describe(), "axis_s_per_s": seconds * len(cfg.axes) / wall,
+info = build_info()
+print(json.dumps({"describe": describe(info), "compiled": runs_compiled(info), "axis_s_per_s": seconds * len(cfg.axes) / wall,
                   "cpu_us_per_axis_cycle": cpu / axis_cycles * 1e6, "core_us_per_axis_cycle": core / axis_cycles * 1e6}))
 """
 
@@ -93,10 +94,10 @@ def main() -> int:
                   f"{m['cpu_us_per_axis_cycle']:6.1f} µs, the gateway core's {m['core_us_per_axis_cycle']:5.1f} µs "
                   f"({m['describe']})", flush=True)
             kept = best.setdefault(side, m)
-            best[side] = {"describe": m["describe"], "axis_s_per_s": max(kept["axis_s_per_s"], m["axis_s_per_s"]),
+            best[side] = {"describe": m["describe"], "compiled": m["compiled"], "axis_s_per_s": max(kept["axis_s_per_s"], m["axis_s_per_s"]),
                           **{k: min(kept[k], m[k]) for k in ("cpu_us_per_axis_cycle", "core_us_per_axis_cycle")}}
     compiled, pure = best["compiled"], best["pure"]
-    if "compiled with mypyc" not in compiled["describe"]:
+    if not compiled["compiled"]:
         print(f"the installed lashgate is not compiled ({compiled['describe']}): install it with `pip install .`")
         return 1
     for side, m in best.items():

@@ -63,11 +63,17 @@ def _is_extension(name: str) -> bool:
     return origin is not None and origin.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))
 
 
+def runs_compiled(info: dict) -> bool:
+    """The build compiled its modules and every one of them loads compiled here."""
+    compiled = info.get("compiled", [])
+    return bool(compiled) and info["loaded"] == compiled
+
+
 def describe(info: dict | None = None) -> str:
     """One line for people: what runs each cycle."""
     info = build_info() if info is None else info
     compiled, loaded = info.get("compiled", []), info["loaded"]
-    if compiled and len(loaded) == len(compiled):
+    if runs_compiled(info):
         return f"control path: compiled with mypyc ({len(compiled)} modules)"
     if compiled:
         return (f"control path: only {len(loaded)} of its {len(compiled)} compiled modules load as compiled "

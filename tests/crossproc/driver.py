@@ -37,9 +37,9 @@ CHANNELS = {"udp_multicast": "239.74.163.2", "socketcan": "vcan0"}
 _PROBE = """
 import json
 from pathlib import Path
-from gateway.build_info import build_info, built_from
+from gateway.build_info import build_info, built_from, runs_compiled
 info = build_info()
-print(json.dumps({"compiled": bool(info["compiled"]) and info["loaded"] == info["compiled"],
+print(json.dumps({"compiled": runs_compiled(info),
                   "built_from_checkout": built_from(info, Path(%r))}))
 """ % str(ROOT)
 
