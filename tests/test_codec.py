@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -144,6 +145,35 @@ def test_checked_in_dbc_is_what_the_native_description_renders():
     from gateway.protocol.recording import RECORDING
 
     assert (ROOT / "dbc" / "lashgate.dbc").read_text(encoding="ascii") == render(NATIVE, RECORDING)
+
+
+def test_checked_in_wire_functions_are_what_the_descriptions_generate():
+    from gateway.protocol import codegen
+
+    assert codegen.GENERATED_PATH.read_text(encoding="utf-8") == codegen.module_source(codegen.built_in_protocols())
+
+
+def test_the_built_in_protocols_run_the_generated_functions_and_others_their_own_text():
+    from gateway.protocol import NATIVE, codegen
+    from gateway.protocol.codec import _factory
+    from gateway.protocol.cia402.messages import CIA402
+
+    for spec in (*NATIVE.messages, *CIA402.messages):
+        if not spec.remote:
+            assert _factory(codegen.DECODE, spec).__module__ == "gateway.protocol.wire_functions", spec.name
+            assert _factory(codegen.ENCODE, spec).__module__ == "gateway.protocol.wire_functions", spec.name
+    # a description edited without rewriting the generated file: its own text runs, never the stale one
+    spec = NATIVE.message("FEEDBACK")
+    velocity = spec.signal("MotorVelocity")
+    edited = dataclasses.replace(spec, signals=tuple(
+        dataclasses.replace(s, factor=0.001) if s is velocity else s for s in spec.signals))
+    assert codegen.tag(edited) == codegen.tag(spec)
+    assert _factory(codegen.DECODE, edited).__module__ != "gateway.protocol.wire_functions"
+    protocol = dataclasses.replace(NATIVE, messages=(edited,))
+    fb = DriveFeedback(1, 0.1234, 0.05, DriveState.ENABLED, False, False, 7)
+    frame = Codec(NODES, protocol).encode(fb)
+    assert frame.data != CODEC.encode(fb).data  # ten times the velocity's counts
+    assert Codec(NODES, protocol).decode(frame).velocity == pytest.approx(0.05, abs=1e-3 / SCALING.gear_ratio)
 
 
 def test_the_recording_s_records_decode_with_the_dbc_to_the_values_written():

@@ -1,28 +1,26 @@
 """Codec: CAN frames to typed messages in SI units and back, compiled from a protocol description.
 
 This is the only module that packs bits. For every message of the protocol (gateway.protocol.model)
-it generates, once per process, a decode and an encode function with one expression per signal
-and no loop; a Codec binds them to each configured node's scaling (encoder counts per
-revolution, gear ratio, rated torque), so building one costs microseconds, not a DBC parse. The
-results are bit-identical to cantools reading the generated DBC (tests/test_codec.py checks
-every message over the full raw ranges).
+there is a decode and an encode function with one expression per signal and no loop, generated
+from the description (gateway.protocol.codegen: the built-in protocols' are in the checked-in
+gateway/protocol/wire_functions.py, which a compiled build compiles; any other protocol's are
+generated once per process). A Codec binds them to each configured node's scaling (encoder
+counts per revolution, gear ratio, rated torque), so building one costs microseconds, not a DBC
+parse. The results are bit-identical to cantools reading the generated DBC (tests/test_codec.py
+checks every message over the full raw ranges).
 """
 
 from __future__ import annotations
 
-import math
-import struct
+import sys
 from functools import lru_cache
+from importlib import import_module
 from typing import Callable, Mapping
 
 import can
 
-from gateway.protocol.model import (
-    LOAD_ANGLE, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol, Signal,
-)
+from gateway.protocol.model import LOAD_ANGLE, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol
 from gateway.protocol.native import NATIVE, Message
-
-_FLOAT = struct.Struct("<f")
 
 
 class Codec:
@@ -71,11 +69,12 @@ class Codec:
         if missing:
             decode, encode = _refusing(DecodeError, f"{label}: {missing}"), _refusing(EncodeError, missing)
         else:
+            from gateway.protocol.codegen import DECODE, ENCODE  # (see _factory)
             constants = {}
             for s in spec.signals:
                 constants.update(s.conversion.constants(scaling))
-            decode = _decode_factory(spec)(label, node, **constants)
-            encode = _encode_factory(spec)(label, **constants)
+            decode = _factory(DECODE, spec)(label, node, **constants)
+            encode = _factory(ENCODE, spec)(label, **constants)
         self._decoders[frame_id] = (label, spec.length, decode)
         self._encoders[(spec.cls, node)] = (frame_id, spec.length, encode)
 
@@ -160,80 +159,24 @@ def _refusing(error: type[Exception], reason: str) -> Callable:
     return refuse
 
 
-# ----------------------------------------------------------------------------- code generation
-# One factory per message, generated once: it takes the node's constants and returns the
-# message's decode or encode function with them bound as closure variables.
-
-def _constant_names(spec: MessageSpec) -> list[str]:
-    names: list[str] = []
-    for s in spec.signals:
-        probe = s.conversion.constants(_PROBE)
-        names += [n for n in probe if n not in names]
-    return names
-
-
-_PROBE = NodeScaling(motor_counts_per_rev=1, gear_ratio=1.0, rated_torque=1.0, load_counts_per_rev=1)
-
-
+# ----------------------------------------------------------------------------- the functions
 @lru_cache(maxsize=None)
-def _decode_factory(spec: MessageSpec) -> Callable:
-    env: dict = {"CLS": spec.cls, "DecodeError": DecodeError, "FLOAT": _FLOAT.unpack_from}
-    lines = [f"def factory(LABEL, NODE, {''.join(n + ', ' for n in _constant_names(spec))}):",
-             "    def decode(data):",
-             "        raw = int.from_bytes(data, 'little')"]
-    args = ["NODE"] if spec.per_node else []
-    for k, s in enumerate(spec.signals):
-        v = f"v{k}"
-        if s.is_float:
-            lines.append(f"        {v} = FLOAT(data, {s.start // 8})[0]")
-        else:
-            mask = (1 << s.length) - 1
-            lines.append(f"        {v} = (raw >> {s.start}) & {mask}")
-            if s.signed:
-                lines.append(f"        if {v} & {1 << (s.length - 1)}: {v} -= {1 << s.length}")
-        table = ""
-        if s.conversion.enum is not None:
-            table = f"T{k}"
-            env[table] = {int(e): e for e in s.conversion.enum}
-            lines.append(f"        if {v} not in {table}: "
-                         f"raise DecodeError(f'{{LABEL}}: reserved {s.name} {{{v}}}')")
-        args.append(s.conversion.decode.format(v=v, f=repr(s.factor), table=table))
-    lines += [f"        return CLS({', '.join(args)})", "    return decode"]
-    return _compiled("\n".join(lines), f"decode {spec.name}", env)
+def _factory(kind: str, spec: MessageSpec) -> Callable:
+    """The message's decode or encode factory (gateway.protocol.codegen): the generated module's,
+    where it holds this very unit (the same text and the same classes), else the unit run here."""
+    # (imported here, not on import: `python -m gateway.protocol.codegen` runs that module)
+    from gateway.protocol.codegen import factory_name, run_unit, unit_digest, unit_objects
+    name = factory_name(kind, spec)
+    entry = _generated().get(name)
+    if entry is not None and entry[1] == unit_digest(kind, spec):
+        module = sys.modules[_GENERATED]
+        if all(getattr(module, alias, None) is obj for alias, obj in unit_objects(kind, spec).items()):
+            return entry[0]
+    return run_unit(kind, spec)
 
 
-@lru_cache(maxsize=None)
-def _encode_factory(spec: MessageSpec) -> Callable:
-    env: dict = {"EncodeError": EncodeError, "FLOAT": _FLOAT.pack}
-    lines = [f"def factory(LABEL, {''.join(n + ', ' for n in _constant_names(spec))}):",
-             "    def encode(m):",
-             "        raw = 0"]
-    for k, s in enumerate(spec.signals):
-        x = f"m.{s.field}"
-        expr = s.conversion.encode.format(x=x, f=repr(s.factor))
-        refuse = f"raise EncodeError(f'{{LABEL}}: the value {{{x}!r}} does not fit signal \"{s.name}\"')"
-        lines += ["        try:", f"            r = {expr}",
-                  "        except (ValueError, OverflowError, TypeError, AttributeError):",
-                  f"            {refuse} from None"]
-        if s.is_float:  # finite and within a single's range, or refused
-            lines += ["        try:", "            r = int.from_bytes(FLOAT(r), 'little') if isfinite(r) else None",
-                      "        except (OverflowError, struct_error, TypeError):", f"            {refuse} from None",
-                      f"        if r is None: {refuse}"]
-            env["struct_error"], env["isfinite"] = struct.error, math.isfinite
-        else:
-            lines += _fit(s, refuse)
-        lines.append(f"        raw |= (r & {(1 << s.length) - 1}) << {s.start}")
-    lines += [f"        return raw.to_bytes({spec.length}, 'little')", "    return encode"]
-    return _compiled("\n".join(lines), f"encode {spec.name}", env)
+_GENERATED = "gateway.protocol.wire_functions"
 
 
-def _fit(s: Signal, refuse: str) -> list[str]:
-    lo, hi = s.raw_range
-    if s.conversion.wraps:  # a wrapping register: taken modulo its width
-        return [f"        r = (r - {lo}) % {1 << s.length} + {lo}"]
-    return [f"        if r < {lo} or r > {hi}: {refuse}"]
-
-
-def _compiled(source: str, name: str, env: dict) -> Callable:
-    exec(compile(source, f"<lashgate {name}>", "exec"), env)
-    return env["factory"]
+def _generated() -> dict:
+    return import_module(_GENERATED).FACTORIES

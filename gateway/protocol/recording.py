@@ -20,6 +20,7 @@ of velocity into torque noise, and a replay is to give back what the session com
 from __future__ import annotations
 
 from enum import IntEnum
+from functools import lru_cache
 from typing import Union
 
 import can
@@ -75,20 +76,25 @@ RECORDING = Protocol(
     extended=True,
 )
 _SCALING = NodeScaling(motor_counts_per_rev=1, gear_ratio=1.0, rated_torque=1.0, load_counts_per_rev=1)
-_CODEC = Codec({n: _SCALING for n in RECORDING.nodes}, RECORDING)
+
+
+@lru_cache(maxsize=1)
+def _codec() -> Codec:
+    # built on first use, not on import: the codec's generated functions import this module
+    return Codec({n: _SCALING for n in RECORDING.nodes}, RECORDING)
 
 
 def machine_frame(state: str | None, enabled: set[int], cycle: int) -> can.Message:
     code = MachineRecordState[state.upper()] if state and state.upper() in MachineRecordState.__members__ \
         else MachineRecordState.NONE
-    return _CODEC.encode(MachineRecord(code, sum(1 << (n - 1) for n in enabled if 1 <= n <= 16),
+    return _codec().encode(MachineRecord(code, sum(1 << (n - 1) for n in enabled if 1 <= n <= 16),
                                        cycle & 0xFFFFFFFF))
 
 
 def reference_frames(node: int, position: float, velocity: float, acceleration: float) -> list[can.Message]:
     try:
-        return [_CODEC.encode(ReferenceRecord(node, position, velocity)),
-                _CODEC.encode(AccelerationRecord(node, acceleration))]
+        return [_codec().encode(ReferenceRecord(node, position, velocity)),
+                _codec().encode(AccelerationRecord(node, acceleration))]
     except EncodeError:
         return []  # a reference no float32 holds is not recorded (the axis faults on it anyway)
 
@@ -97,7 +103,7 @@ def parse(frame: can.Message) -> Record | None:
     """A record, or None for any other frame (a malformed record is None too: recordings are
     read, not trusted)."""
     try:
-        return _CODEC.decode(frame)
+        return _codec().decode(frame)
     except DecodeError:
         return None
 
