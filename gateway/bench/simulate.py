@@ -13,26 +13,13 @@ import numpy as np
 
 import dataclasses
 
+from gateway.bench.trace_rows import CHANNELS, TraceRows
 from gateway.bench.variants import map_axes, with_shaft
 from gateway.config import AxisConfig, MachineConfig
 from gateway.core import GatewayCore
 from gateway.motion import MotionCue
 from gateway.runners.lockstep import LinkModel, LockStep
 from emulator.core import EmulatorCore
-
-CHANNELS = ("t", "ref_position", "ref_velocity", "theta_m", "omega_m", "theta_l", "omega_l", "twist",
-            "gap_position", "in_contact", "shaft_torque", "motor_torque", "command", "load_accel",
-            "motor_ref", "weight", "play_plus", "play_minus")
-NAN = float("nan")
-
-
-def probe(controller) -> tuple[float, float, float, float]:
-    """What a compensator holds, for plots: the motor-side reference it made, the switching weight v,
-    the play estimate d̂+, d̂− (NaN where the controller has none)."""
-    motor_ref = getattr(controller, "motor_reference", None)
-    est = getattr(controller, "estimate", None)
-    return (motor_ref.position if motor_ref is not None else NAN, getattr(controller, "weight", NAN),
-            est.plus if est is not None else NAN, est.minus if est is not None else NAN)
 
 
 @dataclass
@@ -83,24 +70,11 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel(),
     runner = LockStep(link)
     gw_idx = runner.add(gateway, period)
     runner.add(emulator, emulator.tick_period, phase=period / 2)
-    rows: dict[str, list[tuple]] = {n: [] for n in gateway.axes}
-
-    def record(idx: int, t: float) -> None:
-        if idx != gw_idx:
-            return
-        emulator.advance_to(t)
-        for name, a in gateway.axes.items():
-            d = emulator.by_name[name]
-            p = d.plant
-            ref = a.reference
-            rows[name].append((t, ref.position, ref.velocity, p.theta_m, p.omega_m, p.theta_l, p.omega_l,
-                               p.twist, p.shaft.gap_position, float(p.shaft.in_contact), p.shaft_torque,
-                               d.motor_torque, a.torque, p.load_accel) + probe(a.controller))
-
-    runner.run_until(duration, record)
+    recorder = TraceRows(gateway, emulator, gw_idx)
+    runner.run_until(duration, recorder.on_tick)
     traces = {}
     for name, a in gateway.axes.items():
-        arr = np.array(rows[name], dtype=float).reshape(-1, len(CHANNELS))
+        arr = np.array(recorder.rows[name], dtype=float).reshape(-1, len(CHANNELS))
         data = {ch: arr[:, i] for i, ch in enumerate(CHANNELS)}
         p = emulator.by_name[name].plant
         traces[name] = AxisTrace(data, list(p.contacts), a.speed_loop, p.alpha, cfg.axes[name].load.seat_radius)

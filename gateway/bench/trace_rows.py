@@ -1,0 +1,46 @@
+"""What a lock-step run records at each of the gateway's cycles: one row per axis of the reference,
+the true angles and speeds, the gap, the shaft torque, the load acceleration and what the
+compensator holds, values only a simulation can see. Compiled with the control path: it runs once
+per axis-cycle of every bench run."""
+
+from __future__ import annotations
+
+from gateway.core import GatewayCore
+from emulator.core import EmulatorCore
+
+CHANNELS = ("t", "ref_position", "ref_velocity", "theta_m", "omega_m", "theta_l", "omega_l", "twist",
+            "gap_position", "in_contact", "shaft_torque", "motor_torque", "command", "load_accel",
+            "motor_ref", "weight", "play_plus", "play_minus")
+NAN = float("nan")
+
+
+def probe(controller: object) -> tuple[float, float, float, float]:
+    """What a compensator holds, for plots: the motor-side reference it made, the switching weight v,
+    the play estimate d̂+, d̂− (NaN where the controller has none)."""
+    motor_ref = getattr(controller, "motor_reference", None)
+    est = getattr(controller, "estimate", None)
+    weight: float = getattr(controller, "weight", NAN)
+    return (motor_ref.position if motor_ref is not None else NAN, weight,
+            est.plus if est is not None else NAN, est.minus if est is not None else NAN)
+
+
+class TraceRows:
+    """The rows of one run, by axis: `on_tick` is the lock-step runner's tick hook; at each of the
+    gateway's ticks it brings the emulator to that time and takes a row of every axis."""
+
+    def __init__(self, gateway: GatewayCore, emulator: EmulatorCore, gateway_index: int):
+        self.emulator = emulator
+        self.gateway_index = gateway_index
+        self.rows: dict[str, list[tuple[float, ...]]] = {name: [] for name in gateway.axes}
+        self._axes = [(self.rows[name], axis, emulator.by_name[name]) for name, axis in gateway.axes.items()]
+
+    def on_tick(self, idx: int, t: float) -> None:
+        if idx != self.gateway_index:
+            return
+        self.emulator.advance_to(t)
+        for rows, a, d in self._axes:
+            p = d.plant
+            ref = a.reference
+            rows.append((t, ref.position, ref.velocity, p.theta_m, p.omega_m, p.theta_l, p.omega_l,
+                         p.twist, p.shaft.gap_position, float(p.shaft.in_contact), p.shaft_torque,
+                         d.motor_torque, a.torque, p.load_accel) + probe(a.controller))
