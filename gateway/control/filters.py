@@ -4,6 +4,7 @@ and the exact step of a critically damped second-order system."""
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -22,18 +23,23 @@ def tustin(num, den, dt: float) -> tuple[np.ndarray, np.ndarray]:
     n = max(len(num), len(den)) - 1
     num, den = np.pad(num, (n + 1 - len(num), 0)), np.pad(den, (n + 1 - len(den), 0))
     k = 2.0 / dt
-    zm1, zp1 = np.array([1.0, -1.0]), np.array([1.0, 1.0])  # (z − 1), (z + 1) in z
 
     def mapped(p: np.ndarray) -> np.ndarray:
         out = np.zeros(n + 1)
         for i, c in enumerate(p):  # c·s^(n−i)
             power = n - i
-            term = c * k ** power * np.polymul(_pow(zm1, power), _pow(zp1, n - power))
-            out += np.pad(term, (n + 1 - len(term), 0))
+            out += c * k ** power * np.asarray(_basis(n, power))  # (n + 1 coefficients, as out)
         return out
 
     b, a = mapped(num), mapped(den)
     return b / a[0], a / a[0]
+
+
+@lru_cache(maxsize=None)
+def _basis(n: int, power: int) -> tuple[float, ...]:
+    """(z − 1)^power·(z + 1)^(n − power), highest power first: what s^power maps to over (z + 1)^n
+    (the same few for every filter, so kept: a machine's controllers design dozens of filters)."""
+    return tuple(np.polymul(_pow(np.array([1.0, -1.0]), power), _pow(np.array([1.0, 1.0]), n - power)))
 
 
 def _pow(p: np.ndarray, e: int) -> np.ndarray:
