@@ -70,7 +70,7 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel(),
     runner = LockStep(link)
     gw_idx = runner.add(gateway, period)
     runner.add(emulator, emulator.tick_period, phase=period / 2)
-    recorder = TraceRows(gateway, emulator, gw_idx)
+    recorder = TraceRows(gateway.axes, emulator, gw_idx)
     runner.run_until(duration, recorder.on_tick)
     traces = {}
     for name, a in gateway.axes.items():

@@ -5,7 +5,9 @@ per axis-cycle of every bench run."""
 
 from __future__ import annotations
 
-from gateway.core import GatewayCore
+from typing import Mapping
+
+from gateway.axis.axis import Axis
 from emulator.core import EmulatorCore
 
 CHANNELS = ("t", "ref_position", "ref_velocity", "theta_m", "omega_m", "theta_l", "omega_l", "twist",
@@ -26,13 +28,14 @@ def probe(controller: object) -> tuple[float, float, float, float]:
 
 class TraceRows:
     """The rows of one run, by axis: `on_tick` is the lock-step runner's tick hook; at each of the
-    gateway's ticks it brings the emulator to that time and takes a row of every axis."""
+    gateway's ticks (its node `gateway_index` in the runner) it brings the emulator to that time
+    and takes a row of every axis of the gateway's `axes`."""
 
-    def __init__(self, gateway: GatewayCore, emulator: EmulatorCore, gateway_index: int):
+    def __init__(self, axes: Mapping[str, Axis], emulator: EmulatorCore, gateway_index: int):
         self.emulator = emulator
         self.gateway_index = gateway_index
-        self.rows: dict[str, list[tuple[float, ...]]] = {name: [] for name in gateway.axes}
-        self._axes = [(self.rows[name], axis, emulator.by_name[name]) for name, axis in gateway.axes.items()]
+        self.rows: dict[str, list[tuple[float, ...]]] = {name: [] for name in axes}
+        self._axes = [(self.rows[name], axis, emulator.by_name[name]) for name, axis in axes.items()]
 
     def on_tick(self, idx: int, t: float) -> None:
         if idx != self.gateway_index:
