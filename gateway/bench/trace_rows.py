@@ -16,13 +16,13 @@ CHANNELS = ("t", "ref_position", "ref_velocity", "theta_m", "omega_m", "theta_l"
 NAN = float("nan")
 
 
-def probe(controller: object) -> tuple[float, float, float, float]:
+def probe(controller: object) -> tuple[object, object, object, object]:
     """What a compensator holds, for plots: the motor-side reference it made, the switching weight v,
-    the play estimate d̂+, d̂− (NaN where the controller has none)."""
+    the play estimate d̂+, d̂− (NaN where the controller has none). Taken as they are (a plug-in's
+    may hold an int, or None): the trace's array makes them floats."""
     motor_ref = getattr(controller, "motor_reference", None)
     est = getattr(controller, "estimate", None)
-    weight: float = getattr(controller, "weight", NAN)
-    return (motor_ref.position if motor_ref is not None else NAN, weight,
+    return (motor_ref.position if motor_ref is not None else NAN, getattr(controller, "weight", NAN),
             est.plus if est is not None else NAN, est.minus if est is not None else NAN)
 
 
@@ -34,7 +34,7 @@ class TraceRows:
     def __init__(self, axes: Mapping[str, Axis], emulator: EmulatorCore, gateway_index: int):
         self.emulator = emulator
         self.gateway_index = gateway_index
-        self.rows: dict[str, list[tuple[float, ...]]] = {name: [] for name in axes}
+        self.rows: dict[str, list[tuple[object, ...]]] = {name: [] for name in axes}
         self._axes = [(self.rows[name], axis, emulator.by_name[name]) for name, axis in axes.items()]
 
     def on_tick(self, idx: int, t: float) -> None:
