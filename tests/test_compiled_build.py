@@ -39,7 +39,36 @@ def traces_hash(runs):
     return h.hexdigest()
 """
 
-_INSTALLED = _HASH + """
+# what the codec makes of every field of every built-in message given odd values (halves, which
+# Python rounds to even; an int where a float is declared, a float where an int is, None, NaN, a
+# value off the wire's range, a string), the others zero: the frame, or the error's kind and
+# words, and what that frame decodes to
+_CODEC = """
+import dataclasses
+from gateway.protocol import Codec, NodeScaling
+from gateway.protocol.codegen import built_in_protocols
+ODD = (0, 1, 1.0, 2.5, 3.5, -0.5, -1, True, None, float("nan"), 1e30, "x")
+def codec_answers():
+    scaling = NodeScaling(motor_counts_per_rev=4096, gear_ratio=50, rated_torque=514, load_counts_per_rev=131072)
+    answers = []
+    for protocol in built_in_protocols():
+        codec = Codec({1: scaling}, protocol)
+        for spec in protocol.messages:
+            fields = [f.name for f in dataclasses.fields(spec.cls)]
+            for field in fields:
+                for value in ODD:
+                    kwargs = {f: (1 if f == "node" else 0) for f in fields}
+                    kwargs[field] = value
+                    try:
+                        frame = codec.encode(spec.cls(**kwargs))
+                        got = (frame.arbitration_id, bytes(frame.data).hex(), frame.dlc, repr(codec.decode(frame)))
+                    except Exception as exc:
+                        got = (type(exc).__name__, str(exc))
+                    answers.append(repr((protocol.name, spec.name, field, repr(value), got)))
+    return answers
+"""
+
+_INSTALLED = _HASH + _CODEC + """
 import json, sys
 import gateway
 from pathlib import Path
@@ -49,6 +78,8 @@ out = {"location": gateway.__file__, "info": info, "describe": describe(info)}
 out["built_from_checkout"] = built_from(info, Path(%r))
 if "--hash" in sys.argv:
     out["hash"] = traces_hash(%r)
+if "--codec" in sys.argv:
+    out["codec"] = codec_answers()
 print(json.dumps(out))
 """ % (str(CHECKOUT), RUNS)
 
@@ -90,6 +121,19 @@ def test_the_compiled_control_path_runs_exactly_as_its_sources():
     namespace: dict = {}
     exec(_HASH, namespace)
     assert installed == namespace["traces_hash"](RUNS)
+
+
+def test_the_compiled_codec_takes_and_refuses_what_its_sources_do():
+    """Odd values in every field of every built-in message: the compiled codec's frames, refusals
+    (an EncodeError, never a TypeError the sources would not raise) and decodes are the sources'."""
+    _installed_build()
+    installed = _installed("--codec")["codec"]
+    namespace: dict = {}
+    exec(_CODEC, namespace)
+    ours = namespace["codec_answers"]()
+    assert len(installed) == len(ours) > 500
+    differ = [(a, b) for a, b in zip(installed, ours) if a != b]
+    assert not differ, f"{len(differ)} answers differ, e.g. compiled {differ[0][0]} against sources {differ[0][1]}"
 
 
 def test_a_checkout_says_it_runs_its_sources():

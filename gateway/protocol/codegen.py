@@ -7,8 +7,8 @@ is a "unit": the factory's text plus the module-level names it reads, which are 
 
 - the shared names of `SHARED_HEADER` (the errors, float packing, `isfinite`), the same for every
   unit;
-- the unit's own objects (`unit_objects`): its message class and its enums, which the unit's
-  enum tables are built from.
+- a decode unit's own objects (`unit_objects`): its message class and its enums, which the
+  unit's enum tables are built from.
 
 The codec runs a unit in one of two ways, with the same text:
 
@@ -18,8 +18,13 @@ The codec runs a unit in one of two ways, with the same text:
   that module with the rest of the control path;
 - any other protocol's units (a plug-in's, a test's) are run with `exec` on first use.
 
-The typed signatures (the node's constants are floats, the encoded message is its class) are
-what lets the compiled build do the arithmetic on machine numbers; the interpreter ignores them.
+The factories' parameters are typed (a node's constants are floats), so that a compiled decoder
+does its arithmetic on machine numbers; the interpreter ignores the annotations. The message an
+encoder takes is not typed: compiled code would refuse, with a TypeError, a value the interpreter
+takes (an int in a float field) or refuses with an EncodeError (None). So a compiled encoder
+costs what an interpreted one does (tried: typing the message, which refused what it should
+not; a branch on `isinstance(x, float)`, which gained nothing measurable); a compiled decoder
+costs about a quarter less.
 """
 
 from __future__ import annotations
@@ -62,9 +67,10 @@ def factory_name(kind: str, spec: MessageSpec) -> str:
 
 
 def unit_objects(kind: str, spec: MessageSpec) -> dict[str, type]:
-    """The unit's own module-level names: its message class and, for decoding, its enums."""
-    objects: dict[str, type] = {f"CLS_{tag(spec)}": spec.cls}
+    """The unit's own module-level names: for decoding, its message class and its enums."""
+    objects: dict[str, type] = {}
     if kind == DECODE:
+        objects[f"CLS_{tag(spec)}"] = spec.cls
         for k, s in enumerate(spec.signals):
             if s.conversion.enum is not None:
                 objects[f"E_{tag(spec)}_{k}"] = s.conversion.enum
@@ -132,7 +138,9 @@ def _encode_unit(spec: MessageSpec) -> str:
     lines = [f"def {factory_name(ENCODE, spec)}({_parameters(spec, 'LABEL: str')}):"]
     if any(s.is_float for s in spec.signals):
         lines.append("    pack = FLOAT_PACK")
-    lines += [f"    def encode(m: CLS_{tag(spec)}):", "        raw = 0"]
+    # (the message is not typed: a field's value is taken as it comes, an int where a float is
+    # declared, or None, which is refused with an EncodeError, never a TypeError)
+    lines += ["    def encode(m):", "        raw = 0"]
     for k, s in enumerate(spec.signals):
         x = f"m.{s.field}"
         refuse = f"raise EncodeError(f'{{LABEL}}: the value {{{x}!r}} does not fit signal \"{s.name}\"')"

@@ -62,7 +62,7 @@ def decode_native_SYNC(LABEL: str, NODE: int):
 
 
 def encode_native_SYNC(LABEL: str):
-    def encode(m: CLS_native_SYNC):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.counter)
@@ -93,7 +93,7 @@ def decode_native_GATEWAY_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_native_GATEWAY_HEARTBEAT(LABEL: str):
-    def encode(m: CLS_native_GATEWAY_HEARTBEAT):
+    def encode(m):
         raw = 0
         try:
             r0 = int(m.nmt_state)
@@ -138,7 +138,7 @@ def decode_native_FEEDBACK(LABEL: str, NODE: int, MOTOR_RAD: float, GEAR: float)
 
 
 def encode_native_FEEDBACK(LABEL: str, MOTOR_RAD: float, GEAR: float):
-    def encode(m: CLS_native_FEEDBACK):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.position / MOTOR_RAD)
@@ -192,7 +192,7 @@ def decode_native_LOAD_FEEDBACK(LABEL: str, NODE: int, LOAD_RAD: float):
 
 
 def encode_native_LOAD_FEEDBACK(LABEL: str, LOAD_RAD: float):
-    def encode(m: CLS_native_LOAD_FEEDBACK):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.position / LOAD_RAD)
@@ -224,7 +224,7 @@ def decode_native_COMMAND(LABEL: str, NODE: int, RATED: float):
 
 
 def encode_native_COMMAND(LABEL: str, RATED: float):
-    def encode(m: CLS_native_COMMAND):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.torque / RATED * 1000.0 / 0.1)
@@ -265,7 +265,7 @@ def decode_native_EMCY(LABEL: str, NODE: int):
 
 
 def encode_native_EMCY(LABEL: str):
-    def encode(m: CLS_native_EMCY):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.error_code)
@@ -297,7 +297,7 @@ def decode_native_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_native_HEARTBEAT(LABEL: str):
-    def encode(m: CLS_native_HEARTBEAT):
+    def encode(m):
         raw = 0
         try:
             r0 = int(m.state)
@@ -322,7 +322,7 @@ def decode_native_SETPOINT(LABEL: str, NODE: int):
 
 
 def encode_native_SETPOINT(LABEL: str):
-    def encode(m: CLS_native_SETPOINT):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.position / 1e-06)
@@ -363,7 +363,7 @@ def decode_odrive_messages_GET_VERSION(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_GET_VERSION(LABEL: str):
-    def encode(m: CLS_odrive_messages_GET_VERSION):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.protocol)
@@ -434,7 +434,7 @@ def decode_odrive_messages_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_HEARTBEAT(LABEL: str):
-    def encode(m: CLS_odrive_messages_HEARTBEAT):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.axis_error)
@@ -472,7 +472,7 @@ def decode_odrive_messages_ESTOP(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_ESTOP(LABEL: str):
-    def encode(m: CLS_odrive_messages_ESTOP):
+    def encode(m):
         raw = 0
         return raw.to_bytes(0, 'little')
     return encode
@@ -492,7 +492,7 @@ def decode_odrive_messages_SET_AXIS_STATE(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_SET_AXIS_STATE(LABEL: str):
-    def encode(m: CLS_odrive_messages_SET_AXIS_STATE):
+    def encode(m):
         raw = 0
         try:
             r0 = int(m.state)
@@ -516,7 +516,7 @@ def decode_odrive_messages_GET_ENCODER_ESTIMATES(LABEL: str, NODE: int, TURN_RAD
 
 def encode_odrive_messages_GET_ENCODER_ESTIMATES(LABEL: str, TURN_RAD: float):
     pack = FLOAT_PACK
-    def encode(m: CLS_odrive_messages_GET_ENCODER_ESTIMATES):
+    def encode(m):
         raw = 0
         try:
             x0 = m.position / TURN_RAD
@@ -560,7 +560,7 @@ def decode_odrive_messages_SET_CONTROLLER_MODE(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_SET_CONTROLLER_MODE(LABEL: str):
-    def encode(m: CLS_odrive_messages_SET_CONTROLLER_MODE):
+    def encode(m):
         raw = 0
         try:
             r0 = int(m.control_mode)
@@ -589,7 +589,7 @@ def decode_odrive_messages_SET_INPUT_TORQUE(LABEL: str, NODE: int, GEAR: float):
 
 def encode_odrive_messages_SET_INPUT_TORQUE(LABEL: str, GEAR: float):
     pack = FLOAT_PACK
-    def encode(m: CLS_odrive_messages_SET_INPUT_TORQUE):
+    def encode(m):
         raw = 0
         try:
             x0 = m.torque / GEAR
@@ -617,7 +617,7 @@ def decode_odrive_messages_GET_TORQUES(LABEL: str, NODE: int, GEAR: float):
 
 def encode_odrive_messages_GET_TORQUES(LABEL: str, GEAR: float):
     pack = FLOAT_PACK
-    def encode(m: CLS_odrive_messages_GET_TORQUES):
+    def encode(m):
         raw = 0
         try:
             x0 = m.target / GEAR
@@ -653,7 +653,7 @@ def decode_odrive_messages_CLEAR_ERRORS(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_CLEAR_ERRORS(LABEL: str):
-    def encode(m: CLS_odrive_messages_CLEAR_ERRORS):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.identify)
@@ -675,7 +675,7 @@ def decode_cia402_messages_SYNC(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_SYNC(LABEL: str):
-    def encode(m: CLS_cia402_messages_SYNC):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.counter)
@@ -702,7 +702,7 @@ def decode_cia402_messages_NMT(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_NMT(LABEL: str):
-    def encode(m: CLS_cia402_messages_NMT):
+    def encode(m):
         raw = 0
         try:
             r0 = int(m.command)
@@ -734,7 +734,7 @@ def decode_cia402_messages_GATEWAY_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_GATEWAY_HEARTBEAT(LABEL: str):
-    def encode(m: CLS_cia402_messages_GATEWAY_HEARTBEAT):
+    def encode(m):
         raw = 0
         try:
             r0 = int(m.state)
@@ -758,7 +758,7 @@ def decode_cia402_messages_TPDO1(LABEL: str, NODE: int, MOTOR_RAD: float):
 
 
 def encode_cia402_messages_TPDO1(LABEL: str, MOTOR_RAD: float):
-    def encode(m: CLS_cia402_messages_TPDO1):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.statusword)
@@ -789,7 +789,7 @@ def decode_cia402_messages_TPDO2(LABEL: str, NODE: int, MOTOR_RAD: float, LOAD_R
 
 
 def encode_cia402_messages_TPDO2(LABEL: str, MOTOR_RAD: float, LOAD_RAD: float):
-    def encode(m: CLS_cia402_messages_TPDO2):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.velocity / MOTOR_RAD)
@@ -819,7 +819,7 @@ def decode_cia402_messages_RPDO1(LABEL: str, NODE: int, RATED: float):
 
 
 def encode_cia402_messages_RPDO1(LABEL: str, RATED: float):
-    def encode(m: CLS_cia402_messages_RPDO1):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.controlword)
@@ -847,7 +847,7 @@ def decode_cia402_messages_SDO_REQUEST(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_SDO_REQUEST(LABEL: str):
-    def encode(m: CLS_cia402_messages_SDO_REQUEST):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.payload)
@@ -869,7 +869,7 @@ def decode_cia402_messages_SDO_RESPONSE(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_SDO_RESPONSE(LABEL: str):
-    def encode(m: CLS_cia402_messages_SDO_RESPONSE):
+    def encode(m):
         raw = 0
         try:
             r0 = round(m.payload)
@@ -897,7 +897,7 @@ def decode_recording_MACHINE(LABEL: str, NODE: int):
 
 
 def encode_recording_MACHINE(LABEL: str):
-    def encode(m: CLS_recording_MACHINE):
+    def encode(m):
         raw = 0
         try:
             r0 = int(m.state)
@@ -933,7 +933,7 @@ def decode_recording_REFERENCE(LABEL: str, NODE: int):
 
 def encode_recording_REFERENCE(LABEL: str):
     pack = FLOAT_PACK
-    def encode(m: CLS_recording_REFERENCE):
+    def encode(m):
         raw = 0
         try:
             x0 = float(m.position)
@@ -970,7 +970,7 @@ def decode_recording_REFERENCE_ACCELERATION(LABEL: str, NODE: int):
 
 def encode_recording_REFERENCE_ACCELERATION(LABEL: str):
     pack = FLOAT_PACK
-    def encode(m: CLS_recording_REFERENCE_ACCELERATION):
+    def encode(m):
         raw = 0
         try:
             x0 = float(m.acceleration)
@@ -988,59 +988,59 @@ def encode_recording_REFERENCE_ACCELERATION(LABEL: str):
 
 FACTORIES: Final = {
     'decode_native_SYNC': (decode_native_SYNC, '103053cfb436309b'),
-    'encode_native_SYNC': (encode_native_SYNC, 'fd261596b00d2b42'),
+    'encode_native_SYNC': (encode_native_SYNC, 'a9ebee9f99678306'),
     'decode_native_GATEWAY_HEARTBEAT': (decode_native_GATEWAY_HEARTBEAT, 'b06186a4b9832b8e'),
-    'encode_native_GATEWAY_HEARTBEAT': (encode_native_GATEWAY_HEARTBEAT, '28206ec152931f12'),
+    'encode_native_GATEWAY_HEARTBEAT': (encode_native_GATEWAY_HEARTBEAT, '2ce680e74df5913c'),
     'decode_native_FEEDBACK': (decode_native_FEEDBACK, 'c12a61a732ab5371'),
-    'encode_native_FEEDBACK': (encode_native_FEEDBACK, '1ea22be024369b87'),
+    'encode_native_FEEDBACK': (encode_native_FEEDBACK, 'c9d2d6c397ed3087'),
     'decode_native_LOAD_FEEDBACK': (decode_native_LOAD_FEEDBACK, '8df3197f8be0a311'),
-    'encode_native_LOAD_FEEDBACK': (encode_native_LOAD_FEEDBACK, '6602412aef78474e'),
+    'encode_native_LOAD_FEEDBACK': (encode_native_LOAD_FEEDBACK, '63ed5efaa44a7ad8'),
     'decode_native_COMMAND': (decode_native_COMMAND, '804d9b0429dfd4a6'),
-    'encode_native_COMMAND': (encode_native_COMMAND, 'a39955ac5977e83d'),
+    'encode_native_COMMAND': (encode_native_COMMAND, '538a4e8ec214cf26'),
     'decode_native_EMCY': (decode_native_EMCY, '835e032bdfa85d5d'),
-    'encode_native_EMCY': (encode_native_EMCY, '4cf28ecd1d5bc54d'),
+    'encode_native_EMCY': (encode_native_EMCY, 'f216bf001f7ef647'),
     'decode_native_HEARTBEAT': (decode_native_HEARTBEAT, 'da02f36e063afb76'),
-    'encode_native_HEARTBEAT': (encode_native_HEARTBEAT, '686cf024ffa1b142'),
+    'encode_native_HEARTBEAT': (encode_native_HEARTBEAT, '0b95430fb5ad01d3'),
     'decode_native_SETPOINT': (decode_native_SETPOINT, '8df5fde74637c24d'),
-    'encode_native_SETPOINT': (encode_native_SETPOINT, 'cea3e08cce8f5d36'),
+    'encode_native_SETPOINT': (encode_native_SETPOINT, '5cb068d168c3dba0'),
     'decode_odrive_messages_GET_VERSION': (decode_odrive_messages_GET_VERSION, '39b278cbbaa8ae81'),
-    'encode_odrive_messages_GET_VERSION': (encode_odrive_messages_GET_VERSION, 'acca4e89276d7d85'),
+    'encode_odrive_messages_GET_VERSION': (encode_odrive_messages_GET_VERSION, '567c39460d957f7d'),
     'decode_odrive_messages_HEARTBEAT': (decode_odrive_messages_HEARTBEAT, '058bc6114d31284f'),
-    'encode_odrive_messages_HEARTBEAT': (encode_odrive_messages_HEARTBEAT, '13b5048ca7304a48'),
+    'encode_odrive_messages_HEARTBEAT': (encode_odrive_messages_HEARTBEAT, '3e51592256e81ce3'),
     'decode_odrive_messages_ESTOP': (decode_odrive_messages_ESTOP, '5dace1d74f9e72e5'),
-    'encode_odrive_messages_ESTOP': (encode_odrive_messages_ESTOP, 'ddfda25f035b7698'),
+    'encode_odrive_messages_ESTOP': (encode_odrive_messages_ESTOP, '981cff1621ed77b2'),
     'decode_odrive_messages_SET_AXIS_STATE': (decode_odrive_messages_SET_AXIS_STATE, 'a01fef806e20e4f0'),
-    'encode_odrive_messages_SET_AXIS_STATE': (encode_odrive_messages_SET_AXIS_STATE, 'ca5d24fa11818cc2'),
+    'encode_odrive_messages_SET_AXIS_STATE': (encode_odrive_messages_SET_AXIS_STATE, 'ddfc5be4ec81d2b6'),
     'decode_odrive_messages_GET_ENCODER_ESTIMATES': (decode_odrive_messages_GET_ENCODER_ESTIMATES, '26ab1ad9641d00fa'),
-    'encode_odrive_messages_GET_ENCODER_ESTIMATES': (encode_odrive_messages_GET_ENCODER_ESTIMATES, '3d0ced52ae54a265'),
+    'encode_odrive_messages_GET_ENCODER_ESTIMATES': (encode_odrive_messages_GET_ENCODER_ESTIMATES, 'e1f54adb0d273b7b'),
     'decode_odrive_messages_SET_CONTROLLER_MODE': (decode_odrive_messages_SET_CONTROLLER_MODE, 'd472c0c38a7d6f0b'),
-    'encode_odrive_messages_SET_CONTROLLER_MODE': (encode_odrive_messages_SET_CONTROLLER_MODE, 'c44bf16f2d0d2cb2'),
+    'encode_odrive_messages_SET_CONTROLLER_MODE': (encode_odrive_messages_SET_CONTROLLER_MODE, '6eb38409bd8300ec'),
     'decode_odrive_messages_SET_INPUT_TORQUE': (decode_odrive_messages_SET_INPUT_TORQUE, '27b6be1f286f5f40'),
-    'encode_odrive_messages_SET_INPUT_TORQUE': (encode_odrive_messages_SET_INPUT_TORQUE, 'd3d3ef9390283c7c'),
+    'encode_odrive_messages_SET_INPUT_TORQUE': (encode_odrive_messages_SET_INPUT_TORQUE, 'bedb2cd85510817f'),
     'decode_odrive_messages_GET_TORQUES': (decode_odrive_messages_GET_TORQUES, '9c803668204484d6'),
-    'encode_odrive_messages_GET_TORQUES': (encode_odrive_messages_GET_TORQUES, 'b8b33cb178da17ab'),
+    'encode_odrive_messages_GET_TORQUES': (encode_odrive_messages_GET_TORQUES, 'de70a6f19cd8ce3d'),
     'decode_odrive_messages_CLEAR_ERRORS': (decode_odrive_messages_CLEAR_ERRORS, '3091bfe8d661abe9'),
-    'encode_odrive_messages_CLEAR_ERRORS': (encode_odrive_messages_CLEAR_ERRORS, 'de8cb708592751b8'),
+    'encode_odrive_messages_CLEAR_ERRORS': (encode_odrive_messages_CLEAR_ERRORS, '3cc5110936043285'),
     'decode_cia402_messages_SYNC': (decode_cia402_messages_SYNC, '565e5d6a7ebf6549'),
-    'encode_cia402_messages_SYNC': (encode_cia402_messages_SYNC, '0c3248177a57129a'),
+    'encode_cia402_messages_SYNC': (encode_cia402_messages_SYNC, '69d2e588e3088165'),
     'decode_cia402_messages_NMT': (decode_cia402_messages_NMT, '54b76d6c8aa66a9d'),
-    'encode_cia402_messages_NMT': (encode_cia402_messages_NMT, '9214f585fa782750'),
+    'encode_cia402_messages_NMT': (encode_cia402_messages_NMT, 'f6700d277442c07d'),
     'decode_cia402_messages_GATEWAY_HEARTBEAT': (decode_cia402_messages_GATEWAY_HEARTBEAT, '40fbf9bfa466db87'),
-    'encode_cia402_messages_GATEWAY_HEARTBEAT': (encode_cia402_messages_GATEWAY_HEARTBEAT, '7a982e751b7fecef'),
+    'encode_cia402_messages_GATEWAY_HEARTBEAT': (encode_cia402_messages_GATEWAY_HEARTBEAT, '942faa5ef8ed19e8'),
     'decode_cia402_messages_TPDO1': (decode_cia402_messages_TPDO1, '629e406f1dbf3c85'),
-    'encode_cia402_messages_TPDO1': (encode_cia402_messages_TPDO1, 'd5d0f3a8def55706'),
+    'encode_cia402_messages_TPDO1': (encode_cia402_messages_TPDO1, '1cb54f5675af7c9c'),
     'decode_cia402_messages_TPDO2': (decode_cia402_messages_TPDO2, '63f1e09e88d0dd9c'),
-    'encode_cia402_messages_TPDO2': (encode_cia402_messages_TPDO2, '0e43410199ea00ca'),
+    'encode_cia402_messages_TPDO2': (encode_cia402_messages_TPDO2, 'e481a4fd4b1aaf9b'),
     'decode_cia402_messages_RPDO1': (decode_cia402_messages_RPDO1, 'e5141a39e1b70531'),
-    'encode_cia402_messages_RPDO1': (encode_cia402_messages_RPDO1, '681cd928974cc9db'),
+    'encode_cia402_messages_RPDO1': (encode_cia402_messages_RPDO1, '21a0837026ff595c'),
     'decode_cia402_messages_SDO_REQUEST': (decode_cia402_messages_SDO_REQUEST, 'abf008bd476b3003'),
-    'encode_cia402_messages_SDO_REQUEST': (encode_cia402_messages_SDO_REQUEST, '7ca255cd24d05d7d'),
+    'encode_cia402_messages_SDO_REQUEST': (encode_cia402_messages_SDO_REQUEST, 'e6da1bedeb9337ce'),
     'decode_cia402_messages_SDO_RESPONSE': (decode_cia402_messages_SDO_RESPONSE, '2d64a87c7837d285'),
-    'encode_cia402_messages_SDO_RESPONSE': (encode_cia402_messages_SDO_RESPONSE, '6114396e9993ca2c'),
+    'encode_cia402_messages_SDO_RESPONSE': (encode_cia402_messages_SDO_RESPONSE, '2e217fd107925130'),
     'decode_recording_MACHINE': (decode_recording_MACHINE, '038bf4a98d34fe1b'),
-    'encode_recording_MACHINE': (encode_recording_MACHINE, '076ea96f3390c83f'),
+    'encode_recording_MACHINE': (encode_recording_MACHINE, 'b73814e1290bd7b9'),
     'decode_recording_REFERENCE': (decode_recording_REFERENCE, '62dff2a625717598'),
-    'encode_recording_REFERENCE': (encode_recording_REFERENCE, '7e4ca3ffd1f466b1'),
+    'encode_recording_REFERENCE': (encode_recording_REFERENCE, '66b2f7e86e93315a'),
     'decode_recording_REFERENCE_ACCELERATION': (decode_recording_REFERENCE_ACCELERATION, '1d2e8666c69dec22'),
-    'encode_recording_REFERENCE_ACCELERATION': (encode_recording_REFERENCE_ACCELERATION, 'b0d79e3c71605234'),
+    'encode_recording_REFERENCE_ACCELERATION': (encode_recording_REFERENCE_ACCELERATION, '11f27ade51c3aecb'),
 }
