@@ -41,13 +41,16 @@ def traces_hash(runs):
 
 # what the codec makes of every field of every built-in message given odd values (halves, which
 # Python rounds to even; an int where a float is declared, a float where an int is, None, NaN, a
-# value off the wire's range, a string), the others zero: the frame, or the error's kind and
-# words, and what that frame decodes to
+# value off the wire's range, a string, numpy's scalars), the others zero: the frame, or the
+# error's kind and words, and what that frame decodes to
 _CODEC = """
 import dataclasses
+import numpy
 from gateway.protocol import Codec, NodeScaling
 from gateway.protocol.codegen import built_in_protocols
-ODD = (0, 1, 1.0, 2.5, 3.5, -0.5, -1, True, None, float("nan"), 1e30, "x")
+# (not numpy.float32: the interpreter computes with it in single precision, compiled code in double,
+# as the compiled controllers do with any float they are given)
+ODD = (0, 1, 1.0, 2.5, 3.5, -0.5, -1, True, None, float("nan"), 1e30, "x", numpy.float64(2.5), numpy.int64(3))
 def codec_answers():
     scaling = NodeScaling(motor_counts_per_rev=4096, gear_ratio=50, rated_torque=514, load_counts_per_rev=131072)
     answers = []

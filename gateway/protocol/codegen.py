@@ -7,8 +7,8 @@ is a "unit": the factory's text plus the module-level names it reads, which are 
 
 - the shared names of `SHARED_HEADER` (the errors, float packing, `isfinite`), the same for every
   unit;
-- a decode unit's own objects (`unit_objects`): its message class and its enums, which the
-  unit's enum tables are built from.
+- the unit's own objects (`unit_objects`): its message class and, for a decoder, its enums,
+  which the unit's enum tables are built from.
 
 The codec runs a unit in one of two ways, with the same text:
 
@@ -18,13 +18,12 @@ The codec runs a unit in one of two ways, with the same text:
   that module with the rest of the control path;
 - any other protocol's units (a plug-in's, a test's) are run with `exec` on first use.
 
-The factories' parameters are typed (a node's constants are floats), so that a compiled decoder
-does its arithmetic on machine numbers; the interpreter ignores the annotations. The message an
-encoder takes is not typed: compiled code would refuse, with a TypeError, a value the interpreter
-takes (an int in a float field) or refuses with an EncodeError (None). So a compiled encoder
-costs what an interpreted one does (tried: typing the message, which refused what it should
-not; a branch on `isinstance(x, float)`, which gained nothing measurable); a compiled decoder
-costs about a quarter less.
+The factories' parameters are typed (a node's constants are floats), and an encoder runs a body
+that takes the message as its class declares it, so that compiled code does the arithmetic on
+machine numbers; the interpreter ignores the annotations. Compiled code refuses with a TypeError
+a value the interpreter takes (a float in an int field) or refuses with an EncodeError (None): on
+a TypeError the encoder runs the same body untyped, so that both builds take and refuse the
+same values (tests/test_compiled_build.py holds them to it).
 """
 
 from __future__ import annotations
@@ -67,10 +66,9 @@ def factory_name(kind: str, spec: MessageSpec) -> str:
 
 
 def unit_objects(kind: str, spec: MessageSpec) -> dict[str, type]:
-    """The unit's own module-level names: for decoding, its message class and its enums."""
-    objects: dict[str, type] = {}
+    """The unit's own module-level names: its message class and, for decoding, its enums."""
+    objects: dict[str, type] = {f"CLS_{tag(spec)}": spec.cls}
     if kind == DECODE:
-        objects[f"CLS_{tag(spec)}"] = spec.cls
         for k, s in enumerate(spec.signals):
             if s.conversion.enum is not None:
                 objects[f"E_{tag(spec)}_{k}"] = s.conversion.enum
@@ -138,9 +136,20 @@ def _encode_unit(spec: MessageSpec) -> str:
     lines = [f"def {factory_name(ENCODE, spec)}({_parameters(spec, 'LABEL: str')}):"]
     if any(s.is_float for s in spec.signals):
         lines.append("    pack = FLOAT_PACK")
-    # (the message is not typed: a field's value is taken as it comes, an int where a float is
-    # declared, or None, which is refused with an EncodeError, never a TypeError)
-    lines += ["    def encode(m):", "        raw = 0"]
+    # The same body twice. `typed` takes the message as its class declares it: compiled, it reads
+    # each field as a machine number, and a field whose value is not of its declared type (an int
+    # in a bool field, a float in an int field, None) is a TypeError there. `encode` then runs
+    # `untyped`, which takes the value as the interpreter does (None is an EncodeError, 7.0 a
+    # counter of 7). Interpreted, the two are the same function.
+    lines += _encode_body(spec, f"typed(m: CLS_{tag(spec)})")
+    lines += _encode_body(spec, "untyped(m)")
+    lines += ["    def encode(m):", "        try:", "            return typed(m)", "        except TypeError:",
+              "            return untyped(m)", "    return encode"]
+    return "\n".join(lines) + "\n"
+
+
+def _encode_body(spec: MessageSpec, signature: str) -> list[str]:
+    lines = [f"    def {signature}:", "        raw = 0"]
     for k, s in enumerate(spec.signals):
         x = f"m.{s.field}"
         refuse = f"raise EncodeError(f'{{LABEL}}: the value {{{x}!r}} does not fit signal \"{s.name}\"')"
@@ -158,8 +167,8 @@ def _encode_unit(spec: MessageSpec) -> str:
                       f"            {refuse} from None"]
             lines += _fit(s, r, refuse)
         lines.append(f"        raw |= ({r} & {(1 << s.length) - 1}) << {s.start}")
-    lines += [f"        return raw.to_bytes({spec.length}, 'little')", "    return encode"]
-    return "\n".join(lines) + "\n"
+    lines.append(f"        return raw.to_bytes({spec.length}, 'little')")
+    return lines
 
 
 def _fit(s: Signal, r: str, refuse: str) -> list[str]:
