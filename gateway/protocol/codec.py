@@ -38,6 +38,10 @@ class Codec:
         self._decoders: dict[int, tuple[str, int, Callable]] = {}  # configured IDs only
         self._requests: dict[int, tuple[str, int, Callable]] = {}  # remote frames: the requests of an ID
         self._encoders: dict[tuple[type, int], tuple[int, int, Callable | None]] = {}
+        # what an encoder was made of, and the same encoder run by the interpreter (keyed as a
+        # message's class and node come: the node as the message holds it, 1.0 as well as 1)
+        self._units: dict[tuple[type, object], tuple[MessageSpec, str, dict]] = {}
+        self._interpreted: dict[tuple[type, object], Callable] = {}
         for spec in protocol.messages:
             if spec.remote:
                 for node in self.scalings if spec.per_node else [0]:
@@ -75,6 +79,7 @@ class Codec:
                 constants.update(s.conversion.constants(scaling))
             decode = _factory(DECODE, spec)(label, node, **constants)
             encode = _factory(ENCODE, spec)(label, **constants)
+            self._units[(spec.cls, node)] = (spec, label, constants)
         self._decoders[frame_id] = (label, spec.length, decode)
         self._encoders[(spec.cls, node)] = (frame_id, spec.length, encode)
 
@@ -149,8 +154,22 @@ class Codec:
         if encode is None:  # a request: a remote frame asking for `length` bytes
             return can.Message(arbitration_id=frame_id, is_remote_frame=True, is_extended_id=False,
                                timestamp=timestamp, dlc=length)
-        return can.Message(arbitration_id=frame_id, data=encode(msg), is_extended_id=self.protocol.extended,
+        try:
+            data = encode(msg)
+        except TypeError:  # compiled: a field not of its declared type; the interpreter's reading of it
+            data = self._interpreted_encoder(cls, node)(msg)
+        return can.Message(arbitration_id=frame_id, data=data, is_extended_id=self.protocol.extended,
                            timestamp=timestamp, dlc=length)
+
+    def _interpreted_encoder(self, cls: type, node: object) -> Callable:
+        """The message's encoder from its unit run by the interpreter, which takes and refuses what
+        the sources do (an int in a bool field, a float counter; None is an EncodeError)."""
+        encode = self._interpreted.get((cls, node))
+        if encode is None:
+            from gateway.protocol.codegen import ENCODE, run_unit  # (see _factory)
+            spec, label, constants = self._units[(cls, node)]
+            encode = self._interpreted[(cls, node)] = run_unit(ENCODE, spec)(label, **constants)
+        return encode
 
 
 def _refusing(error: type[Exception], reason: str) -> Callable:

@@ -18,12 +18,12 @@ The codec runs a unit in one of two ways, with the same text:
   that module with the rest of the control path;
 - any other protocol's units (a plug-in's, a test's) are run with `exec` on first use.
 
-The factories' parameters are typed (a node's constants are floats), and an encoder runs a body
-that takes the message as its class declares it, so that compiled code does the arithmetic on
-machine numbers; the interpreter ignores the annotations. Compiled code refuses with a TypeError
-a value the interpreter takes (a float in an int field) or refuses with an EncodeError (None): on
-a TypeError the encoder runs the same body untyped, so that both builds take and refuse the
-same values (tests/test_compiled_build.py holds them to it).
+The factories' parameters are typed (a node's constants are floats) and an encoder's message is
+typed by its class, so that compiled code does the arithmetic on machine numbers; the interpreter
+ignores the annotations. Compiled code refuses with a TypeError a value the interpreter takes (a
+float in an int field) or refuses with an EncodeError (None): on a TypeError the codec encodes
+the message again with the same unit run by the interpreter (`run_unit`), so that both builds
+take and refuse the same values (tests/test_compiled_build.py holds them to it).
 """
 
 from __future__ import annotations
@@ -136,20 +136,10 @@ def _encode_unit(spec: MessageSpec) -> str:
     lines = [f"def {factory_name(ENCODE, spec)}({_parameters(spec, 'LABEL: str')}):"]
     if any(s.is_float for s in spec.signals):
         lines.append("    pack = FLOAT_PACK")
-    # The same body twice. `typed` takes the message as its class declares it: compiled, it reads
-    # each field as a machine number, and a field whose value is not of its declared type (an int
-    # in a bool field, a float in an int field, None) is a TypeError there. `encode` then runs
-    # `untyped`, which takes the value as the interpreter does (None is an EncodeError, 7.0 a
-    # counter of 7). Interpreted, the two are the same function.
-    lines += _encode_body(spec, f"typed(m: CLS_{tag(spec)})")
-    lines += _encode_body(spec, "untyped(m)")
-    lines += ["    def encode(m):", "        try:", "            return typed(m)", "        except TypeError:",
-              "            return untyped(m)", "    return encode"]
-    return "\n".join(lines) + "\n"
-
-
-def _encode_body(spec: MessageSpec, signature: str) -> list[str]:
-    lines = [f"    def {signature}:", "        raw = 0"]
+    # typed by the message's class: compiled, every field is read as a machine number, and a value
+    # not of its field's type is a TypeError (the codec then runs this unit interpreted, see
+    # Codec.encode)
+    lines += [f"    def encode(m: CLS_{tag(spec)}):", "        raw = 0"]
     for k, s in enumerate(spec.signals):
         x = f"m.{s.field}"
         refuse = f"raise EncodeError(f'{{LABEL}}: the value {{{x}!r}} does not fit signal \"{s.name}\"')"
@@ -167,8 +157,8 @@ def _encode_body(spec: MessageSpec, signature: str) -> list[str]:
                       f"            {refuse} from None"]
             lines += _fit(s, r, refuse)
         lines.append(f"        raw |= ({r} & {(1 << s.length) - 1}) << {s.start}")
-    lines.append(f"        return raw.to_bytes({spec.length}, 'little')")
-    return lines
+    lines += [f"        return raw.to_bytes({spec.length}, 'little')", "    return encode"]
+    return "\n".join(lines) + "\n"
 
 
 def _fit(s: Signal, r: str, refuse: str) -> list[str]:

@@ -62,7 +62,7 @@ def decode_native_SYNC(LABEL: str, NODE: int):
 
 
 def encode_native_SYNC(LABEL: str):
-    def typed(m: CLS_native_SYNC):
+    def encode(m: CLS_native_SYNC):
         raw = 0
         try:
             r0 = round(m.counter)
@@ -71,20 +71,6 @@ def encode_native_SYNC(LABEL: str):
         if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SyncCounter"')
         raw |= (r0 & 255) << 0
         return raw.to_bytes(1, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.counter)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SyncCounter"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SyncCounter"')
-        raw |= (r0 & 255) << 0
-        return raw.to_bytes(1, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -107,7 +93,7 @@ def decode_native_GATEWAY_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_native_GATEWAY_HEARTBEAT(LABEL: str):
-    def typed(m: CLS_native_GATEWAY_HEARTBEAT):
+    def encode(m: CLS_native_GATEWAY_HEARTBEAT):
         raw = 0
         try:
             r0 = int(m.nmt_state)
@@ -128,32 +114,6 @@ def encode_native_GATEWAY_HEARTBEAT(LABEL: str):
         if r2 < 0 or r2 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.session!r} does not fit signal "SetpointSession"')
         raw |= (r2 & 4294967295) << 16
         return raw.to_bytes(6, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = int(m.nmt_state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.nmt_state!r} does not fit signal "NmtState"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.nmt_state!r} does not fit signal "NmtState"')
-        raw |= (r0 & 255) << 0
-        try:
-            r1 = int(m.state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "GatewayState"') from None
-        if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "GatewayState"')
-        raw |= (r1 & 255) << 8
-        try:
-            r2 = round(m.session)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.session!r} does not fit signal "SetpointSession"') from None
-        if r2 < 0 or r2 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.session!r} does not fit signal "SetpointSession"')
-        raw |= (r2 & 4294967295) << 16
-        return raw.to_bytes(6, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -178,7 +138,7 @@ def decode_native_FEEDBACK(LABEL: str, NODE: int, MOTOR_RAD: float, GEAR: float)
 
 
 def encode_native_FEEDBACK(LABEL: str, MOTOR_RAD: float, GEAR: float):
-    def typed(m: CLS_native_FEEDBACK):
+    def encode(m: CLS_native_FEEDBACK):
         raw = 0
         try:
             r0 = round(m.position / MOTOR_RAD)
@@ -217,50 +177,6 @@ def encode_native_FEEDBACK(LABEL: str, MOTOR_RAD: float, GEAR: float):
         if r5 < 0 or r5 > 255: raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"')
         raw |= (r5 & 255) << 56
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.position / MOTOR_RAD)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "MotorPosition"') from None
-        r0 = (r0 - -2147483648) % 4294967296 + -2147483648
-        raw |= (r0 & 4294967295) << 0
-        try:
-            r1 = round(m.velocity * GEAR / 0.01)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "MotorVelocity"') from None
-        if r1 < -32768 or r1 > 32767: raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "MotorVelocity"')
-        raw |= (r1 & 65535) << 32
-        try:
-            r2 = int(m.state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "DriveState"') from None
-        if r2 < 0 or r2 > 3: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "DriveState"')
-        raw |= (r2 & 3) << 48
-        try:
-            r3 = int(m.torque_saturated)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.torque_saturated!r} does not fit signal "TorqueSaturated"') from None
-        if r3 < 0 or r3 > 1: raise EncodeError(f'{LABEL}: the value {m.torque_saturated!r} does not fit signal "TorqueSaturated"')
-        raw |= (r3 & 1) << 50
-        try:
-            r4 = int(m.watchdog_tripped)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.watchdog_tripped!r} does not fit signal "WatchdogTripped"') from None
-        if r4 < 0 or r4 > 1: raise EncodeError(f'{LABEL}: the value {m.watchdog_tripped!r} does not fit signal "WatchdogTripped"')
-        raw |= (r4 & 1) << 51
-        try:
-            r5 = round(m.alive)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"') from None
-        if r5 < 0 or r5 > 255: raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"')
-        raw |= (r5 & 255) << 56
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -276,7 +192,7 @@ def decode_native_LOAD_FEEDBACK(LABEL: str, NODE: int, LOAD_RAD: float):
 
 
 def encode_native_LOAD_FEEDBACK(LABEL: str, LOAD_RAD: float):
-    def typed(m: CLS_native_LOAD_FEEDBACK):
+    def encode(m: CLS_native_LOAD_FEEDBACK):
         raw = 0
         try:
             r0 = round(m.position / LOAD_RAD)
@@ -291,26 +207,6 @@ def encode_native_LOAD_FEEDBACK(LABEL: str, LOAD_RAD: float):
         if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"')
         raw |= (r1 & 255) << 32
         return raw.to_bytes(5, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.position / LOAD_RAD)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "LoadPosition"') from None
-        r0 = (r0 - -2147483648) % 4294967296 + -2147483648
-        raw |= (r0 & 4294967295) << 0
-        try:
-            r1 = round(m.alive)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"') from None
-        if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"')
-        raw |= (r1 & 255) << 32
-        return raw.to_bytes(5, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -328,7 +224,7 @@ def decode_native_COMMAND(LABEL: str, NODE: int, RATED: float):
 
 
 def encode_native_COMMAND(LABEL: str, RATED: float):
-    def typed(m: CLS_native_COMMAND):
+    def encode(m: CLS_native_COMMAND):
         raw = 0
         try:
             r0 = round(m.torque / RATED * 1000.0 / 0.1)
@@ -355,38 +251,6 @@ def encode_native_COMMAND(LABEL: str, RATED: float):
         if r3 < 0 or r3 > 255: raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"')
         raw |= (r3 & 255) << 24
         return raw.to_bytes(4, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.torque / RATED * 1000.0 / 0.1)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "TargetTorque"') from None
-        if r0 < -32768 or r0 > 32767: raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "TargetTorque"')
-        raw |= (r0 & 65535) << 0
-        try:
-            r1 = int(m.enable)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.enable!r} does not fit signal "Enable"') from None
-        if r1 < 0 or r1 > 1: raise EncodeError(f'{LABEL}: the value {m.enable!r} does not fit signal "Enable"')
-        raw |= (r1 & 1) << 16
-        try:
-            r2 = int(m.fault_reset)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.fault_reset!r} does not fit signal "FaultReset"') from None
-        if r2 < 0 or r2 > 1: raise EncodeError(f'{LABEL}: the value {m.fault_reset!r} does not fit signal "FaultReset"')
-        raw |= (r2 & 1) << 17
-        try:
-            r3 = round(m.alive)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"') from None
-        if r3 < 0 or r3 > 255: raise EncodeError(f'{LABEL}: the value {m.alive!r} does not fit signal "AliveCounter"')
-        raw |= (r3 & 255) << 24
-        return raw.to_bytes(4, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -401,7 +265,7 @@ def decode_native_EMCY(LABEL: str, NODE: int):
 
 
 def encode_native_EMCY(LABEL: str):
-    def typed(m: CLS_native_EMCY):
+    def encode(m: CLS_native_EMCY):
         raw = 0
         try:
             r0 = round(m.error_code)
@@ -416,26 +280,6 @@ def encode_native_EMCY(LABEL: str):
         if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.error_register!r} does not fit signal "ErrorRegister"')
         raw |= (r1 & 255) << 16
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.error_code)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.error_code!r} does not fit signal "ErrorCode"') from None
-        if r0 < 0 or r0 > 65535: raise EncodeError(f'{LABEL}: the value {m.error_code!r} does not fit signal "ErrorCode"')
-        raw |= (r0 & 65535) << 0
-        try:
-            r1 = round(m.error_register)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.error_register!r} does not fit signal "ErrorRegister"') from None
-        if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.error_register!r} does not fit signal "ErrorRegister"')
-        raw |= (r1 & 255) << 16
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -453,7 +297,7 @@ def decode_native_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_native_HEARTBEAT(LABEL: str):
-    def typed(m: CLS_native_HEARTBEAT):
+    def encode(m: CLS_native_HEARTBEAT):
         raw = 0
         try:
             r0 = int(m.state)
@@ -462,20 +306,6 @@ def encode_native_HEARTBEAT(LABEL: str):
         if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "NmtState"')
         raw |= (r0 & 255) << 0
         return raw.to_bytes(1, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = int(m.state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "NmtState"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "NmtState"')
-        raw |= (r0 & 255) << 0
-        return raw.to_bytes(1, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -492,7 +322,7 @@ def decode_native_SETPOINT(LABEL: str, NODE: int):
 
 
 def encode_native_SETPOINT(LABEL: str):
-    def typed(m: CLS_native_SETPOINT):
+    def encode(m: CLS_native_SETPOINT):
         raw = 0
         try:
             r0 = round(m.position / 1e-06)
@@ -513,32 +343,6 @@ def encode_native_SETPOINT(LABEL: str):
         if r2 < 0 or r2 > 16777215: raise EncodeError(f'{LABEL}: the value {m.mac!r} does not fit signal "SetpointMac"')
         raw |= (r2 & 16777215) << 40
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.position / 1e-06)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "TargetPosition"') from None
-        if r0 < -2147483648 or r0 > 2147483647: raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "TargetPosition"')
-        raw |= (r0 & 4294967295) << 0
-        try:
-            r1 = round(m.counter)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SetpointCounter"') from None
-        if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SetpointCounter"')
-        raw |= (r1 & 255) << 32
-        try:
-            r2 = round(m.mac)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.mac!r} does not fit signal "SetpointMac"') from None
-        if r2 < 0 or r2 > 16777215: raise EncodeError(f'{LABEL}: the value {m.mac!r} does not fit signal "SetpointMac"')
-        raw |= (r2 & 16777215) << 40
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -559,7 +363,7 @@ def decode_odrive_messages_GET_VERSION(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_GET_VERSION(LABEL: str):
-    def typed(m: CLS_odrive_messages_GET_VERSION):
+    def encode(m: CLS_odrive_messages_GET_VERSION):
         raw = 0
         try:
             r0 = round(m.protocol)
@@ -610,62 +414,6 @@ def encode_odrive_messages_GET_VERSION(LABEL: str):
         if r7 < 0 or r7 > 255: raise EncodeError(f'{LABEL}: the value {m.fw_unreleased!r} does not fit signal "Fw_Version_Unreleased"')
         raw |= (r7 & 255) << 56
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.protocol)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.protocol!r} does not fit signal "Protocol_Version"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.protocol!r} does not fit signal "Protocol_Version"')
-        raw |= (r0 & 255) << 0
-        try:
-            r1 = round(m.hw_major)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.hw_major!r} does not fit signal "Hw_Version_Major"') from None
-        if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.hw_major!r} does not fit signal "Hw_Version_Major"')
-        raw |= (r1 & 255) << 8
-        try:
-            r2 = round(m.hw_minor)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.hw_minor!r} does not fit signal "Hw_Version_Minor"') from None
-        if r2 < 0 or r2 > 255: raise EncodeError(f'{LABEL}: the value {m.hw_minor!r} does not fit signal "Hw_Version_Minor"')
-        raw |= (r2 & 255) << 16
-        try:
-            r3 = round(m.hw_variant)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.hw_variant!r} does not fit signal "Hw_Version_Variant"') from None
-        if r3 < 0 or r3 > 255: raise EncodeError(f'{LABEL}: the value {m.hw_variant!r} does not fit signal "Hw_Version_Variant"')
-        raw |= (r3 & 255) << 24
-        try:
-            r4 = round(m.fw_major)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.fw_major!r} does not fit signal "Fw_Version_Major"') from None
-        if r4 < 0 or r4 > 255: raise EncodeError(f'{LABEL}: the value {m.fw_major!r} does not fit signal "Fw_Version_Major"')
-        raw |= (r4 & 255) << 32
-        try:
-            r5 = round(m.fw_minor)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.fw_minor!r} does not fit signal "Fw_Version_Minor"') from None
-        if r5 < 0 or r5 > 255: raise EncodeError(f'{LABEL}: the value {m.fw_minor!r} does not fit signal "Fw_Version_Minor"')
-        raw |= (r5 & 255) << 40
-        try:
-            r6 = round(m.fw_revision)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.fw_revision!r} does not fit signal "Fw_Version_Revision"') from None
-        if r6 < 0 or r6 > 255: raise EncodeError(f'{LABEL}: the value {m.fw_revision!r} does not fit signal "Fw_Version_Revision"')
-        raw |= (r6 & 255) << 48
-        try:
-            r7 = round(m.fw_unreleased)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.fw_unreleased!r} does not fit signal "Fw_Version_Unreleased"') from None
-        if r7 < 0 or r7 > 255: raise EncodeError(f'{LABEL}: the value {m.fw_unreleased!r} does not fit signal "Fw_Version_Unreleased"')
-        raw |= (r7 & 255) << 56
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -686,7 +434,7 @@ def decode_odrive_messages_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_HEARTBEAT(LABEL: str):
-    def typed(m: CLS_odrive_messages_HEARTBEAT):
+    def encode(m: CLS_odrive_messages_HEARTBEAT):
         raw = 0
         try:
             r0 = round(m.axis_error)
@@ -713,38 +461,6 @@ def encode_odrive_messages_HEARTBEAT(LABEL: str):
         if r3 < 0 or r3 > 1: raise EncodeError(f'{LABEL}: the value {m.trajectory_done!r} does not fit signal "Trajectory_Done_Flag"')
         raw |= (r3 & 1) << 48
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.axis_error)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.axis_error!r} does not fit signal "Axis_Error"') from None
-        if r0 < 0 or r0 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.axis_error!r} does not fit signal "Axis_Error"')
-        raw |= (r0 & 4294967295) << 0
-        try:
-            r1 = int(m.axis_state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.axis_state!r} does not fit signal "Axis_State"') from None
-        if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.axis_state!r} does not fit signal "Axis_State"')
-        raw |= (r1 & 255) << 32
-        try:
-            r2 = round(m.procedure_result)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.procedure_result!r} does not fit signal "Procedure_Result"') from None
-        if r2 < 0 or r2 > 255: raise EncodeError(f'{LABEL}: the value {m.procedure_result!r} does not fit signal "Procedure_Result"')
-        raw |= (r2 & 255) << 40
-        try:
-            r3 = int(m.trajectory_done)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.trajectory_done!r} does not fit signal "Trajectory_Done_Flag"') from None
-        if r3 < 0 or r3 > 1: raise EncodeError(f'{LABEL}: the value {m.trajectory_done!r} does not fit signal "Trajectory_Done_Flag"')
-        raw |= (r3 & 1) << 48
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -756,17 +472,9 @@ def decode_odrive_messages_ESTOP(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_ESTOP(LABEL: str):
-    def typed(m: CLS_odrive_messages_ESTOP):
+    def encode(m: CLS_odrive_messages_ESTOP):
         raw = 0
         return raw.to_bytes(0, 'little')
-    def untyped(m):
-        raw = 0
-        return raw.to_bytes(0, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -784,7 +492,7 @@ def decode_odrive_messages_SET_AXIS_STATE(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_SET_AXIS_STATE(LABEL: str):
-    def typed(m: CLS_odrive_messages_SET_AXIS_STATE):
+    def encode(m: CLS_odrive_messages_SET_AXIS_STATE):
         raw = 0
         try:
             r0 = int(m.state)
@@ -793,20 +501,6 @@ def encode_odrive_messages_SET_AXIS_STATE(LABEL: str):
         if r0 < 0 or r0 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "Axis_Requested_State"')
         raw |= (r0 & 4294967295) << 0
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = int(m.state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "Axis_Requested_State"') from None
-        if r0 < 0 or r0 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "Axis_Requested_State"')
-        raw |= (r0 & 4294967295) << 0
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -822,7 +516,7 @@ def decode_odrive_messages_GET_ENCODER_ESTIMATES(LABEL: str, NODE: int, TURN_RAD
 
 def encode_odrive_messages_GET_ENCODER_ESTIMATES(LABEL: str, TURN_RAD: float):
     pack = FLOAT_PACK
-    def typed(m: CLS_odrive_messages_GET_ENCODER_ESTIMATES):
+    def encode(m: CLS_odrive_messages_GET_ENCODER_ESTIMATES):
         raw = 0
         try:
             x0 = m.position / TURN_RAD
@@ -845,34 +539,6 @@ def encode_odrive_messages_GET_ENCODER_ESTIMATES(LABEL: str, TURN_RAD: float):
             raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Vel_Estimate"') from None
         raw |= (r1 & 4294967295) << 32
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            x0 = m.position / TURN_RAD
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "Pos_Estimate"') from None
-        if not isfinite(x0): raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "Pos_Estimate"')
-        try:
-            r0 = int.from_bytes(pack(x0), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "Pos_Estimate"') from None
-        raw |= (r0 & 4294967295) << 0
-        try:
-            x1 = m.velocity / TURN_RAD
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Vel_Estimate"') from None
-        if not isfinite(x1): raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Vel_Estimate"')
-        try:
-            r1 = int.from_bytes(pack(x1), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Vel_Estimate"') from None
-        raw |= (r1 & 4294967295) << 32
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -894,7 +560,7 @@ def decode_odrive_messages_SET_CONTROLLER_MODE(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_SET_CONTROLLER_MODE(LABEL: str):
-    def typed(m: CLS_odrive_messages_SET_CONTROLLER_MODE):
+    def encode(m: CLS_odrive_messages_SET_CONTROLLER_MODE):
         raw = 0
         try:
             r0 = int(m.control_mode)
@@ -909,26 +575,6 @@ def encode_odrive_messages_SET_CONTROLLER_MODE(LABEL: str):
         if r1 < 0 or r1 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.input_mode!r} does not fit signal "Input_Mode"')
         raw |= (r1 & 4294967295) << 32
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = int(m.control_mode)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.control_mode!r} does not fit signal "Control_Mode"') from None
-        if r0 < 0 or r0 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.control_mode!r} does not fit signal "Control_Mode"')
-        raw |= (r0 & 4294967295) << 0
-        try:
-            r1 = int(m.input_mode)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.input_mode!r} does not fit signal "Input_Mode"') from None
-        if r1 < 0 or r1 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.input_mode!r} does not fit signal "Input_Mode"')
-        raw |= (r1 & 4294967295) << 32
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -943,7 +589,7 @@ def decode_odrive_messages_SET_INPUT_TORQUE(LABEL: str, NODE: int, GEAR: float):
 
 def encode_odrive_messages_SET_INPUT_TORQUE(LABEL: str, GEAR: float):
     pack = FLOAT_PACK
-    def typed(m: CLS_odrive_messages_SET_INPUT_TORQUE):
+    def encode(m: CLS_odrive_messages_SET_INPUT_TORQUE):
         raw = 0
         try:
             x0 = m.torque / GEAR
@@ -956,24 +602,6 @@ def encode_odrive_messages_SET_INPUT_TORQUE(LABEL: str, GEAR: float):
             raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "Input_Torque"') from None
         raw |= (r0 & 4294967295) << 0
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            x0 = m.torque / GEAR
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "Input_Torque"') from None
-        if not isfinite(x0): raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "Input_Torque"')
-        try:
-            r0 = int.from_bytes(pack(x0), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "Input_Torque"') from None
-        raw |= (r0 & 4294967295) << 0
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -989,7 +617,7 @@ def decode_odrive_messages_GET_TORQUES(LABEL: str, NODE: int, GEAR: float):
 
 def encode_odrive_messages_GET_TORQUES(LABEL: str, GEAR: float):
     pack = FLOAT_PACK
-    def typed(m: CLS_odrive_messages_GET_TORQUES):
+    def encode(m: CLS_odrive_messages_GET_TORQUES):
         raw = 0
         try:
             x0 = m.target / GEAR
@@ -1012,34 +640,6 @@ def encode_odrive_messages_GET_TORQUES(LABEL: str, GEAR: float):
             raise EncodeError(f'{LABEL}: the value {m.estimate!r} does not fit signal "Torque_Estimate"') from None
         raw |= (r1 & 4294967295) << 32
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            x0 = m.target / GEAR
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.target!r} does not fit signal "Torque_Target"') from None
-        if not isfinite(x0): raise EncodeError(f'{LABEL}: the value {m.target!r} does not fit signal "Torque_Target"')
-        try:
-            r0 = int.from_bytes(pack(x0), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.target!r} does not fit signal "Torque_Target"') from None
-        raw |= (r0 & 4294967295) << 0
-        try:
-            x1 = m.estimate / GEAR
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.estimate!r} does not fit signal "Torque_Estimate"') from None
-        if not isfinite(x1): raise EncodeError(f'{LABEL}: the value {m.estimate!r} does not fit signal "Torque_Estimate"')
-        try:
-            r1 = int.from_bytes(pack(x1), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.estimate!r} does not fit signal "Torque_Estimate"') from None
-        raw |= (r1 & 4294967295) << 32
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1053,7 +653,7 @@ def decode_odrive_messages_CLEAR_ERRORS(LABEL: str, NODE: int):
 
 
 def encode_odrive_messages_CLEAR_ERRORS(LABEL: str):
-    def typed(m: CLS_odrive_messages_CLEAR_ERRORS):
+    def encode(m: CLS_odrive_messages_CLEAR_ERRORS):
         raw = 0
         try:
             r0 = round(m.identify)
@@ -1062,20 +662,6 @@ def encode_odrive_messages_CLEAR_ERRORS(LABEL: str):
         if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.identify!r} does not fit signal "Identify"')
         raw |= (r0 & 255) << 0
         return raw.to_bytes(1, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.identify)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.identify!r} does not fit signal "Identify"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.identify!r} does not fit signal "Identify"')
-        raw |= (r0 & 255) << 0
-        return raw.to_bytes(1, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1089,7 +675,7 @@ def decode_cia402_messages_SYNC(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_SYNC(LABEL: str):
-    def typed(m: CLS_cia402_messages_SYNC):
+    def encode(m: CLS_cia402_messages_SYNC):
         raw = 0
         try:
             r0 = round(m.counter)
@@ -1098,20 +684,6 @@ def encode_cia402_messages_SYNC(LABEL: str):
         if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SyncCounter"')
         raw |= (r0 & 255) << 0
         return raw.to_bytes(1, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.counter)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SyncCounter"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.counter!r} does not fit signal "SyncCounter"')
-        raw |= (r0 & 255) << 0
-        return raw.to_bytes(1, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1130,7 +702,7 @@ def decode_cia402_messages_NMT(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_NMT(LABEL: str):
-    def typed(m: CLS_cia402_messages_NMT):
+    def encode(m: CLS_cia402_messages_NMT):
         raw = 0
         try:
             r0 = int(m.command)
@@ -1145,26 +717,6 @@ def encode_cia402_messages_NMT(LABEL: str):
         if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.target!r} does not fit signal "Node"')
         raw |= (r1 & 255) << 8
         return raw.to_bytes(2, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = int(m.command)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.command!r} does not fit signal "Command"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.command!r} does not fit signal "Command"')
-        raw |= (r0 & 255) << 0
-        try:
-            r1 = round(m.target)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.target!r} does not fit signal "Node"') from None
-        if r1 < 0 or r1 > 255: raise EncodeError(f'{LABEL}: the value {m.target!r} does not fit signal "Node"')
-        raw |= (r1 & 255) << 8
-        return raw.to_bytes(2, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1182,7 +734,7 @@ def decode_cia402_messages_GATEWAY_HEARTBEAT(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_GATEWAY_HEARTBEAT(LABEL: str):
-    def typed(m: CLS_cia402_messages_GATEWAY_HEARTBEAT):
+    def encode(m: CLS_cia402_messages_GATEWAY_HEARTBEAT):
         raw = 0
         try:
             r0 = int(m.state)
@@ -1191,20 +743,6 @@ def encode_cia402_messages_GATEWAY_HEARTBEAT(LABEL: str):
         if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "NmtState"')
         raw |= (r0 & 255) << 0
         return raw.to_bytes(1, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = int(m.state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "NmtState"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "NmtState"')
-        raw |= (r0 & 255) << 0
-        return raw.to_bytes(1, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1220,7 +758,7 @@ def decode_cia402_messages_TPDO1(LABEL: str, NODE: int, MOTOR_RAD: float):
 
 
 def encode_cia402_messages_TPDO1(LABEL: str, MOTOR_RAD: float):
-    def typed(m: CLS_cia402_messages_TPDO1):
+    def encode(m: CLS_cia402_messages_TPDO1):
         raw = 0
         try:
             r0 = round(m.statusword)
@@ -1235,26 +773,6 @@ def encode_cia402_messages_TPDO1(LABEL: str, MOTOR_RAD: float):
         r1 = (r1 - -2147483648) % 4294967296 + -2147483648
         raw |= (r1 & 4294967295) << 16
         return raw.to_bytes(6, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.statusword)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.statusword!r} does not fit signal "Statusword"') from None
-        if r0 < 0 or r0 > 65535: raise EncodeError(f'{LABEL}: the value {m.statusword!r} does not fit signal "Statusword"')
-        raw |= (r0 & 65535) << 0
-        try:
-            r1 = round(m.position / MOTOR_RAD)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "PositionActual"') from None
-        r1 = (r1 - -2147483648) % 4294967296 + -2147483648
-        raw |= (r1 & 4294967295) << 16
-        return raw.to_bytes(6, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1271,7 +789,7 @@ def decode_cia402_messages_TPDO2(LABEL: str, NODE: int, MOTOR_RAD: float, LOAD_R
 
 
 def encode_cia402_messages_TPDO2(LABEL: str, MOTOR_RAD: float, LOAD_RAD: float):
-    def typed(m: CLS_cia402_messages_TPDO2):
+    def encode(m: CLS_cia402_messages_TPDO2):
         raw = 0
         try:
             r0 = round(m.velocity / MOTOR_RAD)
@@ -1286,26 +804,6 @@ def encode_cia402_messages_TPDO2(LABEL: str, MOTOR_RAD: float, LOAD_RAD: float):
         r1 = (r1 - -2147483648) % 4294967296 + -2147483648
         raw |= (r1 & 4294967295) << 32
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.velocity / MOTOR_RAD)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "VelocityActual"') from None
-        if r0 < -2147483648 or r0 > 2147483647: raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "VelocityActual"')
-        raw |= (r0 & 4294967295) << 0
-        try:
-            r1 = round(m.load_position / LOAD_RAD)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.load_position!r} does not fit signal "LoadPosition"') from None
-        r1 = (r1 - -2147483648) % 4294967296 + -2147483648
-        raw |= (r1 & 4294967295) << 32
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1321,7 +819,7 @@ def decode_cia402_messages_RPDO1(LABEL: str, NODE: int, RATED: float):
 
 
 def encode_cia402_messages_RPDO1(LABEL: str, RATED: float):
-    def typed(m: CLS_cia402_messages_RPDO1):
+    def encode(m: CLS_cia402_messages_RPDO1):
         raw = 0
         try:
             r0 = round(m.controlword)
@@ -1336,26 +834,6 @@ def encode_cia402_messages_RPDO1(LABEL: str, RATED: float):
         if r1 < -32768 or r1 > 32767: raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "TargetTorque"')
         raw |= (r1 & 65535) << 16
         return raw.to_bytes(4, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.controlword)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.controlword!r} does not fit signal "Controlword"') from None
-        if r0 < 0 or r0 > 65535: raise EncodeError(f'{LABEL}: the value {m.controlword!r} does not fit signal "Controlword"')
-        raw |= (r0 & 65535) << 0
-        try:
-            r1 = round(m.torque / RATED * 1000.0 / 1)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "TargetTorque"') from None
-        if r1 < -32768 or r1 > 32767: raise EncodeError(f'{LABEL}: the value {m.torque!r} does not fit signal "TargetTorque"')
-        raw |= (r1 & 65535) << 16
-        return raw.to_bytes(4, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1369,7 +847,7 @@ def decode_cia402_messages_SDO_REQUEST(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_SDO_REQUEST(LABEL: str):
-    def typed(m: CLS_cia402_messages_SDO_REQUEST):
+    def encode(m: CLS_cia402_messages_SDO_REQUEST):
         raw = 0
         try:
             r0 = round(m.payload)
@@ -1378,20 +856,6 @@ def encode_cia402_messages_SDO_REQUEST(LABEL: str):
         if r0 < 0 or r0 > 18446744073709551615: raise EncodeError(f'{LABEL}: the value {m.payload!r} does not fit signal "Payload"')
         raw |= (r0 & 18446744073709551615) << 0
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.payload)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.payload!r} does not fit signal "Payload"') from None
-        if r0 < 0 or r0 > 18446744073709551615: raise EncodeError(f'{LABEL}: the value {m.payload!r} does not fit signal "Payload"')
-        raw |= (r0 & 18446744073709551615) << 0
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1405,7 +869,7 @@ def decode_cia402_messages_SDO_RESPONSE(LABEL: str, NODE: int):
 
 
 def encode_cia402_messages_SDO_RESPONSE(LABEL: str):
-    def typed(m: CLS_cia402_messages_SDO_RESPONSE):
+    def encode(m: CLS_cia402_messages_SDO_RESPONSE):
         raw = 0
         try:
             r0 = round(m.payload)
@@ -1414,20 +878,6 @@ def encode_cia402_messages_SDO_RESPONSE(LABEL: str):
         if r0 < 0 or r0 > 18446744073709551615: raise EncodeError(f'{LABEL}: the value {m.payload!r} does not fit signal "Payload"')
         raw |= (r0 & 18446744073709551615) << 0
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = round(m.payload)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.payload!r} does not fit signal "Payload"') from None
-        if r0 < 0 or r0 > 18446744073709551615: raise EncodeError(f'{LABEL}: the value {m.payload!r} does not fit signal "Payload"')
-        raw |= (r0 & 18446744073709551615) << 0
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1447,7 +897,7 @@ def decode_recording_MACHINE(LABEL: str, NODE: int):
 
 
 def encode_recording_MACHINE(LABEL: str):
-    def typed(m: CLS_recording_MACHINE):
+    def encode(m: CLS_recording_MACHINE):
         raw = 0
         try:
             r0 = int(m.state)
@@ -1468,32 +918,6 @@ def encode_recording_MACHINE(LABEL: str):
         if r2 < 0 or r2 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.cycle!r} does not fit signal "Cycle"')
         raw |= (r2 & 4294967295) << 32
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            r0 = int(m.state)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "MachineState"') from None
-        if r0 < 0 or r0 > 255: raise EncodeError(f'{LABEL}: the value {m.state!r} does not fit signal "MachineState"')
-        raw |= (r0 & 255) << 0
-        try:
-            r1 = round(m.enabled)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.enabled!r} does not fit signal "EnabledNodes"') from None
-        if r1 < 0 or r1 > 65535: raise EncodeError(f'{LABEL}: the value {m.enabled!r} does not fit signal "EnabledNodes"')
-        raw |= (r1 & 65535) << 16
-        try:
-            r2 = round(m.cycle)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.cycle!r} does not fit signal "Cycle"') from None
-        if r2 < 0 or r2 > 4294967295: raise EncodeError(f'{LABEL}: the value {m.cycle!r} does not fit signal "Cycle"')
-        raw |= (r2 & 4294967295) << 32
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1509,7 +933,7 @@ def decode_recording_REFERENCE(LABEL: str, NODE: int):
 
 def encode_recording_REFERENCE(LABEL: str):
     pack = FLOAT_PACK
-    def typed(m: CLS_recording_REFERENCE):
+    def encode(m: CLS_recording_REFERENCE):
         raw = 0
         try:
             x0 = float(m.position)
@@ -1532,34 +956,6 @@ def encode_recording_REFERENCE(LABEL: str):
             raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Velocity"') from None
         raw |= (r1 & 4294967295) << 32
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            x0 = float(m.position)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "Position"') from None
-        if not isfinite(x0): raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "Position"')
-        try:
-            r0 = int.from_bytes(pack(x0), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.position!r} does not fit signal "Position"') from None
-        raw |= (r0 & 4294967295) << 0
-        try:
-            x1 = float(m.velocity)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Velocity"') from None
-        if not isfinite(x1): raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Velocity"')
-        try:
-            r1 = int.from_bytes(pack(x1), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "Velocity"') from None
-        raw |= (r1 & 4294967295) << 32
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
@@ -1574,7 +970,7 @@ def decode_recording_REFERENCE_ACCELERATION(LABEL: str, NODE: int):
 
 def encode_recording_REFERENCE_ACCELERATION(LABEL: str):
     pack = FLOAT_PACK
-    def typed(m: CLS_recording_REFERENCE_ACCELERATION):
+    def encode(m: CLS_recording_REFERENCE_ACCELERATION):
         raw = 0
         try:
             x0 = float(m.acceleration)
@@ -1587,82 +983,64 @@ def encode_recording_REFERENCE_ACCELERATION(LABEL: str):
             raise EncodeError(f'{LABEL}: the value {m.acceleration!r} does not fit signal "Acceleration"') from None
         raw |= (r0 & 4294967295) << 0
         return raw.to_bytes(8, 'little')
-    def untyped(m):
-        raw = 0
-        try:
-            x0 = float(m.acceleration)
-        except (ValueError, OverflowError, TypeError, AttributeError):
-            raise EncodeError(f'{LABEL}: the value {m.acceleration!r} does not fit signal "Acceleration"') from None
-        if not isfinite(x0): raise EncodeError(f'{LABEL}: the value {m.acceleration!r} does not fit signal "Acceleration"')
-        try:
-            r0 = int.from_bytes(pack(x0), 'little')
-        except (OverflowError, struct_error):
-            raise EncodeError(f'{LABEL}: the value {m.acceleration!r} does not fit signal "Acceleration"') from None
-        raw |= (r0 & 4294967295) << 0
-        return raw.to_bytes(8, 'little')
-    def encode(m):
-        try:
-            return typed(m)
-        except TypeError:
-            return untyped(m)
     return encode
 
 
 FACTORIES: Final = {
     'decode_native_SYNC': (decode_native_SYNC, '103053cfb436309b'),
-    'encode_native_SYNC': (encode_native_SYNC, '21b0de041d64d714'),
+    'encode_native_SYNC': (encode_native_SYNC, 'fd261596b00d2b42'),
     'decode_native_GATEWAY_HEARTBEAT': (decode_native_GATEWAY_HEARTBEAT, 'b06186a4b9832b8e'),
-    'encode_native_GATEWAY_HEARTBEAT': (encode_native_GATEWAY_HEARTBEAT, '84fcfb26869f01d2'),
+    'encode_native_GATEWAY_HEARTBEAT': (encode_native_GATEWAY_HEARTBEAT, '28206ec152931f12'),
     'decode_native_FEEDBACK': (decode_native_FEEDBACK, 'c12a61a732ab5371'),
-    'encode_native_FEEDBACK': (encode_native_FEEDBACK, 'f98e301dadb4ec09'),
+    'encode_native_FEEDBACK': (encode_native_FEEDBACK, '1ea22be024369b87'),
     'decode_native_LOAD_FEEDBACK': (decode_native_LOAD_FEEDBACK, '8df3197f8be0a311'),
-    'encode_native_LOAD_FEEDBACK': (encode_native_LOAD_FEEDBACK, '0f0d66004afeacff'),
+    'encode_native_LOAD_FEEDBACK': (encode_native_LOAD_FEEDBACK, '6602412aef78474e'),
     'decode_native_COMMAND': (decode_native_COMMAND, '804d9b0429dfd4a6'),
-    'encode_native_COMMAND': (encode_native_COMMAND, '9e74904443b51f20'),
+    'encode_native_COMMAND': (encode_native_COMMAND, 'a39955ac5977e83d'),
     'decode_native_EMCY': (decode_native_EMCY, '835e032bdfa85d5d'),
-    'encode_native_EMCY': (encode_native_EMCY, '081734e0721f9588'),
+    'encode_native_EMCY': (encode_native_EMCY, '4cf28ecd1d5bc54d'),
     'decode_native_HEARTBEAT': (decode_native_HEARTBEAT, 'da02f36e063afb76'),
-    'encode_native_HEARTBEAT': (encode_native_HEARTBEAT, 'c10a9b12dbeef654'),
+    'encode_native_HEARTBEAT': (encode_native_HEARTBEAT, '686cf024ffa1b142'),
     'decode_native_SETPOINT': (decode_native_SETPOINT, '8df5fde74637c24d'),
-    'encode_native_SETPOINT': (encode_native_SETPOINT, 'f6068b945ff5d9f4'),
+    'encode_native_SETPOINT': (encode_native_SETPOINT, 'cea3e08cce8f5d36'),
     'decode_odrive_messages_GET_VERSION': (decode_odrive_messages_GET_VERSION, '39b278cbbaa8ae81'),
-    'encode_odrive_messages_GET_VERSION': (encode_odrive_messages_GET_VERSION, 'ec08a015f25c41d8'),
+    'encode_odrive_messages_GET_VERSION': (encode_odrive_messages_GET_VERSION, 'acca4e89276d7d85'),
     'decode_odrive_messages_HEARTBEAT': (decode_odrive_messages_HEARTBEAT, '058bc6114d31284f'),
-    'encode_odrive_messages_HEARTBEAT': (encode_odrive_messages_HEARTBEAT, '15894344a2ade088'),
+    'encode_odrive_messages_HEARTBEAT': (encode_odrive_messages_HEARTBEAT, '13b5048ca7304a48'),
     'decode_odrive_messages_ESTOP': (decode_odrive_messages_ESTOP, '5dace1d74f9e72e5'),
-    'encode_odrive_messages_ESTOP': (encode_odrive_messages_ESTOP, '9db23ca3838d5665'),
+    'encode_odrive_messages_ESTOP': (encode_odrive_messages_ESTOP, 'ddfda25f035b7698'),
     'decode_odrive_messages_SET_AXIS_STATE': (decode_odrive_messages_SET_AXIS_STATE, 'a01fef806e20e4f0'),
-    'encode_odrive_messages_SET_AXIS_STATE': (encode_odrive_messages_SET_AXIS_STATE, '68fa5b06dbdd366b'),
+    'encode_odrive_messages_SET_AXIS_STATE': (encode_odrive_messages_SET_AXIS_STATE, 'ca5d24fa11818cc2'),
     'decode_odrive_messages_GET_ENCODER_ESTIMATES': (decode_odrive_messages_GET_ENCODER_ESTIMATES, '26ab1ad9641d00fa'),
-    'encode_odrive_messages_GET_ENCODER_ESTIMATES': (encode_odrive_messages_GET_ENCODER_ESTIMATES, '427bdf6b25f883e7'),
+    'encode_odrive_messages_GET_ENCODER_ESTIMATES': (encode_odrive_messages_GET_ENCODER_ESTIMATES, '3d0ced52ae54a265'),
     'decode_odrive_messages_SET_CONTROLLER_MODE': (decode_odrive_messages_SET_CONTROLLER_MODE, 'd472c0c38a7d6f0b'),
-    'encode_odrive_messages_SET_CONTROLLER_MODE': (encode_odrive_messages_SET_CONTROLLER_MODE, '03319116709d6705'),
+    'encode_odrive_messages_SET_CONTROLLER_MODE': (encode_odrive_messages_SET_CONTROLLER_MODE, 'c44bf16f2d0d2cb2'),
     'decode_odrive_messages_SET_INPUT_TORQUE': (decode_odrive_messages_SET_INPUT_TORQUE, '27b6be1f286f5f40'),
-    'encode_odrive_messages_SET_INPUT_TORQUE': (encode_odrive_messages_SET_INPUT_TORQUE, '678199c4f6c8f604'),
+    'encode_odrive_messages_SET_INPUT_TORQUE': (encode_odrive_messages_SET_INPUT_TORQUE, 'd3d3ef9390283c7c'),
     'decode_odrive_messages_GET_TORQUES': (decode_odrive_messages_GET_TORQUES, '9c803668204484d6'),
-    'encode_odrive_messages_GET_TORQUES': (encode_odrive_messages_GET_TORQUES, '630e91d8bb5bf673'),
+    'encode_odrive_messages_GET_TORQUES': (encode_odrive_messages_GET_TORQUES, 'b8b33cb178da17ab'),
     'decode_odrive_messages_CLEAR_ERRORS': (decode_odrive_messages_CLEAR_ERRORS, '3091bfe8d661abe9'),
-    'encode_odrive_messages_CLEAR_ERRORS': (encode_odrive_messages_CLEAR_ERRORS, 'c2b6939c7bfe7e46'),
+    'encode_odrive_messages_CLEAR_ERRORS': (encode_odrive_messages_CLEAR_ERRORS, 'de8cb708592751b8'),
     'decode_cia402_messages_SYNC': (decode_cia402_messages_SYNC, '565e5d6a7ebf6549'),
-    'encode_cia402_messages_SYNC': (encode_cia402_messages_SYNC, 'c5ca6a4194551ab6'),
+    'encode_cia402_messages_SYNC': (encode_cia402_messages_SYNC, '0c3248177a57129a'),
     'decode_cia402_messages_NMT': (decode_cia402_messages_NMT, '54b76d6c8aa66a9d'),
-    'encode_cia402_messages_NMT': (encode_cia402_messages_NMT, '598c0b8bd177692e'),
+    'encode_cia402_messages_NMT': (encode_cia402_messages_NMT, '9214f585fa782750'),
     'decode_cia402_messages_GATEWAY_HEARTBEAT': (decode_cia402_messages_GATEWAY_HEARTBEAT, '40fbf9bfa466db87'),
-    'encode_cia402_messages_GATEWAY_HEARTBEAT': (encode_cia402_messages_GATEWAY_HEARTBEAT, '87edba4982ea4a7a'),
+    'encode_cia402_messages_GATEWAY_HEARTBEAT': (encode_cia402_messages_GATEWAY_HEARTBEAT, '7a982e751b7fecef'),
     'decode_cia402_messages_TPDO1': (decode_cia402_messages_TPDO1, '629e406f1dbf3c85'),
-    'encode_cia402_messages_TPDO1': (encode_cia402_messages_TPDO1, 'e679973d139cdc30'),
+    'encode_cia402_messages_TPDO1': (encode_cia402_messages_TPDO1, 'd5d0f3a8def55706'),
     'decode_cia402_messages_TPDO2': (decode_cia402_messages_TPDO2, '63f1e09e88d0dd9c'),
-    'encode_cia402_messages_TPDO2': (encode_cia402_messages_TPDO2, '7a50df574358bafc'),
+    'encode_cia402_messages_TPDO2': (encode_cia402_messages_TPDO2, '0e43410199ea00ca'),
     'decode_cia402_messages_RPDO1': (decode_cia402_messages_RPDO1, 'e5141a39e1b70531'),
-    'encode_cia402_messages_RPDO1': (encode_cia402_messages_RPDO1, '0de1a3c501d4d65f'),
+    'encode_cia402_messages_RPDO1': (encode_cia402_messages_RPDO1, '681cd928974cc9db'),
     'decode_cia402_messages_SDO_REQUEST': (decode_cia402_messages_SDO_REQUEST, 'abf008bd476b3003'),
-    'encode_cia402_messages_SDO_REQUEST': (encode_cia402_messages_SDO_REQUEST, '13b90181ce8bc4d4'),
+    'encode_cia402_messages_SDO_REQUEST': (encode_cia402_messages_SDO_REQUEST, '7ca255cd24d05d7d'),
     'decode_cia402_messages_SDO_RESPONSE': (decode_cia402_messages_SDO_RESPONSE, '2d64a87c7837d285'),
-    'encode_cia402_messages_SDO_RESPONSE': (encode_cia402_messages_SDO_RESPONSE, '2fbe9508c8241571'),
+    'encode_cia402_messages_SDO_RESPONSE': (encode_cia402_messages_SDO_RESPONSE, '6114396e9993ca2c'),
     'decode_recording_MACHINE': (decode_recording_MACHINE, '038bf4a98d34fe1b'),
-    'encode_recording_MACHINE': (encode_recording_MACHINE, '8d577c77da3eb3a4'),
+    'encode_recording_MACHINE': (encode_recording_MACHINE, '076ea96f3390c83f'),
     'decode_recording_REFERENCE': (decode_recording_REFERENCE, '62dff2a625717598'),
-    'encode_recording_REFERENCE': (encode_recording_REFERENCE, '9382881b351fd76b'),
+    'encode_recording_REFERENCE': (encode_recording_REFERENCE, '7e4ca3ffd1f466b1'),
     'decode_recording_REFERENCE_ACCELERATION': (decode_recording_REFERENCE_ACCELERATION, '1d2e8666c69dec22'),
-    'encode_recording_REFERENCE_ACCELERATION': (encode_recording_REFERENCE_ACCELERATION, 'f8800658f4b38621'),
+    'encode_recording_REFERENCE_ACCELERATION': (encode_recording_REFERENCE_ACCELERATION, 'b0d79e3c71605234'),
 }
