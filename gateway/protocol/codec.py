@@ -19,6 +19,7 @@ from typing import Callable, Mapping
 
 import can
 
+from gateway.protocol.codegen import DECODE, ENCODE, factory_name, run_unit, unit_digest, unit_objects
 from gateway.protocol.model import LOAD_ANGLE, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol
 from gateway.protocol.native import NATIVE, Message
 
@@ -73,7 +74,6 @@ class Codec:
         if missing:
             decode, encode = _refusing(DecodeError, f"{label}: {missing}"), _refusing(EncodeError, missing)
         else:
-            from gateway.protocol.codegen import DECODE, ENCODE  # (see _factory)
             constants = {}
             for s in spec.signals:
                 constants.update(s.conversion.constants(scaling))
@@ -166,7 +166,6 @@ class Codec:
         the sources do (an int in a bool field, a float counter; None is an EncodeError)."""
         encode = self._interpreted.get((cls, node))
         if encode is None:
-            from gateway.protocol.codegen import ENCODE, run_unit  # (see _factory)
             spec, label, constants = self._units[(cls, node)]
             encode = self._interpreted[(cls, node)] = run_unit(ENCODE, spec)(label, **constants)
         return encode
@@ -183,8 +182,6 @@ def _refusing(error: type[Exception], reason: str) -> Callable:
 def _factory(kind: str, spec: MessageSpec) -> Callable:
     """The message's decode or encode factory (gateway.protocol.codegen): the generated module's,
     where it holds this very unit (the same text and the same classes), else the unit run here."""
-    # (imported here, not on import: `python -m gateway.protocol.codegen` runs that module)
-    from gateway.protocol.codegen import factory_name, run_unit, unit_digest, unit_objects
     name = factory_name(kind, spec)
     entry = _generated().get(name)
     if entry is not None and entry[1] == unit_digest(kind, spec):
