@@ -1,14 +1,19 @@
-"""The daemon's status and command socket: a Unix stream socket, owner-only (0600).
+"""The daemon's status and command socket: a Unix stream socket for its owner and group (0660:
+the operators, so that `lashgate estop` needs no root).
 
 A client writes one JSON line, {"cmd": "status" | "arm" | "park" | "estop" | "reset"}, and reads
 one JSON line back: {"ok": true, ...} or {"ok": false, "error": "..."}. Everything is
-non-blocking and polled from the real-time loop, so a slow or hostile client cannot stall it.
+non-blocking and polled from the real-time loop, so a slow or hostile client cannot stall it: a
+client that has not sent its whole line within CLIENT_TIMEOUT is hung up on, so that clients
+that connect and say nothing cannot take every place and lock an e-stop out. A cycle with
+nothing to do costs the loop one poll(2) of the sockets, not an accept and a read that fail.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import select
 import socket
 import stat
 from pathlib import Path
@@ -16,6 +21,7 @@ from typing import Callable
 
 MAX_REQUEST = 4096
 MAX_CLIENTS = 8
+CLIENT_TIMEOUT = 2.0  # s a client has to send its request line
 
 
 class ControlSocketError(RuntimeError):
@@ -58,9 +64,17 @@ class ControlServer:
         except OSError as exc:
             raise ControlSocketError(f"cannot create the status socket {self.path}: {exc} "
                                      "(choose another with --status-socket)") from exc
-        self._clients: list[tuple[socket.socket, bytearray]] = []
+        self._clients: list[tuple[socket.socket, bytearray, float]] = []  # (connection, what came, deadline)
+        self._ready = select.poll()  # the listening socket and every client's
+        self._ready.register(self.sock, select.POLLIN)
 
-    def poll(self) -> None:
+    def poll(self, t: float) -> None:
+        """Take the connections and request bytes waiting at time t (s, any monotonic clock), answer
+        every complete request, and hang up on clients past their deadline."""
+        if not self._ready.poll(0):
+            if self._clients and t > min(deadline for _, _, deadline in self._clients):
+                self._clients = [c for c in self._clients if self._in_time(c, t)]
+            return
         while len(self._clients) < MAX_CLIENTS:
             try:
                 conn, _ = self.sock.accept()
@@ -69,26 +83,42 @@ class ControlServer:
             except OSError:
                 break
             conn.setblocking(False)
-            self._clients.append((conn, bytearray()))
+            self._ready.register(conn, select.POLLIN)
+            self._clients.append((conn, bytearray(), t + CLIENT_TIMEOUT))
         keep = []
-        for conn, buf in self._clients:
+        for client in self._clients:
+            conn, buf, deadline = client
             try:
                 chunk = conn.recv(MAX_REQUEST)
             except (BlockingIOError, InterruptedError):
-                keep.append((conn, buf))
+                if self._in_time(client, t):
+                    keep.append(client)
                 continue
             except OSError:
-                conn.close()
+                self._hang_up(conn)
                 continue
             if not chunk:
-                conn.close()
+                self._hang_up(conn)
                 continue
             buf += chunk
             if b"\n" not in buf and len(buf) <= MAX_REQUEST:
-                keep.append((conn, buf))
+                if self._in_time(client, t):
+                    keep.append(client)
                 continue
+            self._ready.unregister(conn)
             self._answer(conn, bytes(buf).split(b"\n", 1)[0])
         self._clients = keep
+
+    def _in_time(self, client: tuple[socket.socket, bytearray, float], t: float) -> bool:
+        """False, after hanging up on it, for a client whose request line is overdue at t."""
+        if t <= client[2]:
+            return True
+        self._hang_up(client[0])
+        return False
+
+    def _hang_up(self, conn: socket.socket) -> None:
+        self._ready.unregister(conn)
+        conn.close()
 
     def _answer(self, conn: socket.socket, line: bytes) -> None:
         self.requests += 1
@@ -108,7 +138,7 @@ class ControlServer:
             conn.close()
 
     def close(self) -> None:
-        for conn, _ in self._clients:
+        for conn, _, _ in self._clients:
             conn.close()
         self.sock.close()
         try:

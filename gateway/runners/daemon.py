@@ -114,7 +114,7 @@ def run_daemon(cfg: MachineConfig, duration: float | None, *, with_emulator: boo
             if udp is not None:
                 udp.poll(core.input, t)
             if server is not None:
-                server.poll()
+                server.poll(t)
             if book is not None and t >= next_publish:
                 next_publish = t + cfg.metrics.period
                 book.publish(status(t), runner.stats.lateness, runner.stats.latency)

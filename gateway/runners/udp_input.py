@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import select
 import socket
 
 from gateway.motion.setpoint_input import SetpointInput
@@ -24,9 +25,14 @@ class UdpListener:
             raise UdpInputError(f"cannot listen for setpoints on udp {host}:{port}: {exc}") from exc
         self.address = self.sock.getsockname()
         self.oversize = 0
+        self._ready = select.poll()
+        self._ready.register(self.sock, select.POLLIN)
 
     def poll(self, sink: SetpointInput, t: float) -> int:
-        """Feed every datagram waiting now into the sink; returns how many."""
+        """Feed every datagram waiting now into the sink; returns how many. A cycle without one
+        costs a poll(2), not a read that fails and its exception."""
+        if not self._ready.poll(0):
+            return 0
         n = 0
         while n < MAX_PER_POLL:
             try:
