@@ -71,7 +71,39 @@ def codec_answers():
     return answers
 """
 
-_INSTALLED = _HASH + _CODEC + """
+# the motion stream's rebuilt targets (the service's interpolators, which no lock-step run uses): a
+# stream with jitter, a change of rate, stalls, lost samples, bursts, and values that are ints or
+# numpy's floats; every (position, velocity, acceleration) they give, as floats
+_STREAM = """
+import math, random
+import numpy
+from gateway.motion.stream_interpolation import CubicStream, HeldTarget
+def stream_answers():
+    answers = []
+    for margin in (0.0, 0.25, 1.0):
+        for kind in ("b-spline", "hold"):
+            rng = random.Random(7)
+            s = CubicStream(margin) if kind == "b-spline" else HeldTarget(0.5)
+            t = 0.0
+            for n in range(400):
+                t += (1 / 60 if n < 200 else 1 / 100) + rng.gauss(0.0, 0.001)
+                if n % 53 == 7:
+                    t += 0.08
+                value = 0.05 * math.sin(0.07 * n) + 0.004 * rng.random()
+                if n % 37 == 3:
+                    value = int(value > 0)
+                elif n % 41 == 4:
+                    value = numpy.float64(value)
+                s.add(value, t, 2 if n % 71 == 5 else 5 if n % 151 == 9 else 0)
+                for _ in range(3 if n % 97 == 11 else 0):
+                    s.add(value, t)
+                for j in range(4):
+                    answers.append(repr(tuple(float(v) for v in s.at(t + 0.0008 * j))))
+            answers.append(repr((s.period, s.latency)))
+    return answers
+"""
+
+_INSTALLED = _HASH + _CODEC + _STREAM + """
 import json, sys
 import gateway
 from pathlib import Path
@@ -83,6 +115,8 @@ if "--hash" in sys.argv:
     out["hash"] = traces_hash(%r)
 if "--codec" in sys.argv:
     out["codec"] = codec_answers()
+if "--stream" in sys.argv:
+    out["stream"] = stream_answers()
 print(json.dumps(out))
 """ % (str(CHECKOUT), RUNS)
 
@@ -135,6 +169,19 @@ def test_the_compiled_codec_takes_and_refuses_what_its_sources_do():
     exec(_CODEC, namespace)
     ours = namespace["codec_answers"]()
     assert len(installed) == len(ours) > 500
+    differ = [(a, b) for a, b in zip(installed, ours) if a != b]
+    assert not differ, f"{len(differ)} answers differ, e.g. compiled {differ[0][0]} against sources {differ[0][1]}"
+
+
+def test_the_compiled_motion_stream_rebuilds_the_targets_its_sources_do():
+    """The service's interpolators, compiled, give the sources' targets on a stream with jitter,
+    a change of rate, stalls, lost samples, bursts, ints and numpy floats."""
+    _installed_build()
+    installed = _installed("--stream")["stream"]
+    namespace: dict = {}
+    exec(_STREAM, namespace)
+    ours = namespace["stream_answers"]()
+    assert len(installed) == len(ours) > 9000
     differ = [(a, b) for a, b in zip(installed, ours) if a != b]
     assert not differ, f"{len(differ)} answers differ, e.g. compiled {differ[0][0]} against sources {differ[0][1]}"
 
