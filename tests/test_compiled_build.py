@@ -145,6 +145,18 @@ def _installed_build() -> dict:
     return found
 
 
+def _same_answers(what: str, code: str, at_least: int) -> None:
+    """`code`'s {what}_answers(), run by the installed build and by the sources, are the same list."""
+    _installed_build()
+    installed = _installed(f"--{what}")[what]
+    namespace: dict = {}
+    exec(code, namespace)
+    ours = namespace[f"{what}_answers"]()
+    assert len(installed) == len(ours) > at_least
+    differ = [(a, b) for a, b in zip(installed, ours) if a != b]
+    assert not differ, f"{len(differ)} answers differ, e.g. compiled {differ[0][0]} against sources {differ[0][1]}"
+
+
 def test_every_module_the_build_compiled_loads_compiled():
     found = _installed_build()
     info = found["info"]
@@ -163,27 +175,13 @@ def test_the_compiled_control_path_runs_exactly_as_its_sources():
 def test_the_compiled_codec_takes_and_refuses_what_its_sources_do():
     """Odd values in every field of every built-in message: the compiled codec's frames, refusals
     (an EncodeError, never a TypeError the sources would not raise) and decodes are the sources'."""
-    _installed_build()
-    installed = _installed("--codec")["codec"]
-    namespace: dict = {}
-    exec(_CODEC, namespace)
-    ours = namespace["codec_answers"]()
-    assert len(installed) == len(ours) > 500
-    differ = [(a, b) for a, b in zip(installed, ours) if a != b]
-    assert not differ, f"{len(differ)} answers differ, e.g. compiled {differ[0][0]} against sources {differ[0][1]}"
+    _same_answers("codec", _CODEC, at_least=500)
 
 
 def test_the_compiled_motion_stream_rebuilds_the_targets_its_sources_do():
     """The service's interpolators, compiled, give the sources' targets on a stream with jitter,
     a change of rate, stalls, lost samples, bursts, ints and numpy floats."""
-    _installed_build()
-    installed = _installed("--stream")["stream"]
-    namespace: dict = {}
-    exec(_STREAM, namespace)
-    ours = namespace["stream_answers"]()
-    assert len(installed) == len(ours) > 9000
-    differ = [(a, b) for a, b in zip(installed, ours) if a != b]
-    assert not differ, f"{len(differ)} answers differ, e.g. compiled {differ[0][0]} against sources {differ[0][1]}"
+    _same_answers("stream", _STREAM, at_least=9000)
 
 
 def test_a_checkout_says_it_runs_its_sources():
