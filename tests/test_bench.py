@@ -117,3 +117,19 @@ def test_a_scenario_that_learns_from_the_load_encoder_is_refused_on_a_profile_wi
     assert result.exit_code == 2, result.output
     assert "learns the play from the load encoder" in result.output and "native, cia402" in result.output
     assert "Traceback" not in result.output and not isinstance(result.exception, ValueError)
+
+
+def test_a_run_records_what_a_plug_in_controller_holds_as_numpy_would_read_it():
+    """The trace's probed channels take a controller's fields as they are: an int, a numpy float32,
+    a bool, None (NaN), or nothing at all (NaN), each the float numpy's float arrays make of it."""
+    from types import SimpleNamespace
+
+    from gateway.bench.trace_rows import as_float, probe
+
+    held = SimpleNamespace(motor_reference=SimpleNamespace(position=np.float32(0.1)), weight=1,
+                           estimate=SimpleNamespace(plus=None, minus=True))
+    got = [as_float(v) for v in probe(held)] + [as_float(v) for v in probe(SimpleNamespace())]
+    expected = np.array(list(probe(held)) + list(probe(SimpleNamespace())), dtype=float)
+    assert all(type(v) is float for v in got)
+    np.testing.assert_array_equal(np.array(got), expected)
+    assert np.isnan(got[2]) and got[0] == float(np.float32(0.1)) != 0.1
