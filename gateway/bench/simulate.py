@@ -74,7 +74,7 @@ def simulate(cfg: MachineConfig, duration: float, link: LinkModel = LinkModel(),
     runner.run_until(duration, recorder.on_tick)
     traces = {}
     for name, a in gateway.axes.items():
-        arr = np.frombuffer(recorder.rows[name], dtype=np.float64).reshape(-1, len(CHANNELS)).copy()
+        arr = np.array(recorder.rows[name], dtype=np.float64).reshape(-1, len(CHANNELS))  # a copy of the doubles
         data = {ch: arr[:, i] for i, ch in enumerate(CHANNELS)}
         p = emulator.by_name[name].plant
         traces[name] = AxisTrace(data, list(p.contacts), a.speed_loop, p.alpha, cfg.axes[name].load.seat_radius)

@@ -71,43 +71,41 @@ class ControlServer:
     def poll(self, t: float) -> None:
         """Take the connections and request bytes waiting at time t (s, any monotonic clock), answer
         every complete request, and hang up on clients past their deadline."""
-        if not self._ready.poll(0):
-            if self._clients and t > min(deadline for _, _, deadline in self._clients):
-                self._clients = [c for c in self._clients if self._in_time(c, t)]
-            return
-        while len(self._clients) < MAX_CLIENTS:
-            try:
-                conn, _ = self.sock.accept()
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError:
-                break
-            conn.setblocking(False)
-            self._ready.register(conn, select.POLLIN)
-            self._clients.append((conn, bytearray(), t + CLIENT_TIMEOUT))
-        keep = []
-        for client in self._clients:
-            conn, buf, deadline = client
-            try:
-                chunk = conn.recv(MAX_REQUEST)
-            except (BlockingIOError, InterruptedError):
-                if self._in_time(client, t):
-                    keep.append(client)
-                continue
-            except OSError:
-                self._hang_up(conn)
-                continue
-            if not chunk:
-                self._hang_up(conn)
-                continue
-            buf += chunk
-            if b"\n" not in buf and len(buf) <= MAX_REQUEST:
-                if self._in_time(client, t):
-                    keep.append(client)
-                continue
-            self._ready.unregister(conn)
-            self._answer(conn, bytes(buf).split(b"\n", 1)[0])
-        self._clients = keep
+        if self._ready.poll(0):
+            while len(self._clients) < MAX_CLIENTS:
+                try:
+                    conn, _ = self.sock.accept()
+                except (BlockingIOError, InterruptedError):
+                    break
+                except OSError:
+                    break
+                conn.setblocking(False)
+                self._ready.register(conn, select.POLLIN)
+                self._clients.append((conn, bytearray(), t + CLIENT_TIMEOUT))
+            self._clients = [client for client in self._clients if self._read(client)]
+        if self._clients:
+            self._clients = [client for client in self._clients if self._in_time(client, t)]
+
+    def _read(self, client: tuple[socket.socket, bytearray, float]) -> bool:
+        """Take what the client sent; answer its request once the line is whole. True while it is
+        still to say it."""
+        conn, buf, _ = client
+        try:
+            chunk = conn.recv(MAX_REQUEST)
+        except (BlockingIOError, InterruptedError):
+            return True
+        except OSError:
+            self._hang_up(conn)
+            return False
+        if not chunk:
+            self._hang_up(conn)
+            return False
+        buf += chunk
+        if b"\n" not in buf and len(buf) <= MAX_REQUEST:
+            return True
+        self._ready.unregister(conn)
+        self._answer(conn, bytes(buf).split(b"\n", 1)[0])
+        return False
 
     def _in_time(self, client: tuple[socket.socket, bytearray, float], t: float) -> bool:
         """False, after hanging up on it, for a client whose request line is overdue at t."""
