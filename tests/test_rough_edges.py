@@ -128,3 +128,36 @@ def test_a_picture_that_cannot_be_written_is_a_one_line_error(tmp_path):
     target = unwritable / "x.png" if os.geteuid() else "/proc/x.png"  # root writes anywhere but /proc
     r = CliRunner().invoke(main, ["analyze", "limit-cycles", "--plot", str(target)])
     assert r.exit_code == 1 and "cannot write" in r.output and "Traceback" not in r.output, r.output
+
+
+def _float_options():
+    """Every float option of every command (groups walked), as (argv to the command, option name)."""
+    import click
+
+    def walk(cmd, path):
+        if isinstance(cmd, click.Group):
+            for name, sub in cmd.commands.items():
+                yield from walk(sub, path + [name])
+            return
+        for p in cmd.params:
+            if isinstance(p, click.Option) and isinstance(p.type, click.types.FloatParamType):
+                yield path, p.opts[0], p.type
+    return list(walk(main, []))
+
+
+def test_no_float_option_takes_nan_or_infinity():
+    """click's own FloatRange lets "nan" through every bound: `run -d nan` ran 6 cycles and said
+    nothing, `send-motion --rate nan` flooded the input with 14,561 datagrams in 0.2 s and
+    `latency-test -d nan` ended in a traceback. Every float option refuses it, with exit 2."""
+    from gateway.cli.common import Number
+
+    options = _float_options()
+    assert len(options) >= 15, options  # the walk found the commands' options
+    for path, opt, kind in options:
+        assert isinstance(kind, Number), (path, opt)  # a new option cannot come in as a plain float
+        for value in ("nan", "inf", "-inf"):
+            r = CliRunner().invoke(main, [*path, opt, value])
+            assert r.exit_code == 2 and "Traceback" not in r.output, (path, opt, value, r.output)
+            assert "not a finite number" in r.output or "not in the range" in r.output, (path, opt, value, r.output)
+    r = CliRunner().invoke(main, ["send-motion", "--rate", "nan"])
+    assert r.exit_code == 2 and "'nan' is not a finite number" in r.output

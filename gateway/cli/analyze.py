@@ -7,7 +7,9 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_OK, check_output_dir, config_option, fail_usage, resolve_config, table, write_picture
+from gateway.cli.common import (
+    EXIT_OK, Number, check_output_dir, config_option, fail_usage, resolve_config, table, write_picture,
+)
 
 
 @click.group(short_help="Linear analysis of the configured loops (limit cycles).")
@@ -24,7 +26,7 @@ def analyze() -> None:
               help="dead_zone: the elastic shaft with a gap (input: the twist θd). play: friction-dominated "
                    "backlash in a position loop closed on the load (input: the motor position).")
 @click.option("--verify", is_flag=True, help="Also run the emulator on the same loop and print the simulated cycle.")
-@click.option("--duration", type=click.FloatRange(min=0.5, max=600.0), default=6.0, show_default=True,
+@click.option("--duration", type=Number(min=0.5, max=600.0), default=6.0, show_default=True,
               help="--verify: simulated seconds (the cycle is measured over the last 1 s).")
 @click.option("--json", "as_json", is_flag=True, help='Print {"intersections": [...]} as JSON.')
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, writable=True), callback=check_output_dir,

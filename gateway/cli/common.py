@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
@@ -17,6 +18,19 @@ from gateway.resources import preset_names, preset_path
 DEFAULT_MACHINE = "motion-base-3dof"
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+
+class Number(click.FloatRange):
+    """A float option within its range and finite: click's FloatRange lets "nan" through every
+    bound (each comparison with NaN is false) and "inf" through a bound on one side only, and
+    either would reach a duration, a rate or an amplitude as a run that never ends, a flood or a
+    silent empty answer."""
+
+    def convert(self, value, param, ctx):
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
 
 
 def resolve_config(value: str | None) -> MachineConfig:

@@ -8,12 +8,12 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, Number, config_option, fail_runtime, fail_usage, resolve_config
 
 
 def _options(f):
     f = click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")(f)
-    f = click.option("--timeout", type=click.FloatRange(min=0.01, max=30.0), default=1.0, show_default=True,
+    f = click.option("--timeout", type=Number(min=0.01, max=30.0), default=1.0, show_default=True,
                      help="Seconds to wait for each SDO answer.")(f)
     f = click.option("--emulator/--no-emulator", default=None,
                      help="Answer with the built-in emulated drives. Default: on for the virtual bus, off otherwise.")(f)

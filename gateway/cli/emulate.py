@@ -8,7 +8,7 @@ import threading
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals
+from gateway.cli.common import EXIT_OK, Number, config_option, fail_runtime, fail_usage, resolve_config, stop_on_signals
 from gateway.runners.bus import BusOpenError
 from gateway.runners.lifecycle import run_lifecycle
 
@@ -47,7 +47,7 @@ def _read_faults(path: str) -> list:
 
 @click.command(short_help="Run the drive emulator alone on the configured bus.")
 @config_option
-@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=0.0, show_default=True,
+@click.option("--duration", "-d", type=Number(min=0.0), default=0.0, show_default=True,
               help="Seconds to run; 0 runs until Ctrl-C.")
 @click.option("--fault", "faults", metavar="AXIS@SECONDS", multiple=True, callback=_parse_faults,
               help="Latch a drive fault (over-current EMCY) in AXIS at this time; repeatable "

@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 
 from gateway.cli.common import (
-    EXIT_OK, check_output_dir, config_option, fail_core, fail_runtime, fail_usage, resolve_config, seconds_bar,
+    EXIT_OK, Number, check_output_dir, config_option, fail_core, fail_runtime, fail_usage, resolve_config, seconds_bar,
     stop_on_signals,
 )
 
@@ -20,12 +20,12 @@ from gateway.cli.common import (
 @click.command(short_help="Measure an axis' play, inertias and stiffness with guarded slow strokes.")
 @config_option
 @click.option("--axis", "axis_name", required=True, metavar="NAME", help="The axis to identify.")
-@click.option("--max-torque", type=click.FloatRange(min=0.0, min_open=True), default=None,
+@click.option("--max-torque", type=Number(min=0.0, min_open=True), default=None,
               help="Torque limit during the routine, N·m (default: a quarter of the axis' max_torque).")
-@click.option("--amplitude", type=click.FloatRange(min=0.0, min_open=True, max=0.1), default=0.006, show_default=True,
+@click.option("--amplitude", type=Number(min=0.0, min_open=True, max=0.1), default=0.006, show_default=True,
               help="Stroke each side of where the axis stands, rad (more than the play: each stroke must "
                    "cross the gap and push the load some way).")
-@click.option("--speed", type=click.FloatRange(min=0.0005, max=0.2), default=0.0025, show_default=True,
+@click.option("--speed", type=Number(min=0.0005, max=0.2), default=0.0025, show_default=True,
               help="Stroke speed, rad/s (slow: the motor-side play is the travel to where the torque rises, "
                    "which lags by some ms).")
 @click.option("--reversals", type=click.IntRange(min=2, max=100), default=6, show_default=True)

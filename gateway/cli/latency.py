@@ -7,12 +7,12 @@ import sys
 
 import click
 
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, config_option, resolve_config, seconds_bar
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, Number, config_option, resolve_config, seconds_bar
 
 
 @click.command("latency-test", short_help="Measure the host's wake-up jitter at the machine's cycle.")
 @config_option
-@click.option("--duration", "-d", type=click.FloatRange(min=0.1), default=10.0, show_default=True,
+@click.option("--duration", "-d", type=Number(min=0.1), default=10.0, show_default=True,
               help="Seconds to measure (minutes, with the machine's other load running, tell the truth).")
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON.")
 def latency_test(config: str | None, duration: float, as_json: bool) -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 
 from gateway.cli.common import (
-    EXIT_OK, check_log_path, config_option, fail_runtime, fail_usage, frames_for, resolve_config, stop_on_signals, table,
+    EXIT_OK, Number, check_log_path, config_option, fail_runtime, fail_usage, frames_for, resolve_config, stop_on_signals, table,
 )
 from gateway.runners.bus import BusOpenError, open_bus
 
@@ -47,9 +47,9 @@ def _refuse_in_process_bus(cfg, what: str) -> None:
 
 @click.command(short_help="Live table of every axis on the bus, decoded with the DBC.")
 @config_option
-@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=0.0, show_default=True,
+@click.option("--duration", "-d", type=Number(min=0.0), default=0.0, show_default=True,
               help="Seconds to watch; 0 watches until Ctrl-C.")
-@click.option("--every", type=click.FloatRange(min=0.05), default=0.5, show_default=True, help="Refresh period (s).")
+@click.option("--every", type=Number(min=0.05), default=0.5, show_default=True, help="Refresh period (s).")
 @click.option("--json", "as_json", is_flag=True, help="At the end, print the last view as JSON.")
 def monitor(config: str | None, duration: float, every: float, as_json: bool) -> None:
     """Watch the configured bus: per axis the motor and load positions, speed, the commanded
@@ -89,7 +89,7 @@ def monitor(config: str | None, duration: float, every: float, as_json: bool) ->
 @click.command(short_help="Record every frame of the bus to a file (.log, .asc, .blf, .csv, ...).")
 @click.argument("file", type=click.Path(dir_okay=False, writable=True, path_type=Path), callback=check_log_path)
 @config_option
-@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=0.0, show_default=True,
+@click.option("--duration", "-d", type=Number(min=0.0), default=0.0, show_default=True,
               help="Seconds to record; 0 records until Ctrl-C.")
 @click.option("--max-bytes", type=click.IntRange(min=0), default=0, help="Rotate the file at this size (0: one file).")
 def record(file: Path, config: str | None, duration: float, max_bytes: int) -> None:

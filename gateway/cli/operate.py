@@ -8,7 +8,7 @@ import time
 
 import click
 
-from gateway.cli.common import EXIT_FAILURE, EXIT_OK, table
+from gateway.cli.common import EXIT_FAILURE, EXIT_OK, Number, table
 from gateway.config.schema import InputConfig
 
 DEFAULT_SOCKET = InputConfig().status_socket
@@ -84,7 +84,7 @@ def _print_status(doc: dict) -> None:
 @click.command(short_help="Show the running service's machine and axis state.")
 @socket_option
 @click.option("--json", "as_json", is_flag=True, help="Print the status document as JSON.")
-@click.option("--watch", type=click.FloatRange(min=0.1), default=None, metavar="S",
+@click.option("--watch", type=Number(min=0.1), default=None, metavar="S",
               help="Refresh every S seconds until Ctrl-C.")
 def status(socket_path: str, as_json: bool, watch: float | None) -> None:
     """State of the machine (parking, parked, running, estop, fault) and of each axis: reference,

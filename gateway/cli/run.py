@@ -13,7 +13,7 @@ import click
 
 from gateway.axis import AxisState
 from gateway.cli.common import (
-    EXIT_FAILURE, EXIT_OK, check_log_path, config_option, fail_core, fail_runtime, fail_usage, resolve_config, stop_on_signals,
+    EXIT_FAILURE, EXIT_OK, Number, check_log_path, config_option, fail_core, fail_runtime, fail_usage, resolve_config, stop_on_signals,
 )
 from gateway.core import GatewayCore
 from gateway.fieldbus.bus_load import over_budget
@@ -76,7 +76,7 @@ def _check_bus_budget(cfg) -> None:
 
 @click.command(short_help="Run the gateway in real time (default: 3-axis machine, built-in emulator).")
 @config_option
-@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=None,
+@click.option("--duration", "-d", type=Number(min=0.0), default=None,
               help="Seconds to run; 0 runs until stopped. Default: 10 s on the built-in cue, until stopped "
                    "as a service (with a motion input).")
 @click.option("--input-port", type=click.IntRange(0, 65535), default=None,
@@ -100,7 +100,7 @@ def _check_bus_budget(cfg) -> None:
 @click.option("--drive-check/--no-drive-check", default=True, show_default=True,
               help="CiA 402 drives: check and configure each over SDO, then NMT start, before enabling "
                    "(as lashgate drives check and configure do).")
-@click.option("--drive-wait", type=click.FloatRange(min=0.0), default=10.0, show_default=True, metavar="SECONDS",
+@click.option("--drive-wait", type=Number(min=0.0), default=10.0, show_default=True, metavar="SECONDS",
               help="With the drive check: how long a drive may take to answer at start (drives powered up "
                    "with the gateway may still be booting); then exit 1 naming it.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON instead of a table.")

@@ -11,16 +11,16 @@ import time
 
 import click
 
-from gateway.cli.common import EXIT_OK, config_option, fail_runtime, resolve_config, stop_on_signals
+from gateway.cli.common import EXIT_OK, Number, config_option, fail_runtime, resolve_config, stop_on_signals
 
 
 @click.command("send-motion", short_help="Send the built-in motion cue as setpoints (a test motion source).")
 @config_option
 @click.option("--to", "target", metavar="HOST:PORT", default=None,
               help="Where the service listens (UDP). Default: input.host:input.port of the config.")
-@click.option("--rate", type=click.FloatRange(1.0, 1000.0), default=None,
+@click.option("--rate", type=Number(1.0, 1000.0), default=None,
               help="Setpoints per second. Default: 60 datagrams; input.can_rate frames of each axis.")
-@click.option("--duration", "-d", type=click.FloatRange(min=0.0), default=0.0, show_default=True,
+@click.option("--duration", "-d", type=Number(min=0.0), default=0.0, show_default=True,
               help="Seconds to send; 0 sends until Ctrl-C.")
 @click.option("--format", "fmt", type=click.Choice(["native", "text"]), default="native", show_default=True,
               help="native: lashgate's datagram (rad, sequence numbers); text: stroke fractions as FlyPT "
