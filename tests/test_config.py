@@ -69,6 +69,9 @@ def controller_is(value: str):
                          "load_inertia = 15.0\nstiffness = -1.0"), "axis.front.model.stiffness", "> 0"),
     (lambda s: s.replace("load_inertia = 15.0", "load_inertia = 1e-4", 1), "physics_hz",
      "cannot follow the end stops' damping of axis front"),
+    # soft limits the wrong way round are named as such, not as a cue outside "[0.24, -0.24]"
+    (lambda s: s.replace("soft_min = -0.24\nsoft_max = 0.24", "soft_min = 0.24\nsoft_max = -0.24"),
+     "axis.front.motion.soft_max", "more than soft_min 0.24"),
     (lambda s: s.replace("node = 2", "node = 1"), "axis.rear_left.node", "already used"),
     (lambda s: s.replace("node = 3", "node = 9"), "axis.rear_right.node", "from 1 to 6 on the native profile"),
     (lambda s: s.replace("max_torque = 1200.0", "max_torque = 2000.0"), "axis.front.limits.max_torque", "peak_torque"),

@@ -227,6 +227,9 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if ax.drive.command_timeout < 2.0 / cfg.cycle_hz:
             b.fail(f"{k}.drive.command_timeout", f"expected at least two cycles "
                    f"({2.0 / cfg.cycle_hz:g} s at {cfg.cycle_hz:g} Hz), got {ax.drive.command_timeout!r}")
+        if not ax.motion.soft_min < ax.motion.soft_max:  # before every check that reads the limits as a range
+            b.fail(f"{k}.motion.soft_max", f"expected more than soft_min {ax.motion.soft_min:g} rad, "
+                   f"got {ax.motion.soft_max!r}")
         stops = ax.plant.end_stops
         if stops.min is not None and stops.max is not None and not stops.min < stops.max:
             b.fail(f"{k}.plant.end_stops.max", f"expected more than end_stops.min {stops.min:g} rad, got {stops.max!r}")
@@ -248,8 +251,6 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
         if ax.cue.kind != wants:
             b.fail(f"{k}.cue.kind", f"controller {ax.controller.type!r} needs a {wants!r} cue, got {ax.cue.kind!r}")
         m = ax.motion
-        if not m.soft_min < m.soft_max:
-            b.fail(f"{k}.motion.soft_max", f"expected more than soft_min {m.soft_min:g} rad, got {m.soft_max!r}")
         if not m.soft_min <= m.park_position <= m.soft_max:
             b.fail(f"{k}.motion.park_position", f"expected within the soft limits [{m.soft_min:g}, {m.soft_max:g}] rad, "
                    f"got {m.park_position!r}")
