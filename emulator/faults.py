@@ -35,6 +35,7 @@ seeded generator, so a run is repeatable. Every frame a fault touches is counted
 
 from __future__ import annotations
 
+import math
 import random
 from collections import Counter
 from dataclasses import dataclass, field
@@ -89,6 +90,12 @@ class Fault:
         return f"{self.kind}{':' + args if args else ''}{window}"
 
 
+def _seconds(value) -> bool:
+    """A time a window can hold: a number (not a bool) and finite; a fault at inf would never
+    happen, and say nothing."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def make_fault(kind: str, start: float = 0.0, end: float | None = None, **given) -> Fault:
     """A checked Fault: known kind, known parameters of the right type and range."""
     defaults = FRAME_FAULTS.get(kind, DRIVE_FAULTS.get(kind))
@@ -101,8 +108,8 @@ def make_fault(kind: str, start: float = 0.0, end: float | None = None, **given)
     params = dict(allowed)
     for name, value in given.items():
         params[name] = _typed(kind, name, value, allowed[name])
-    if not (isinstance(start, (int, float)) and start >= 0.0) or (end is not None and not end > start):
-        raise FaultSpecError(f"{kind}: the window must be START >= 0 and END > START, got {start}-{end}")
+    if not (_seconds(start) and start >= 0.0) or (end is not None and not (_seconds(end) and end > start)):
+        raise FaultSpecError(f"{kind}: the window must be START >= 0 and END > START, finite, in s, got {start}-{end}")
     if "p" in params and not 0.0 <= params["p"] <= 1.0:
         raise FaultSpecError(f"{kind}: p must be in [0, 1], got {params['p']}")
     for name in ("length", "bits"):

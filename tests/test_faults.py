@@ -277,6 +277,8 @@ def test_every_drive_bus_off_under_the_supervisor_ends_in_fault_with_all_torque_
     ("loss:p=nan", "finite"),
     ("loss@5-2", "END > START"),
     ("loss@x", "@START"),
+    ("loss@1e400", "finite"),  # a fault at inf would never happen
+    ("loss@1-inf", "finite"),
     ("stuck_encoder", "needs axis"),
     ("drive_fault:axis=front,code=melted", "unknown code"),
     ("burst:length=0", "length must be"),
