@@ -55,6 +55,9 @@ def test_schema_command_prints_units_and_bounds_and_json():
     keys = json.loads(r.output)
     assert any(k["name"] == "backlash" and k["unit"] == "rad" for k in keys)
     assert CliRunner().invoke(main, ["config", "schema", "no-such-section"]).exit_code == 2
+    # a section as a machine file writes it, without the axis name's placeholder
+    r = CliRunner().invoke(main, ["config", "schema", "axis.plant.shaft"])
+    assert r.exit_code == 0 and "[axis.NAME.plant.shaft]" in r.output and "backlash" in r.output, r.output
 
 
 def test_the_reference_gives_the_largest_magnitude_the_loader_takes_where_a_key_sets_no_lower_bound():

@@ -30,9 +30,11 @@ def schema(section: str | None, as_json: bool) -> None:
 
     from gateway.config.reference import reference
 
-    keys = [k for k in reference() if section is None or section in k.section]
+    # "axis.plant" finds [axis.NAME.plant]: the name's placeholder may be left out
+    keys = [k for k in reference()
+            if section is None or section in k.section or section in k.section.replace("NAME.", "")]
     if not keys:
-        click.echo(f"lashgate: no section matches {section!r}", err=True)
+        click.echo(f"lashgate: no section matches {section!r} (`lashgate config schema` lists them all)", err=True)
         sys.exit(EXIT_USAGE)
     if as_json:
         click.echo(json.dumps([asdict(k) for k in keys], indent=2))
