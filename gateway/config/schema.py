@@ -399,6 +399,15 @@ class TorqueInverseConfig:
                        "takes hold only on a flank kept for half of fade_time): a gear held on its flank "
                        "does not float and land (0: none)",
                        default=0.0, ge=0.0, le=50.0)
+    flank_dwell: float = q("s", "with a load encoder, where the compensation has faded: once the gear's contacts "
+                           "on a flank last this long (fully at twice it), and while the predicted torque's "
+                           "flank agrees, the motor is offset by half the play toward the flank the load "
+                           "encoder says it rests on, so the load sits on its reference there; it moves only "
+                           "after a landing, never planning a crossing (0: off)", default=0.0, ge=0.0, le=60.0)
+    flank_acceleration: float = q("rad/s²", "largest acceleration of that offset: the load moves with it, "
+                                  "so this times the seat's lever is what the pilot feels of it",
+                                  default=0.05, gt=0.0, le=10.0)
+    flank_speed: float = q("rad/s", "fastest that offset may change", default=0.02, gt=0.0, le=1.0)
     crossing_time: float = q("s", "the band widens so that a crossing at the present torque rate takes at "
                              "least this long (bounds the motor's acceleration across the gap)", default=0.0,
                              ge=0.0, le=1.0)

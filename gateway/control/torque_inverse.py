@@ -49,6 +49,7 @@ from gateway.control.compensated import CompensatedPosition
 from gateway.control.inertia_correction import InertiaCorrection
 from gateway.mechanics.gravity import GravityTorque
 from gateway.control.play_estimate import PlayEstimate
+from gateway.control.measured_flank import MeasuredFlank
 from gateway.control.ramp import RampFollower
 from gateway.control.smooth_steps import smooth_rise, smooth_step
 from gateway.control.static_torque import StaticTorque
@@ -65,6 +66,7 @@ class TorqueInverse(CompensatedPosition):
         self.observer = observer_for(cfg.model, cfg.adaptation.filter_time, dt)
         self.inertia = InertiaCorrection(cfg.inertia, cfg.model) if cfg.inertia.enabled else None
         self.static = StaticTorque(cfg.static_torque_time, cfg.max_static_torque)
+        self.flank = MeasuredFlank(cfg.flank_dwell, cfg.flank_acceleration, cfg.flank_speed)
         self._release = 0.5 * min(cfg.preload, cfg.band)  # N·m: r, the preload's release (see _preload)
         self.reset_shaper()
 
@@ -85,6 +87,7 @@ class TorqueInverse(CompensatedPosition):
         if self.inertia is not None:
             self.inertia.reset()
         self.static.reset()
+        self.flank.reset()
         self._friction_scale, self._model = 1.0, self.m  # the model with the correction's friction scale
         self.preload_torque = 0.0  # N·m the feed-forward added last cycle to hold the flank
         self._pressed = 0  # the flank the preload holds (+1, −1; 0: none yet)
@@ -190,7 +193,9 @@ class TorqueInverse(CompensatedPosition):
             s *= self.authority
         preload = self._preload(ts, reach, dt) if c.preload > 0.0 else 0.0
         half = 0.5 * est.play
-        offset = est.centre + reach * (half * s + ts * est.compliance)
+        # the share the prediction does not compensate (1 − reach·authority) follows the measured flank
+        measured = self.flank.step(self._side, half, dt)
+        offset = est.centre + reach * (half * s + ts * est.compliance) + (1.0 - reach * self.authority) * measured
         ramp = self.offset_ramp
         if not self._primed:
             ramp.reset(offset)
@@ -252,3 +257,5 @@ class TorqueInverse(CompensatedPosition):
             tracking = reference.position - (feedback.load_position if feedback.load_position is not None
                                              else feedback.motor_position)
         est.update(side, feedback, shaft, tracking, dt, self.static.value)
+        if feedback.load_position is not None:
+            self.flank.observe(feedback.motor_position - feedback.load_position - est.centre, 0.5 * est.play, dt)
