@@ -88,8 +88,8 @@ class MeasuredFlank:
             now = self.offset.position
             target = min(max(target, now), half_play) if self.flank > 0 else max(min(target, now), -half_play)
             self.offset.step(target, self.speed, self.acceleration, dt)
-            if (self.offset.position - now) * self.flank < 0.0:  # the landing's overshoot turning back: stop
-                self.offset.reset(now)  # there (its speed is nil at the turn)
+            if (self.offset.position - now) * self.flank < 0.0:  # braking past its target, the ramp would
+                self.offset.reset(now)  # turn back: it stops there instead (its speed is nil at the turn)
         else:
             self.offset.step(target, self.speed, self.acceleration, dt)
         return self.offset.position
