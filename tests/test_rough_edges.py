@@ -131,7 +131,7 @@ def test_a_picture_that_cannot_be_written_is_a_one_line_error(tmp_path):
 
 
 def _float_options():
-    """Every float option of every command (groups walked), as (argv to the command, option name)."""
+    """Every float option of every command (groups walked), as (argv to the command, option name, its type)."""
     import click
 
     def walk(cmd, path):

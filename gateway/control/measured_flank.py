@@ -82,14 +82,12 @@ class MeasuredFlank:
         if self.flank and predicted_flank == self.flank:
             held = max(self.average_contact, self.contact)
             target = smooth_rise((held - self.dwell) / self.dwell) * self.flank * half_play
+        now = self.offset.position
         if self.flank:
             # only ever toward the flank the gear is on: that pushes the load on it; the other way the
             # motor would back off the flank, the gear float and land again
-            now = self.offset.position
             target = min(max(target, now), half_play) if self.flank > 0 else max(min(target, now), -half_play)
-            self.offset.step(target, self.speed, self.acceleration, dt)
-            if (self.offset.position - now) * self.flank < 0.0:  # braking past its target, the ramp would
-                self.offset.reset(now)  # turn back: it stops there instead (its speed is nil at the turn)
-        else:
-            self.offset.step(target, self.speed, self.acceleration, dt)
+        self.offset.step(target, self.speed, self.acceleration, dt)
+        if (self.offset.position - now) * self.flank < 0.0:  # braking past its target, the ramp would
+            self.offset.reset(now)  # turn back: it stops there instead (its speed is nil at the turn)
         return self.offset.position

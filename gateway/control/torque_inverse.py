@@ -35,7 +35,9 @@ Where the compensation has faded on weak swings, a `preload` keeps the shaft tor
 what it has carried there while the predicted torque dwells near zero without reversing (at a
 reversal of the velocity the load's friction flips; on a cabin heavier than its springs were set
 for the torque drops without reversing, and a gear fed exactly the prediction floated off its
-flank and landed).
+flank and landed). With a load encoder, the share the prediction does not compensate
+(1 − reach·authority) follows the flank the encoder measures where the gear dwells on it
+(measured_flank.py): half the play toward that flank, moved slowly and only toward it.
 """
 
 from __future__ import annotations
