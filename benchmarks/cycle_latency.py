@@ -60,7 +60,7 @@ def frame(codec, kind: str, node: int = 0) -> can.Message:
 
 def feedback_kinds(cfg) -> tuple[str, ...]:
     """The frames each drive answers a SYNC with."""
-    has_load = all(a.encoder.load_counts_per_rev > 0 for a in cfg.axes.values())
+    has_load = all(a.encoder.has_load_encoder for a in cfg.axes.values())
     return ("FEEDBACK", "LOAD_FEEDBACK") if has_load else ("FEEDBACK",)
 
 

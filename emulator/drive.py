@@ -45,7 +45,7 @@ class DriveModel:
         rad_per_count = 2.0 * math.pi / (cfg.encoder.motor_counts_per_rev * d.gear_ratio)
         self.motor_encoder = Encoder(rad_per_count, d.velocity_filter)
         self.load_encoder = (Encoder(2.0 * math.pi / cfg.encoder.load_counts_per_rev)
-                             if cfg.encoder.load_counts_per_rev else None)
+                             if cfg.encoder.has_load_encoder else None)
         speed = profile(d.profile).protocol.bounds_of(MOTOR_SPEED)  # what the wire carries (None: no limit)
         self.velocity_limit = speed[1] / d.gear_ratio if speed else math.inf
         self.state = DriveState.DISABLED

@@ -78,7 +78,7 @@ class Axis:
         # the mechanics as the gateway believes them (never the emulator's plant)
         self.model = cfg.model if cfg.model is not None else AxisModelConfig.of_plant(cfg.plant)
         self.speed_loop = is_speed_loop(cfg.controller.type)
-        self.has_load_encoder = cfg.encoder.load_counts_per_rev > 0
+        self.has_load_encoder = cfg.encoder.has_load_encoder
         self.stats = AxisStats()
         self.machine = AxisStateMachine(self.stats.fault_reasons)
         self.feedback = FeedbackTracker(position_span, load_position_span, period,

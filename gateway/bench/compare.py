@@ -57,7 +57,7 @@ def compare(cfg: MachineConfig, axis: str, controllers: dict[str, ControllerConf
         tr = simulate(machine, duration)[axis]
         traces[label] = (tr, twin)
         fields = {"controller": label, **(extra or {})}
-        sensor = sensor_of(controller, machine.axes[axis].encoder.load_counts_per_rev > 0)
+        sensor = sensor_of(controller, machine.axes[axis].encoder.has_load_encoder)
         if sensor:
             fields["sensor"] = sensor
         for plant, trace in (("backlash", tr), ("twin", twin)):

@@ -98,7 +98,7 @@ def check(file: str | None, config_file: str | None, as_json: bool) -> None:
             "controller_table": controller_table(cfg, name),
             "shared_controller": shared_controller(cfg, name),
             "compensator_play_rad": getattr(ax.controller, "play", None),
-            "load_encoder": ax.encoder.load_counts_per_rev > 0,
+            "load_encoder": ax.encoder.has_load_encoder,
             "max_torque": ax.limits.max_torque,
         }
     report = {

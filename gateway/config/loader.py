@@ -167,7 +167,7 @@ def _check_profiles(cfg: MachineConfig, b: _Builder) -> None:
             b.fail(f"axis.{name}.node", f"expected a node from {nodes.start} to {nodes.stop - 1} on the "
                    f"{ax.drive.profile} profile, got {ax.node!r}")
             continue
-        if ax.encoder.load_counts_per_rev and not profile(ax.drive.profile).load_encoder:
+        if ax.encoder.has_load_encoder and not profile(ax.drive.profile).load_encoder:
             b.fail(f"axis.{name}.encoder.load_counts_per_rev", f"the {ax.drive.profile} profile carries one encoder: "
                    "expected 0 (no load encoder)")
         known.append((name, ax.drive.profile, ax.node))
@@ -244,7 +244,7 @@ def _check_machine(cfg: MachineConfig, b: _Builder) -> None:
                        f"limits [{ax.motion.soft_min:g}, {ax.motion.soft_max:g}]: lower its amplitudes or offset")
         _check_controller(ax.controller, f"{k}.controller", b)
         adaptation = getattr(ax.controller, "adaptation", None)
-        if adaptation is not None and adaptation.sensor == "load" and not ax.encoder.load_counts_per_rev:
+        if adaptation is not None and adaptation.sensor == "load" and not ax.encoder.has_load_encoder:
             b.fail(f"{k}.controller.adaptation.sensor", "'load' needs a load encoder "
                    "(encoder.load_counts_per_rev > 0); use 'motor' or 'auto'")
         wants = controller_kind(ax.controller.type).loop

@@ -134,6 +134,10 @@ class EncoderConfig:
     motor_counts_per_rev: int = q("counts", "motor encoder counts per motor revolution", default=4096, ge=4)
     load_counts_per_rev: int = q("counts", "load encoder counts per output revolution (0: none)", default=0, ge=0)
 
+    @property
+    def has_load_encoder(self) -> bool:
+        return self.load_counts_per_rev > 0
+
 
 @dataclass(frozen=True, kw_only=True)
 class TorqueStep:

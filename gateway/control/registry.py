@@ -143,4 +143,4 @@ def is_speed_loop(type_: str) -> bool:
 def make_controller(axis, dt: float) -> Controller:
     """The axis' control law, discretised for the loop period dt (s)."""
     c = axis.controller
-    return controller_kind(c.type).build(c, BuildContext(dt, axis.encoder.load_counts_per_rev > 0, axis))
+    return controller_kind(c.type).build(c, BuildContext(dt, axis.encoder.has_load_encoder, axis))

@@ -46,7 +46,7 @@ def cycle_frames(cfg: MachineConfig) -> list[tuple[str, int, str]]:
         frames.append((p.command, ax.node, name))
         if p.synchronous:  # feedback at the drive's own rate is counted beside the cycle (bus_load)
             frames += [(kind, ax.node, name) for kind in p.feedback
-                       if kind != p.load_feedback or ax.encoder.load_counts_per_rev]
+                       if kind != p.load_feedback or ax.encoder.has_load_encoder]
     return frames
 
 

@@ -241,7 +241,7 @@ class OdriveLink:
 def link_for(cfg):
     names = {ax.drive.profile for ax in cfg.axes.values()}
     if names == {"cia402"}:
-        return Cia402Link({ax.node: ax.encoder.load_counts_per_rev > 0 for ax in cfg.axes.values()})
+        return Cia402Link({ax.node: ax.encoder.has_load_encoder for ax in cfg.axes.values()})
     if names == {"odrive"}:
         return OdriveLink([ax.node for ax in cfg.axes.values()],
                           {ax.node: 1.0 / ax.drive.torques_rate for ax in cfg.axes.values()}, 1.0 / cfg.cycle_hz)

@@ -36,7 +36,7 @@ def controllers(cfg) -> dict:
         if name in lib:
             c = lib[name]
             out[name] = with_sensor(c, "load") if getattr(c, "adaptation", None) is not None and \
-                next(iter(cfg.axes.values())).encoder.load_counts_per_rev else c
+                next(iter(cfg.axes.values())).encoder.has_load_encoder else c
     return out
 
 
