@@ -136,6 +136,7 @@ class EncoderConfig:
 
     @property
     def has_load_encoder(self) -> bool:
+        """Whether the axis has a load encoder: the one place that reads it from the counts."""
         return self.load_counts_per_rev > 0
 
 
