@@ -77,6 +77,21 @@ def with_controller(cfg: MachineConfig, controller) -> MachineConfig:
     return map_axes(cfg, lambda a: dataclasses.replace(a, controller=controller))
 
 
+def with_balance(cfg: MachineConfig, balance: float) -> MachineConfig:
+    """The springs set to carry this share of the weight at mid-stroke, on the plant and in every
+    controller's model of it alike (a setting of the machine, not a mismatch): below 1 the motors
+    hold the rest, a standing torque that keeps the gear on one flank."""
+    def told(c):
+        g = getattr(c, "gravity", None)
+        return c if g is None else dataclasses.replace(c, gravity=dataclasses.replace(g, balance=balance))
+
+    def change(a: AxisConfig) -> AxisConfig:
+        load = dataclasses.replace(a.load, gravity=dataclasses.replace(a.load.gravity, balance=balance))
+        return dataclasses.replace(a, load=load, controller=told(a.controller))
+    cfg = map_axes(cfg, change)
+    return dataclasses.replace(cfg, controllers={n: told(c) for n, c in cfg.controllers.items()})
+
+
 def only_axis(cfg: MachineConfig, name: str) -> MachineConfig:
     """The machine reduced to one axis."""
     return dataclasses.replace(cfg, axes={name: cfg.axes[name]})

@@ -30,7 +30,7 @@ def _complete_scenario(ctx, param, incomplete: str):
                    "odrive has no load encoder, so the scenarios whose compensators learn from it are refused).")
 @click.option("--seed", type=click.IntRange(min=0), default=None,
               help="Draw the motions with this seed: 0 is the canonical library, any other draws motions of "
-                   "every family that no tuning saw (`library` only; default 0).")
+                   "every family that no tuning saw (`library` and `spring-balance`; default 0).")
 def bench(scenario_name: str | None, config: str | None, list_only: bool, as_json: bool, plot_path: str | None,
           profile: str | None, seed: int | None) -> None:
     """Run SCENARIO in lock-step simulated time (deterministic: the same run gives the same JSON).
@@ -40,9 +40,9 @@ def bench(scenario_name: str | None, config: str | None, list_only: bool, as_jso
     osc_hz (of the error, final 1 s), time_in_gap (s), closing_speed_max (rad/s), shock_peak (rad/s², load
     acceleration beyond the twin's), torque_rms (N·m).
 
-    The paper scenarios run the paper's machines; `library` runs on --config's machine (its first
-    axis) when one is given, and on the motions --seed draws (`lashgate tune --seed N` holds out
-    seed N + 1).
+    The paper scenarios run the paper's machines; `library` and `spring-balance` run on --config's
+    machine (its first axis) when one is given, and on the motions --seed draws (`lashgate tune
+    --seed N` holds out seed N + 1).
     """
     from gateway.bench.scenario import SCENARIOS, to_json
     import gateway.bench.scenarios  # noqa: F401  (registers the scenarios)

@@ -6,6 +6,7 @@ from gateway.bench.scenarios import (  # noqa: F401
     identify,
     motion_library,
     soft_switching_map,
+    spring_balance,
     tue_models,
     tue_sine,
     tue_soft_switching,

@@ -14,7 +14,7 @@ import dataclasses
 from gateway.bench.compare import compare, metric
 from gateway.bench.plots import plot_runs
 from gateway.bench.scenario import ScenarioRefused, scenario
-from gateway.bench.variants import BENCH_PROFILE, map_axes, only_axis, preset
+from gateway.bench.variants import BENCH_PROFILE, only_axis, preset, with_balance
 from gateway.protocol.profiles import PROFILES, profile as drive_profile
 
 DURATION = 10.0
@@ -53,13 +53,6 @@ def position_controllers(cfg) -> dict:
 
 def balanced_axis():
     return only_axis(preset("motion-base-3dof"), AXIS)
-
-
-def with_balance(cfg, balance: float):
-    def change(a):
-        gravity = dataclasses.replace(a.load.gravity, balance=balance)
-        return dataclasses.replace(a, load=dataclasses.replace(a.load, gravity=gravity))
-    return map_axes(cfg, change)
 
 
 def _balanced(progress) -> dict:
