@@ -101,6 +101,28 @@ def test_the_default_machine_on_cia402_drives_enables_and_follows_its_cue_like_t
         assert runs["motion-base-3dof-cia402"][axis] < 1.5 * native + 2e-4, axis
 
 
+def test_cia402_drives_without_a_load_encoder_send_zero_in_its_place_and_the_machine_runs_on_the_motor_side(tmp_path):
+    """TPDO2 carries the velocity beside the load encoder (0x60E4.1), which reads 0 on a drive
+    without one: the frame still encodes and decodes, the velocity arrives, the zero is ignored."""
+    from gateway.config import load_config
+    from gateway.fieldbus.codec import codec_for
+
+    path = tmp_path / "no-load-encoder.toml"
+    path.write_text('base = "motion-base-3dof-cia402"\n[axis_defaults.encoder]\nload_counts_per_rev = 0\n')
+    cfg = load_config(path)
+    codec = codec_for(cfg)
+    frame = codec.encode(Cia402Motion(1, 0.25, 0.0))
+    assert frame.data[4:] == bytes(4)
+    back = codec.decode(frame)
+    assert back.velocity == pytest.approx(0.25, abs=1e-3) and back.load_position == 0.0
+    m = Machine(cfg)
+    m.gateway.enable(0.0)
+    m.run(4.0)
+    for name, a in m.gateway.axes.items():
+        assert a.state == AxisState.ENABLED and not a.has_load_encoder, (name, a.fault_reason)
+        assert 0.0 < a.stats.rms_error < 0.01, name  # following its cue on the motor encoder
+
+
 def test_a_drive_fault_on_cia402_faults_its_axis_at_zero_torque_and_a_reset_brings_it_back():
     m = Machine(CFG, faults=["drive_fault:axis=front@1.0"])
     m.gateway.enable(0.0)

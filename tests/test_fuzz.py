@@ -19,3 +19,13 @@ def test_fuzzed_cores_raise_nothing_stay_within_limits_and_count_every_bad_input
     assert doc["ok"], doc
     if not hostile:
         assert doc["final_state"] == "running" and doc["axis_faults"] == 0
+
+
+@pytest.mark.parametrize("preset", ["motion-base-3dof", "motion-base-3dof-cia402", "motion-base-3dof-odrive"])
+def test_a_fuzzed_configuration_is_refused_with_a_config_error_or_runs_within_its_limits(preset):
+    """tests/fuzz_config.py small and seeded: one leaf of the preset changed at a time."""
+    from fuzz_config import fuzz as fuzz_config
+
+    doc = fuzz_config(150, seed=11, preset=preset, seconds=0.3)
+    assert doc["refused"] > 0 and doc["ran"] > 0  # both paths were taken
+    assert doc["ok"], "\n".join(doc["bugs"])

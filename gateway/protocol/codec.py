@@ -20,7 +20,7 @@ from typing import Callable, Mapping
 import can
 
 from gateway.protocol.codegen import DECODE, ENCODE, factory_name, run_unit, unit_digest, unit_objects
-from gateway.protocol.model import LOAD_ANGLE, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol
+from gateway.protocol.model import LOAD_ANGLE, LOAD_ANGLE_IF_ANY, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol
 from gateway.protocol.native import NATIVE, Message
 
 
@@ -89,13 +89,13 @@ class Codec:
         return self._span(MOTOR_ANGLE) * self._scaling(node).motor_rad_per_count
 
     def load_position_span(self, node: int) -> float:
-        return self._span(LOAD_ANGLE) * self._scaling(node).load_rad_per_count
+        return self._span(LOAD_ANGLE, LOAD_ANGLE_IF_ANY) * self._scaling(node).load_rad_per_count
 
-    def _span(self, conversion) -> int:
-        """Counts after which a wrapping counter signal of this conversion wraps (0: none has it)."""
+    def _span(self, *conversions) -> int:
+        """Counts after which a wrapping counter signal of these conversions wraps (0: none has it)."""
         for spec in self.protocol.messages:
             for s in spec.signals:
-                if s.conversion is conversion and conversion.wraps and not s.is_float:
+                if s.conversion in conversions and s.conversion.wraps and not s.is_float:
                     return 1 << s.length
         return 0
 

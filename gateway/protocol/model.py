@@ -95,6 +95,9 @@ LOAD_ANGLE = Conversion(
     "load encoder counts to output rad", "{v} * LOAD_RAD", "round({x} / LOAD_RAD)",
     lambda s: {"LOAD_RAD": s.load_rad_per_count}, wraps=True,
     needs=lambda s: None if s.load_counts_per_rev else "has no load encoder configured")
+LOAD_ANGLE_IF_ANY = Conversion(  # a load encoder's field in a frame that carries more (0 on a node without one)
+    "load encoder counts to output rad, 0 without a load encoder", "{v} * LOAD_RAD",
+    "(round({x} / LOAD_RAD) if LOAD_RAD else 0)", lambda s: {"LOAD_RAD": s.load_rad_per_count}, wraps=True)
 MOTOR_SPEED = Conversion(
     "motor rad/s to output rad/s", "{v} * {f} / GEAR", "round({x} * GEAR / {f})",
     lambda s: {"GEAR": s.gear_ratio})

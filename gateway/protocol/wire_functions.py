@@ -798,7 +798,7 @@ def encode_cia402_messages_TPDO2(LABEL: str, MOTOR_RAD: float, LOAD_RAD: float):
         if r0 < -2147483648 or r0 > 2147483647: raise EncodeError(f'{LABEL}: the value {m.velocity!r} does not fit signal "VelocityActual"')
         raw |= (r0 & 4294967295) << 0
         try:
-            r1 = round(m.load_position / LOAD_RAD)
+            r1 = (round(m.load_position / LOAD_RAD) if LOAD_RAD else 0)
         except (ValueError, OverflowError, TypeError, AttributeError):
             raise EncodeError(f'{LABEL}: the value {m.load_position!r} does not fit signal "LoadPosition"') from None
         r1 = (r1 - -2147483648) % 4294967296 + -2147483648
@@ -1030,7 +1030,7 @@ FACTORIES: Final = {
     'decode_cia402_messages_TPDO1': (decode_cia402_messages_TPDO1, '629e406f1dbf3c85'),
     'encode_cia402_messages_TPDO1': (encode_cia402_messages_TPDO1, 'd5d0f3a8def55706'),
     'decode_cia402_messages_TPDO2': (decode_cia402_messages_TPDO2, '63f1e09e88d0dd9c'),
-    'encode_cia402_messages_TPDO2': (encode_cia402_messages_TPDO2, '0e43410199ea00ca'),
+    'encode_cia402_messages_TPDO2': (encode_cia402_messages_TPDO2, '3d45382f52c8f315'),
     'decode_cia402_messages_RPDO1': (decode_cia402_messages_RPDO1, 'e5141a39e1b70531'),
     'encode_cia402_messages_RPDO1': (encode_cia402_messages_RPDO1, '681cd928974cc9db'),
     'decode_cia402_messages_SDO_REQUEST': (decode_cia402_messages_SDO_REQUEST, 'abf008bd476b3003'),

@@ -22,7 +22,7 @@ from enum import IntEnum
 from typing import Union
 
 from gateway.protocol.model import (
-    LOAD_ANGLE, MOTOR_ANGLE, TORQUE_PERMILLE, Conversion, Protocol, enum, signal, wire_message,
+    LOAD_ANGLE_IF_ANY, MOTOR_ANGLE, TORQUE_PERMILLE, Conversion, Protocol, enum, signal, wire_message,
 )
 from gateway.protocol.native import Emergency, Heartbeat, NmtState
 
@@ -84,7 +84,7 @@ class Cia402Motion:
     velocity: float = signal(  # rad/s at the gearbox output
         "VelocityActual", 0, 32, signed=True, unit="counts/s", conversion=COUNT_SPEED, comment="0x606C.")
     load_position: float = signal(  # rad at the gearbox output (wraps)
-        "LoadPosition", 32, 32, signed=True, unit="counts", conversion=LOAD_ANGLE,
+        "LoadPosition", 32, 32, signed=True, unit="counts", conversion=LOAD_ANGLE_IF_ANY,
         comment="0x60E4.1, the load encoder (0 without one).")
 
 
