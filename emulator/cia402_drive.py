@@ -16,11 +16,18 @@ from gateway.protocol.cia402 import Cia402Command, Cia402Motion, Cia402Status, N
 from gateway.protocol.cia402 import states as s402
 from emulator.drive import DriveModel
 from emulator.sdo_server import SdoServer, load_dictionary
+from gateway.commissioning.objects import entry_value, mapping_for
 
 EMULATED_EDS = Path(__file__).with_name("eds") / "lashgate-cst-drive.eds"
 CST = 10  # modes of operation: cyclic synchronous torque
 CANNOT_MAP, VALUE_RANGE = 0x06040041, 0x06090030
 MAPPINGS = (0x1600, 0x1A00, 0x1A01)  # the PDO mappings this drive can take: lashgate's
+# (mapping, sub) -> the entries lashgate writes there, for a drive with a load encoder and without
+LASHGATE_ENTRIES: dict[tuple[int, int], set[int]] = {}
+for _has_load_encoder in (True, False):
+    for _mapping, _entries in mapping_for(_has_load_encoder).items():
+        for _k, _entry in enumerate(_entries, start=1):
+            LASHGATE_ENTRIES.setdefault((_mapping, _k), set()).add(entry_value(*_entry))
 
 
 class Cia402Drive:
@@ -94,8 +101,8 @@ class Cia402Drive:
             default = self.sdo.variable(index, sub).default
             if sub == 0 and value not in (0, default):
                 return CANNOT_MAP
-            if sub > 0 and value not in (0, default):
-                return CANNOT_MAP  # it speaks only lashgate's mapping
+            if sub > 0 and value not in (0, default, *LASHGATE_ENTRIES.get((index, sub), ())):
+                return CANNOT_MAP  # it speaks only lashgate's mapping (with a load encoder or without)
         return None
 
     @property

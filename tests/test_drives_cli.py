@@ -106,6 +106,31 @@ def test_a_mapping_over_8_bytes_is_refused_naming_the_pdo(tmp_path):
     assert "Traceback" not in r.output
 
 
+def test_a_drive_without_a_load_encoder_maps_position_actual_in_its_place_and_runs(tmp_path):
+    """A drive without a second encoder has no 0x60E4 to map: with the load encoder configured that
+    is a problem naming it; without one (load_counts_per_rev = 0) TPDO2 carries position actual
+    0x6064 in its place, the drive is configured and the machine runs on the motor encoder."""
+    import re
+
+    eds = tmp_path / "no-load-encoder.eds"
+    text = re.sub(r"(?ms)^\[60E4(sub\d+)?\]\n.*?(?=^\[)", "", EMULATED_EDS.read_text())
+    eds.write_text(text.replace("DefaultValue=0x60E40120", "DefaultValue=0x60640020", 1))
+    drive = f'[axis_defaults.drive]\neds = "{eds}"\n'
+    r = invoke("check", "-c", str(machine(tmp_path, drive)), "--axis", "front")
+    assert r.exit_code == 1 and "0x60E4" in r.output and "Traceback" not in r.output, r.output
+    path = machine(tmp_path, drive + "[axis_defaults.encoder]\nload_counts_per_rev = 0\n")
+    r = invoke("check", "-c", str(path), "--json")
+    assert r.exit_code == 0, r.output
+    assert [d["problems"] for d in json.loads(r.stdout)["drives"]] == [[], [], []]
+    r = invoke("configure", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 0 and "CST confirmed" in r.output, r.output
+    r = CliRunner().invoke(main, ["run", "-c", str(path), "-d", "1", "--json"])
+    assert r.exit_code == 0, r.output
+    axes = json.loads(r.stdout)["axes"]
+    assert {a["controlled_variable"] for a in axes.values()} == {"motor_position"}
+    assert all(a["fault"] is None for a in axes.values()), axes
+
+
 def test_an_sdo_abort_during_configure_is_told_in_words_naming_the_object(tmp_path):
     """A drive whose interpolation period is read-only refuses the write: the abort's code and
     its CiA 301 words, the axis, the node and the object, in one line."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import canopen
 
-from gateway.commissioning.objects import CST_BIT, MAPPING
+from gateway.commissioning.objects import CST_BIT, mapping_for
 from gateway.config import AxisConfig
 
 
@@ -55,7 +55,7 @@ def judge(r: DriveReport, od, ax: AxisConfig) -> None:
     if not r.facts["supported_modes"] & CST_BIT:
         r.problems.append(f"0x6502 supported drive modes 0x{r.facts['supported_modes']:08X}: bit 9, cyclic "
                           "synchronous torque, is missing")
-    for mapping, entries in MAPPING.items():
+    for mapping, entries in mapping_for(ax.encoder.has_load_encoder).items():
         bits = 0
         for index, sub, size in entries:
             var = od.get_variable(index, sub)

@@ -16,7 +16,7 @@ from canopen.sdo import SdoArray, SdoRecord
 from canopen.sdo.exceptions import SdoAbortedError, SdoCommunicationError
 
 from gateway.commissioning.checks import CommissioningError, DriveReport, judge, load_eds
-from gateway.commissioning.objects import COMMUNICATION, CST, MAPPING
+from gateway.commissioning.objects import COMMUNICATION, CST, entry_value, mapping_for
 from gateway.config import MachineConfig
 
 
@@ -109,11 +109,11 @@ class Commissioner:
             raise CommissioningError(f"axis {name} (node {r.node}): " + "; ".join(r.problems))
         cfg, node = self.cfg, self.nodes[name]
         node.nmt.state = "PRE-OPERATIONAL"
-        for mapping, entries in MAPPING.items():
+        for mapping, entries in mapping_for(cfg.axes[name].encoder.has_load_encoder).items():
             comm = COMMUNICATION[mapping]
             self._write(name, mapping, 0, 0)
             for k, (index, sub, size) in enumerate(entries, start=1):
-                self._write(name, mapping, k, index << 16 | sub << 8 | size)
+                self._write(name, mapping, k, entry_value(index, sub, size))
             self._write(name, mapping, 0, len(entries))
             self._write(name, comm, 2, 1 if mapping != 0x1600 else 255)  # TPDOs on every SYNC
         period_ms = round(1000.0 / cfg.cycle_hz)

@@ -85,7 +85,8 @@ class Cia402Motion:
         "VelocityActual", 0, 32, signed=True, unit="counts/s", conversion=COUNT_SPEED, comment="0x606C.")
     load_position: float = signal(  # rad at the gearbox output (wraps)
         "LoadPosition", 32, 32, signed=True, unit="counts", conversion=LOAD_ANGLE_IF_ANY,
-        comment="0x60E4.1, the load encoder (0 without one).")
+        comment="0x60E4.1, the load encoder; ignored without one (then lashgate maps position actual "
+                "0x6064 there, and the emulated drive sends 0).")
 
 
 @wire_message("SDO_REQUEST", 0x600, 8, sender="GATEWAY", comment="SDO client to server (commissioning).")
