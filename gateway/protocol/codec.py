@@ -20,7 +20,8 @@ from typing import Callable, Mapping
 import can
 
 from gateway.protocol.codegen import DECODE, ENCODE, factory_name, run_unit, unit_digest, unit_objects
-from gateway.protocol.model import LOAD_ANGLE, LOAD_ANGLE_IF_ANY, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec, NodeScaling, Protocol
+from gateway.protocol.model import (LOAD_ANGLE, LOAD_ANGLE_IF_ANY, MOTOR_ANGLE, DecodeError, EncodeError, MessageSpec,
+                                     NodeScaling, Protocol)
 from gateway.protocol.native import NATIVE, Message
 
 
