@@ -131,6 +131,18 @@ def test_a_drive_without_a_load_encoder_maps_position_actual_in_its_place_and_ru
     assert all(a["fault"] is None for a in axes.values()), axes
 
 
+def test_a_drive_that_reports_no_rated_torque_is_refused_not_said_to_agree(tmp_path):
+    """0x6071 is in per mille of 0x6076: a drive whose motor data is not entered (0x6076 = 0) cannot
+    be given a torque that means anything."""
+    eds = eds_edited(tmp_path, "no-rated.eds", "6076", "DefaultValue=2520", "DefaultValue=0")
+    path = machine(tmp_path, f'[axis_defaults.drive]\neds = "{eds}"\n')
+    r = invoke("check", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 1, r.output
+    assert "0x6076" in r.output and "agrees" not in r.output and "Traceback" not in r.output, r.output
+    r = invoke("configure", "-c", str(path), "--axis", "front")
+    assert r.exit_code == 1 and "0x6076" in r.output, r.output
+
+
 def test_an_sdo_abort_during_configure_is_told_in_words_naming_the_object(tmp_path):
     """A drive whose interpolation period is read-only refuses the write: the abort's code and
     its CiA 301 words, the axis, the node and the object, in one line."""

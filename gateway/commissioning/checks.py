@@ -71,7 +71,11 @@ def judge(r: DriveReport, od, ax: AxisConfig) -> None:
         if bits > 64:
             r.problems.append(f"0x{mapping:04X}: the mapping needs {bits} bits, over the 64 (8 bytes) of one PDO")
     rated = r.facts["rated_torque_mNm"] * 1e-3 * ax.drive.gear_ratio
-    if rated and abs(rated - ax.drive.rated_torque) > 0.01 * ax.drive.rated_torque:
+    if rated <= 0.0:
+        r.problems.append(f"0x6076 motor rated torque is {r.facts['rated_torque_mNm']} mN·m: the target torque "
+                          "0x6071 is in per mille of it, so no torque lashgate sends would be what it means; "
+                          "enter the motor's data in the drive first")
+    elif abs(rated - ax.drive.rated_torque) > 0.01 * ax.drive.rated_torque:
         r.problems.append(f"0x6076 rated torque {r.facts['rated_torque_mNm']} mN·m at the motor is "
                           f"{rated:g} N·m at the output through {ax.drive.gear_ratio:g}:1, but drive.rated_torque "
                           f"is {ax.drive.rated_torque:g} N·m: correct one of them")
