@@ -22,12 +22,19 @@ EMULATED_EDS = Path(__file__).with_name("eds") / "lashgate-cst-drive.eds"
 CST = 10  # modes of operation: cyclic synchronous torque
 CANNOT_MAP, VALUE_RANGE = 0x06040041, 0x06090030
 MAPPINGS = (0x1600, 0x1A00, 0x1A01)  # the PDO mappings this drive can take: lashgate's
-# (mapping, sub) -> the entries lashgate writes there, for a drive with a load encoder and without
-LASHGATE_ENTRIES: dict[tuple[int, int], set[int]] = {}
-for _has_load_encoder in (True, False):
-    for _mapping, _entries in mapping_for(_has_load_encoder).items():
-        for _k, _entry in enumerate(_entries, start=1):
-            LASHGATE_ENTRIES.setdefault((_mapping, _k), set()).add(entry_value(*_entry))
+
+
+def _lashgate_entries() -> dict[tuple[int, int], set[int]]:
+    """(mapping, sub) -> the entries lashgate writes there, for a drive with a load encoder and without."""
+    out: dict[tuple[int, int], set[int]] = {}
+    for has_load_encoder in (True, False):
+        for mapping, entries in mapping_for(has_load_encoder).items():
+            for k, entry in enumerate(entries, start=1):
+                out.setdefault((mapping, k), set()).add(entry_value(*entry))
+    return out
+
+
+LASHGATE_ENTRIES = _lashgate_entries()
 
 
 class Cia402Drive:

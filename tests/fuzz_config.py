@@ -57,14 +57,9 @@ def overlay(preset: str, path: tuple, value: str) -> str:
 
 
 def run_briefly(cfg, seconds: float) -> dict:
-    from gateway.core import GatewayCore
-    from gateway.motion import MotionCue
-    from gateway.runners.lifecycle import run_lifecycle, summary
+    from gateway.runners.lifecycle import run_session, summary
 
-    gateway = GatewayCore(cfg, MotionCue(cfg))
-    result = run_lifecycle(cfg, gateway, with_emulator=True, duration=seconds, start=lambda r: gateway.enable(r.now()),
-                           stop_core=lambda t, reason: gateway.stop(), simulated=True)
-    return summary(result, cfg)
+    return summary(run_session(cfg, seconds, with_emulator=True, simulated=True), cfg)
 
 
 def problems_of(cfg, doc: dict) -> list[str]:

@@ -88,9 +88,9 @@ def run_lifecycle(cfg: MachineConfig, core, *, with_emulator: bool, duration: fl
 
 def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bool,
                 log_path=None, progress: Callable[[float, object], None] | None = None,
-                stop: threading.Event | None = None, reset_faults: bool = False) -> Result:
+                stop: threading.Event | None = None, reset_faults: bool = False, simulated: bool = False) -> Result:
     """`lashgate run` on the built-in cue: enable every axis (after clearing latched drive faults
-    when asked), follow the cue for `duration`, stop."""
+    when asked), follow the cue for `duration`, stop. `simulated`: in lock-step as fast as it goes."""
     from gateway.core import GatewayCore
     from gateway.motion import MotionCue
 
@@ -108,7 +108,7 @@ def run_session(cfg: MachineConfig, duration: float | None, *, with_emulator: bo
     try:
         return run_lifecycle(cfg, gateway, with_emulator=with_emulator, duration=duration, stop=stop, log=log,
                              on_tick=(lambda t: progress(t, gateway)) if progress is not None else None,
-                             start=start, stop_core=lambda t, reason: gateway.stop())
+                             start=start, stop_core=lambda t, reason: gateway.stop(), simulated=simulated)
     finally:
         if log is not None:
             log.stop()

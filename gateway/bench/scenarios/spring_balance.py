@@ -68,19 +68,17 @@ def _run(progress) -> dict:
     seed = BENCH_SEED.get()
     motions = cases(a.plant.shaft.backlash, seed, mismatches=False)
     labels = compared(cfg, axis)
-    total = len(BALANCES) * len(motions) * len(labels)
-    points, runs, by_balance = [], [], {}
-    for i, b in enumerate(BALANCES):
+    per_setting = len(motions) * len(labels)
+    points, runs, balanced = [], [], None
+    for i, b in enumerate(BALANCES, start=1):
         machine = with_balance(cfg, b)
-        done0 = i * len(motions) * len(labels)
-        results = run_library(machine, axis, compared(machine, axis), motions,
-                              progress=lambda done, _, d0=done0: progress(f"[{d0 + done}/{total}] runs")
-                              if done == len(motions) * len(labels) else None)
-        by_balance[b] = results
+        results = run_library(machine, axis, compared(machine, axis), motions)
+        progress(f"[{i * per_setting}/{len(BALANCES) * per_setting}] runs")
+        balanced = balanced or results  # BALANCES starts with the whole weight on the springs
         torque = standing_torque(machine, axis)
         points.append({"balance": b, "standing_torque": torque,
                        "standing_mass": torque / (STANDARD_GRAVITY * a.load.seat_radius),
-                       "controllers": {label: figures(results, by_balance[BALANCES[0]], label) for label in labels}})
+                       "controllers": {label: figures(results, balanced, label) for label in labels}})
         runs += [{"controller": label, "plant": "backlash", "case": m, "balance": b, "metrics": metrics}
                  for m, row in results.items() for label, metrics in row.items()]
     return {
